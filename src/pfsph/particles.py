@@ -1,0 +1,90 @@
+"""Case description -> particles: the initial fluid and solid particle sets."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from . import geometry
+from .case import Case, CaseError, body_bounds
+
+
+@dataclass
+class ParticleSet:
+    """Initial particles.  Fluid ids are 0..nf-1, solid ids nf..nf+ns-1."""
+
+    fluid_positions: np.ndarray    # (nf, 3) m
+    fluid_velocities: np.ndarray   # (nf, 3) m/s
+    solid_positions: np.ndarray    # (ns, 3) m
+
+    @property
+    def n_fluid(self) -> int:
+        return self.fluid_positions.shape[0]
+
+    @property
+    def n_solid(self) -> int:
+        return self.solid_positions.shape[0]
+
+
+def _body_points(body, dx):
+    if body.kind == "fluid_sphere":
+        return geometry.fluid_sphere(body.centre, body.radius, dx)
+    if body.kind == "fluid_box":
+        return geometry.fluid_box(body.lower, body.upper, dx)
+    return geometry.solid_plate(body.x_range, body.z_range, body.top, body.thickness, dx)
+
+
+def _kdtree(points, dom):
+    """k-d tree of ``points`` honouring the periodic axes; returns (tree, query points)."""
+    periodic = np.asarray(dom.periodic)
+    if not periodic.any():
+        return cKDTree(points), points
+    length = np.asarray(dom.upper) - np.asarray(dom.lower)
+    rel = points - np.asarray(dom.lower)
+    wrapped = np.where(periodic, np.mod(rel, length), rel)
+    # bodies lie inside the domain box, so rel >= 0 on non-periodic axes; a box ten
+    # domain lengths wide never wraps them
+    boxsize = np.where(periodic, length, 10.0 * length)
+    return cKDTree(wrapped, boxsize=boxsize), wrapped
+
+
+def build_particles(case: Case) -> ParticleSet:
+    """Place every body on the lattice; reject overlapping bodies with a clear error."""
+    dx = case.resolution.lattice_spacing
+    dom = case.domain
+    periodic = dom.periodic
+    fluid, vel, solid = [], [], []
+    for n, body in enumerate(case.bodies):
+        pts = geometry.wrap_periodic(_body_points(body, dx), dom.lower, dom.upper, periodic, dx)
+        if len(pts) == 0:
+            raise CaseError(f"bodies[{n}] ({body.kind}): holds no lattice point at "
+                            f"lattice_spacing = {dx:g}; make it larger")
+        if body.is_fluid:
+            fluid.append(pts)
+            vel.append(np.broadcast_to(np.asarray(body.velocity, float), pts.shape))
+        else:
+            solid.append(pts)
+    fluid_pos = np.concatenate(fluid)
+    fluid_vel = np.ascontiguousarray(np.concatenate(vel))
+    solid_pos = np.concatenate(solid) if solid else np.zeros((0, 3))
+    tol = 0.5 * dx
+    ftree, fq = _kdtree(fluid_pos, dom)
+    dup = ftree.query_pairs(tol, output_type="ndarray")
+    if len(dup):
+        p = fluid_pos[dup[0, 0]]
+        raise CaseError(f"bodies: fluid bodies overlap (two fluid particles at {p.round(9).tolist()} m)")
+    if len(solid_pos):
+        stree, _ = _kdtree(solid_pos, dom)
+        d, _ = stree.query(fq, k=1)
+        inside = d < tol
+        for body in case.bodies:
+            if not body.is_fluid:
+                lo, hi = body_bounds(body)
+                inside |= np.all((fluid_pos >= lo - tol) & (fluid_pos <= hi + tol), axis=1)
+        if inside.any():
+            k = int(np.flatnonzero(inside)[0])
+            raise CaseError(f"bodies: the fluid overlaps the solid ({int(inside.sum())} fluid particles "
+                            f"inside or on a solid body, e.g. at {fluid_pos[k].round(9).tolist()} m); "
+                            "move the fluid body away from the solid")
+    return ParticleSet(np.ascontiguousarray(fluid_pos), fluid_vel, np.ascontiguousarray(solid_pos))

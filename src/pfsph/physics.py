@@ -1,0 +1,205 @@
+"""Compiled PF-SPH right-hand side: density (Eq. 13), EOS (Eq. 14-15), momentum (Eq. 9).
+
+Every loop runs over fluid particles (or over the solid particles that have fluid
+within reach) and gathers from their Verlet lists: no atomics, no write conflicts,
+and a result that does not depend on the number of threads.
+
+Solid particles are static.  Their density is chosen by ``solid_density_mode``:
+
+* ``SUMMATION`` (default, as LAMMPS' ``sph/rhosum`` does): rho_s = sum over fluid
+  and solid neighbours of m W (Eq. 13 applied to the solid too).  The solid-solid
+  part never changes and is computed once; only the fluid part is summed each step.
+  Uncovered surface and edge solid particles then have rho < rho0 and a negative
+  pressure (Eq. 14).
+* ``REFERENCE``: rho_s = rho0 and P_s = 0 at all times.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from .kernels import (gradient_factor, kernel_gradient_shape, kernel_shape, kernel_value,
+                      value_factor)
+from .neighbours import wrap
+
+# IEEE-safe fast-math: reassociation and contraction, but NaN/inf stay visible to the
+# blow-up guard (no 'nnan'/'ninf').
+FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+
+SUMMATION = 0
+REFERENCE = 1
+SOLID_DENSITY_MODES = {"summation": SUMMATION, "reference": REFERENCE}
+
+
+@njit(cache=True, inline="always")
+def pressure_from_density(rho, reference_density, sound_speed, eos_exponent):
+    """Eq. 14-15: P = P0 [(rho/rho0)^gamma - 1], P0 = c^2 rho0 / gamma (Pa)."""
+    p0 = sound_speed * sound_speed * reference_density / eos_exponent
+    return p0 * ((rho / reference_density) ** eos_exponent - 1.0)
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_count, fs_nb,
+                  mass, h, kernel, length, inv_length, rho_out):
+    """Eq. 13 for every fluid particle: self term plus fluid and solid neighbours."""
+    h2 = h * h
+    inv_h = 1.0 / h
+    scale = mass * value_factor(h, kernel)
+    for i in prange(fluid_pos.shape[0]):
+        xi, yi, zi = fluid_pos[i, 0], fluid_pos[i, 1], fluid_pos[i, 2]
+        acc = kernel_shape(0.0, kernel)
+        for k in range(ff_start[i], ff_start[i] + ff_count[i]):
+            j = ff_nb[k]
+            dx = wrap(xi - fluid_pos[j, 0], length[0], inv_length[0])
+            dy = yi - fluid_pos[j, 1]
+            dz = wrap(zi - fluid_pos[j, 2], length[2], inv_length[2])
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 < h2:
+                acc += kernel_shape(np.sqrt(r2) * inv_h, kernel)
+        for k in range(fs_start[i], fs_start[i] + fs_count[i]):
+            j = fs_nb[k]
+            dx = wrap(xi - solid_pos[j, 0], length[0], inv_length[0])
+            dy = yi - solid_pos[j, 1]
+            dz = wrap(zi - solid_pos[j, 2], length[2], inv_length[2])
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 < h2:
+                acc += kernel_shape(np.sqrt(r2) * inv_h, kernel)
+        rho_out[i] = scale * acc
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def solid_density(solid_pos, fluid_pos, active, sf_start, sf_count, sf_nb, rho_solid_part,
+                  mass, h, kernel, length, inv_length, rho_out):
+    """Eq. 13 for the solid particles with fluid within reach (``active``): the
+    constant solid part plus the fluid neighbours.  Others keep their solid part."""
+    h2 = h * h
+    inv_h = 1.0 / h
+    scale = mass * value_factor(h, kernel)
+    for a in prange(active.shape[0]):
+        s = active[a]
+        xs, ys, zs = solid_pos[s, 0], solid_pos[s, 1], solid_pos[s, 2]
+        acc = 0.0
+        for k in range(sf_start[a], sf_start[a] + sf_count[a]):
+            j = sf_nb[k]
+            dx = wrap(xs - fluid_pos[j, 0], length[0], inv_length[0])
+            dy = ys - fluid_pos[j, 1]
+            dz = wrap(zs - fluid_pos[j, 2], length[2], inv_length[2])
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 < h2:
+                acc += kernel_shape(np.sqrt(r2) * inv_h, kernel)
+        rho_out[s] = rho_solid_part[s] + scale * acc
+
+
+@njit(cache=True, parallel=True)
+def pressure_terms(rho, reference_density, sound_speed, eos_exponent, p_out, q_out, inv_rho_out):
+    """P (Eq. 14), P / rho^2 and 1 / rho for every particle of one set."""
+    for i in prange(rho.shape[0]):
+        p = pressure_from_density(rho[i], reference_density, sound_speed, eos_exponent)
+        p_out[i] = p
+        inv_rho = 1.0 / rho[i]
+        q_out[i] = p * inv_rho * inv_rho
+        inv_rho_out[i] = inv_rho
+
+
+@njit(cache=True, inline="always")
+def _pair_force_over_r(q, inv_r, strength, ratio):
+    """F(r) / r of Eq. 11-12 with q = r/h (psi(r; h/2) vanishes for q >= 1/2)."""
+    omq = 1.0 - q
+    if q < 0.5:
+        near = 1.0 - 6.0 * q * q + 6.0 * q * q * q         # psi(r; h)
+        q2 = 2.0 * q                                       # r / (h/2)
+        if q2 < 0.5:
+            inner = 1.0 - 6.0 * q2 * q2 + 6.0 * q2 * q2 * q2
+        else:
+            om2 = 1.0 - q2
+            inner = 2.0 * om2 * om2 * om2
+        return strength * (ratio * inner - near) * inv_r
+    return -strength * 2.0 * omq * omq * omq * inv_r
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, solid_inv_rho,
+                       solid_q, ff_start, ff_count, ff_nb, fs_start, fs_count, fs_nb, mass, h,
+                       kernel, viscosity, ff_strength, ff_ratio, sf_strength, sf_ratio, gravity,
+                       length, inv_length, acc_out):
+    """Eq. 9 for every fluid particle i (j over fluid and solid neighbours):
+
+    dv_i/dt = - sum_j m (P_i/rho_i^2 + P_j/rho_j^2) dW/dr e_ij
+              + 2 mu sum_j m v_ij / (rho_i rho_j r_ij) dW/dr
+              + g + (1/m) sum_j F_ij(r_ij) e_ij          (F_ij of Eq. 11-12)
+
+    ``fluid_vel`` is the extrapolated velocity of Eq. 16b; solid velocity is 0.
+    ``*_q`` hold P/rho^2 and ``*_inv_rho`` 1/rho.  With e_ij = d/r and
+    (dW/dr)/r = G g(q), every pair term is a multiple of d or of v_ij.
+    """
+    h2 = h * h
+    inv_h = 1.0 / h
+    grad = gradient_factor(h, kernel)
+    inv_mass = 1.0 / mass
+    for i in prange(fluid_pos.shape[0]):
+        xi, yi, zi = fluid_pos[i, 0], fluid_pos[i, 1], fluid_pos[i, 2]
+        vxi, vyi, vzi = fluid_vel[i, 0], fluid_vel[i, 1], fluid_vel[i, 2]
+        qi = fluid_q[i]
+        visc_i = 2.0 * viscosity * mass * fluid_inv_rho[i] * grad
+        pres_i = -mass * grad
+        ax = gravity[0]
+        ay = gravity[1]
+        az = gravity[2]
+        for k in range(ff_start[i], ff_start[i] + ff_count[i]):
+            j = ff_nb[k]
+            dx = wrap(xi - fluid_pos[j, 0], length[0], inv_length[0])
+            dy = yi - fluid_pos[j, 1]
+            dz = wrap(zi - fluid_pos[j, 2], length[2], inv_length[2])
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 >= h2 or r2 == 0.0:
+                continue
+            inv_r = 1.0 / np.sqrt(r2)
+            q = r2 * inv_r * inv_h
+            g = kernel_gradient_shape(q, kernel)
+            radial = (pres_i * (qi + fluid_q[j]) * g
+                      + inv_mass * _pair_force_over_r(q, inv_r, ff_strength, ff_ratio))
+            visc = visc_i * g * fluid_inv_rho[j]
+            ax += radial * dx + visc * (vxi - fluid_vel[j, 0])
+            ay += radial * dy + visc * (vyi - fluid_vel[j, 1])
+            az += radial * dz + visc * (vzi - fluid_vel[j, 2])
+        for k in range(fs_start[i], fs_start[i] + fs_count[i]):
+            j = fs_nb[k]
+            dx = wrap(xi - solid_pos[j, 0], length[0], inv_length[0])
+            dy = yi - solid_pos[j, 1]
+            dz = wrap(zi - solid_pos[j, 2], length[2], inv_length[2])
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 >= h2 or r2 == 0.0:
+                continue
+            inv_r = 1.0 / np.sqrt(r2)
+            q = r2 * inv_r * inv_h
+            g = kernel_gradient_shape(q, kernel)
+            radial = (pres_i * (qi + solid_q[j]) * g
+                      + inv_mass * _pair_force_over_r(q, inv_r, sf_strength, sf_ratio))
+            visc = visc_i * g * solid_inv_rho[j]
+            ax += radial * dx + visc * vxi
+            ay += radial * dy + visc * vyi
+            az += radial * dz + visc * vzi
+        acc_out[i, 0] = ax
+        acc_out[i, 1] = ay
+        acc_out[i, 2] = az
+
+
+@njit(cache=True, parallel=True)
+def solid_self_density(solid_pos, ss_start, ss_count, ss_nb, mass, h, kernel, length, inv_length):
+    """Constant solid-solid part of Eq. 13 for every solid particle (self included)."""
+    n = solid_pos.shape[0]
+    out = np.empty(n)
+    w0 = kernel_value(0.0, h, kernel)
+    h2 = h * h
+    for s in prange(n):
+        acc = w0
+        for k in range(ss_start[s], ss_start[s] + ss_count[s]):
+            j = ss_nb[k]
+            dx = wrap(solid_pos[s, 0] - solid_pos[j, 0], length[0], inv_length[0])
+            dy = solid_pos[s, 1] - solid_pos[j, 1]
+            dz = wrap(solid_pos[s, 2] - solid_pos[j, 2], length[2], inv_length[2])
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 < h2:
+                acc += kernel_value(np.sqrt(r2), h, kernel)
+        out[s] = mass * acc
+    return out

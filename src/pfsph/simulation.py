@@ -1,0 +1,336 @@
+"""The PF-SPH solver: state, neighbour lists, right-hand side and time stepping.
+
+A :class:`Simulation` owns the particle arrays (fluid sorted by cell), advances them
+with the modified velocity Verlet scheme of Eq. 16 and guards against blow-up.  It
+knows nothing about files; :mod:`pfsph.run` drives it and writes output.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from . import integrator, neighbours, physics
+from .case import Case
+from .kernels import kernel_id, kernel_value
+from .particles import ParticleSet, build_particles
+
+FLUID_ARRAYS = ("fluid_pos", "fluid_vel", "fluid_vel_extrapolated", "fluid_acc", "fluid_rho",
+                "fluid_pres", "fluid_q", "fluid_inv_rho", "fluid_id")
+SOLID_ARRAYS = ("solid_pos", "solid_rho", "solid_pres", "solid_q", "solid_inv_rho", "solid_id",
+                "solid_part")
+
+
+class SimulationError(RuntimeError):
+    """The run cannot go on (blow-up, time-step violation, particle left the box)."""
+
+    def __init__(self, message, step=None, particle=None):
+        super().__init__(message)
+        self.step, self.particle = step, particle
+
+
+@dataclass
+class StepReport:
+    """Per-step extremes used for progress and the blow-up guard."""
+
+    max_speed: float
+    max_acceleration: float
+    max_density_error: float     # max |rho/rho0 - 1| (surface particles: rho < rho0)
+    max_compression: float       # max rho/rho0 - 1 (what the guard checks)
+    n_outside: int
+
+
+@njit(cache=True)
+def _extremes(vel, acc, rho, rho0, pos, lower, upper, periodic):
+    """max |v|^2, max |a|^2, max |rho/rho0 - 1|, max compression rho/rho0 - 1 (with
+    argmax), particles outside the box on non-periodic axes, and the first non-finite
+    particle (-1 if none)."""
+    vmax = amax = dmax = 0.0
+    cmax = -1.0
+    iv = ia = ic = 0
+    outside = 0
+    bad = -1
+    for i in range(vel.shape[0]):
+        v2 = vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2
+        a2 = acc[i, 0] ** 2 + acc[i, 1] ** 2 + acc[i, 2] ** 2
+        ce = rho[i] / rho0 - 1.0
+        de = abs(ce)
+        if not (np.isfinite(v2) and np.isfinite(a2) and np.isfinite(de)):
+            if bad < 0:
+                bad = i
+            continue
+        if v2 > vmax:
+            vmax, iv = v2, i
+        if a2 > amax:
+            amax, ia = a2, i
+        if de > dmax:
+            dmax = de
+        if ce > cmax:
+            cmax, ic = ce, i
+        for a in range(3):
+            if not periodic[a] and (pos[i, a] < lower[a] or pos[i, a] > upper[a]):
+                outside += 1
+                break
+    return vmax, iv, amax, ia, dmax, cmax, ic, outside, bad
+
+
+@njit(cache=True)
+def _count_isolated(pos, ff_start, ff_count, ff_nb, h, length, periodic):
+    """Fluid particles with no fluid neighbour within the support radius."""
+    n = 0
+    h2 = h * h
+    for i in range(pos.shape[0]):
+        found = False
+        for k in range(ff_start[i], ff_start[i] + ff_count[i]):
+            j = ff_nb[k]
+            dx = neighbours.minimum_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
+            dy = pos[i, 1] - pos[j, 1]
+            dz = neighbours.minimum_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
+            if dx * dx + dy * dy + dz * dz < h2:
+                found = True
+                break
+        if not found:
+            n += 1
+    return n
+
+
+class Simulation:
+    """PF-SPH system of one case.  Build with :meth:`from_case` or :meth:`from_arrays`."""
+
+    def __init__(self, case: Case, particles: ParticleSet, *, _compute_initial=True):
+        self.case = case
+        res, mat, frc = case.resolution, case.material, case.forces
+        self.h = res.support_radius
+        self.mass = res.particle_mass
+        self.kernel = kernel_id(case.model.kernel)
+        self.solid_mode = physics.SOLID_DENSITY_MODES[case.model.solid_density]
+        self.skin = case.model.neighbour_skin * self.h
+        self.gravity = np.asarray(case.gravity, dtype=np.float64)
+        self.rho0, self.c, self.gamma, self.mu = (mat.reference_density, mat.sound_speed,
+                                                  mat.eos_exponent, mat.viscosity)
+        self.ff_force = (frc.fluid_fluid_strength, frc.fluid_fluid_ratio)
+        self.sf_force = (frc.solid_fluid_strength, frc.solid_fluid_ratio)
+        dom = case.domain
+        self.lower = np.asarray(dom.lower, dtype=np.float64)
+        self.upper = np.asarray(dom.upper, dtype=np.float64)
+        self.periodic = np.asarray(dom.periodic, dtype=np.bool_)
+        self.grid = neighbours.make_grid(self.lower, self.upper, self.h + self.skin, self.periodic)
+        self.length = self.grid.box_length
+        self.inv_length = neighbours.inverse_lengths(self.grid)
+
+        nf, ns = particles.n_fluid, particles.n_solid
+        self.fluid_pos = np.ascontiguousarray(particles.fluid_positions, dtype=np.float64).copy()
+        self.fluid_vel = np.ascontiguousarray(particles.fluid_velocities, dtype=np.float64).copy()
+        self.fluid_vel_extrapolated = self.fluid_vel.copy()
+        self.fluid_acc = np.zeros((nf, 3))
+        self.fluid_rho = np.full(nf, self.rho0)
+        self.fluid_pres = np.zeros(nf)
+        self.fluid_q = np.zeros(nf)
+        self.fluid_inv_rho = np.full(nf, 1.0 / self.rho0)
+        self.fluid_id = np.arange(nf, dtype=np.int64)
+        self.step_count = 0
+        self.time = 0.0
+        self.last_dt = 0.0
+        self.n_rebuilds = 0
+        self._disp2 = np.zeros(nf)
+
+        # solid: sorted by cell once, the constant solid-solid density part computed once
+        spos = np.ascontiguousarray(particles.solid_positions, dtype=np.float64)
+        order, self.solid_start = neighbours.sort_by_cell(spos, self.grid)
+        self.solid_pos = spos[order].copy()
+        self.solid_id = (nf + order).astype(np.int64)
+        if ns and self.solid_mode == physics.SUMMATION:
+            ss = neighbours.verlet_list(self.solid_pos, self.solid_start, self.solid_pos,
+                                        self.solid_start, self.grid, self.h, same_set=True)
+            self.solid_part = physics.solid_self_density(self.solid_pos, ss.start, ss.count,
+                                                         ss.index, self.mass,
+                                                         self.h, self.kernel, self.length,
+                                                         self.inv_length)
+        else:
+            self.solid_part = np.full(ns, self.rho0)
+        self.solid_rho = self.solid_part.copy()
+        self.solid_pres = np.zeros(ns)
+        self.solid_q = np.zeros(ns)
+        self.solid_inv_rho = 1.0 / self.solid_rho
+        self.rebuild()
+        if _compute_initial:
+            self.compute_rhs(self.fluid_vel)
+            self.report = self._check(0.0)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_case(cls, case: Case) -> "Simulation":
+        return cls(case, build_particles(case))
+
+    @property
+    def n_fluid(self) -> int:
+        return self.fluid_pos.shape[0]
+
+    @property
+    def n_solid(self) -> int:
+        return self.solid_pos.shape[0]
+
+    # ------------------------------------------------------------------ neighbours
+    def rebuild(self):
+        """Sort the fluid by cell and rebuild all Verlet lists (fluid-fluid,
+        fluid-solid, solid-fluid) with cutoff h + skin."""
+        order, self.fluid_start = neighbours.sort_by_cell(self.fluid_pos, self.grid)
+        for name in FLUID_ARRAYS:
+            setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
+        cutoff = self.h + self.skin
+        cap = getattr(self, "_capacity", {})
+        fpos, fstart, spos, sstart = self.fluid_pos, self.fluid_start, self.solid_pos, self.solid_start
+        self.ff = neighbours.verlet_list(fpos, fstart, fpos, fstart, self.grid, cutoff,
+                                         same_set=True, capacity=cap.get("ff"))
+        self.fs = neighbours.verlet_list(fpos, fstart, spos, sstart, self.grid, cutoff,
+                                         capacity=cap.get("fs"))
+        sf = neighbours.verlet_list(spos, sstart, fpos, fstart, self.grid, cutoff,
+                                    capacity=cap.get("sf"))
+        self._capacity = {"ff": self.ff.capacity, "fs": self.fs.capacity, "sf": sf.capacity}
+        self.active_solid = np.flatnonzero(sf.count).astype(np.int64)
+        self.sf = neighbours.NeighbourList(sf.start[self.active_solid], sf.count[self.active_solid],
+                                           sf.index, sf.capacity)
+        self.solid_rho[:] = self.solid_part
+        self.ref_pos = self.fluid_pos.copy()
+        self.n_rebuilds += 1
+
+    # ------------------------------------------------------------------ physics
+    def compute_rhs(self, velocity_for_viscosity):
+        """Density (Eq. 13), pressure (Eq. 14-15) and acceleration (Eq. 9) at the
+        current positions; viscosity uses ``velocity_for_viscosity`` (Eq. 16 step 4)."""
+        ff, fs, sf = self.ff, self.fs, self.sf
+        physics.fluid_density(self.fluid_pos, self.solid_pos, ff.start, ff.count, ff.index,
+                              fs.start, fs.count, fs.index, self.mass, self.h, self.kernel,
+                              self.length, self.inv_length, self.fluid_rho)
+        physics.pressure_terms(self.fluid_rho, self.rho0, self.c, self.gamma,
+                               self.fluid_pres, self.fluid_q, self.fluid_inv_rho)
+        if self.n_solid and self.solid_mode == physics.SUMMATION:
+            physics.solid_density(self.solid_pos, self.fluid_pos, self.active_solid, sf.start,
+                                  sf.count, sf.index, self.solid_part, self.mass, self.h, self.kernel,
+                                  self.length, self.inv_length, self.solid_rho)
+            physics.pressure_terms(self.solid_rho, self.rho0, self.c, self.gamma,
+                                   self.solid_pres, self.solid_q, self.solid_inv_rho)
+        physics.fluid_acceleration(
+            self.fluid_pos, velocity_for_viscosity, self.fluid_inv_rho, self.fluid_q, self.solid_pos,
+            self.solid_inv_rho, self.solid_q, ff.start, ff.count, ff.index, fs.start, fs.count, fs.index,
+            self.mass, self.h, self.kernel, self.mu, *self.ff_force, *self.sf_force,
+            self.gravity, self.length, self.inv_length, self.fluid_acc)
+
+    def time_step_limits(self) -> dict:
+        """The three limits of Eq. 17 (s) for the current state."""
+        return integrator.time_step_limits(self.h, self.c, self.mu, self.report.max_acceleration,
+                                           float(self.fluid_rho.min()) if self.n_fluid else self.rho0)
+
+    def next_time_step(self) -> float:
+        """Fixed dt (checked against Eq. 17b) or the adaptive dt = safety x min(Eq. 17)."""
+        tc = self.case.time
+        limits = self.time_step_limits()
+        if tc.time_step is None:
+            return tc.safety * min(limits.values())
+        if tc.time_step > limits["acceleration"]:
+            raise SimulationError(
+                f"step {self.step_count}: time.time_step = {tc.time_step:g} s exceeds the "
+                f"acceleration limit of Eq. 17b, {limits['acceleration']:.4g} s "
+                f"(max |a| = {self.report.max_acceleration:.4g} m/s^2); use a smaller step or "
+                "time_step = 'auto'", step=self.step_count)
+        return tc.time_step
+
+    def step(self) -> StepReport:
+        """Advance one modified velocity Verlet step (Eq. 16)."""
+        dt = self.next_time_step()
+        closing = integrator.kick_drift(self.fluid_pos, self.fluid_vel, self.fluid_acc, dt,
+                                      self.ref_pos, self.lower, self.length, self.inv_length,
+                                      self.fluid_vel_extrapolated, self._disp2)
+        if closing > self.skin:
+            self.rebuild()
+        self.compute_rhs(self.fluid_vel_extrapolated)
+        integrator.final_kick(self.fluid_vel, self.fluid_acc, dt)
+        self.step_count += 1
+        self.time += dt
+        self.last_dt = dt
+        self.report = self._check(dt)
+        return self.report
+
+    def _check(self, dt) -> StepReport:
+        vmax2, iv, amax2, ia, dmax, cmax, ic, outside, bad = _extremes(
+            self.fluid_vel, self.fluid_acc, self.fluid_rho, self.rho0, self.fluid_pos,
+            self.lower, self.upper, self.periodic)
+        g = self.case.guard
+        where = f"step {self.step_count} (t = {self.time:.6g} s)"
+        if bad >= 0:
+            pid = int(self.fluid_id[bad])
+            raise SimulationError(f"{where}: non-finite velocity, acceleration or density at "
+                                  f"fluid particle {pid}", self.step_count, pid)
+        vmax = math.sqrt(vmax2)
+        if vmax > g.max_speed:
+            pid = int(self.fluid_id[iv])
+            raise SimulationError(f"{where}: fluid particle {pid} moves at {vmax:.4g} m/s, above "
+                                  f"guard.max_speed = {g.max_speed:g} m/s", self.step_count, pid)
+        if cmax > g.max_compression:
+            pid = int(self.fluid_id[ic])
+            raise SimulationError(f"{where}: fluid particle {pid} is compressed to rho/rho0 - 1 = "
+                                  f"{cmax:.4g}, above guard.max_compression = "
+                                  f"{g.max_compression:g}", self.step_count, pid)
+        if outside and g.on_leave == "stop":
+            raise SimulationError(f"{where}: {outside} fluid particle(s) left the domain box",
+                                  self.step_count)
+        return StepReport(vmax, math.sqrt(amax2), dmax, cmax, outside)
+
+    # ------------------------------------------------------------------ diagnostics
+    def diagnostics(self) -> dict:
+        """Global quantities: energies, momentum, centre of mass, density statistics."""
+        m = self.mass
+        v = self.fluid_vel
+        n_isolated = _count_isolated(self.fluid_pos, self.ff.start, self.ff.count, self.ff.index,
+                                     self.h, self.length,
+                                     self.periodic)
+        return {
+            "step": self.step_count,
+            "time": self.time,
+            "time_step": self.last_dt,
+            "kinetic_energy": 0.5 * m * float(np.einsum("ij,ij->", v, v)),
+            "momentum": m * v.sum(axis=0),
+            "centre_of_mass": self.fluid_pos.mean(axis=0),
+            "max_speed": self.report.max_speed,
+            "max_density_error": self.report.max_density_error,
+            "max_compression": self.report.max_compression,
+            "mean_density": float(self.fluid_rho.mean()),
+            "n_outside": self.report.n_outside,
+            "n_isolated": n_isolated,
+        }
+
+    def fluid_density_at_rest(self) -> float:
+        """m W(0): the density of a fluid particle with no neighbour."""
+        return self.mass * kernel_value(0.0, self.h, self.kernel)
+
+    # ------------------------------------------------------------------ state I/O
+    def state_arrays(self) -> dict:
+        """Everything needed to continue bitwise identically (see :meth:`from_state`)."""
+        d = {name: getattr(self, name) for name in FLUID_ARRAYS + SOLID_ARRAYS}
+        d.update(step_count=np.int64(self.step_count), time=np.float64(self.time),
+                 last_dt=np.float64(self.last_dt), n_rebuilds=np.int64(self.n_rebuilds))
+        return d
+
+    @classmethod
+    def from_state(cls, case: Case, state: dict) -> "Simulation":
+        """Rebuild a simulation from :meth:`state_arrays` taken right after a rebuild
+        (as checkpoints are): the re-sort is then the identity and the lists identical."""
+        nf = state["fluid_pos"].shape[0]
+        particles = ParticleSet(state["fluid_pos"], state["fluid_vel"],
+                                state["solid_pos"])
+        sim = cls.__new__(cls)
+        Simulation.__init__(sim, case, particles, _compute_initial=False)
+        if nf and not np.array_equal(sim.fluid_pos, state["fluid_pos"]):
+            raise ValueError("checkpoint fluid order is not cell-sorted; cannot resume bitwise")
+        for name in FLUID_ARRAYS + SOLID_ARRAYS:
+            setattr(sim, name, np.ascontiguousarray(state[name]).copy())
+        sim.step_count = int(state["step_count"])
+        sim.time = float(state["time"])
+        sim.last_dt = float(state["last_dt"])
+        sim.n_rebuilds = int(state["n_rebuilds"])
+        sim.rebuild()                  # identity permutation: arrays are cell-sorted already
+        sim.n_rebuilds = int(state["n_rebuilds"])
+        sim.report = sim._check(sim.last_dt)
+        return sim
