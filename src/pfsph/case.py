@@ -83,10 +83,11 @@ class Domain:
     upper: tuple
     periodic_x: bool = False
     periodic_z: bool = False
+    periodic_y: bool = False      # vertical: only for bulk-liquid boxes
 
     @property
     def periodic(self) -> tuple:
-        return (self.periodic_x, False, self.periodic_z)
+        return (self.periodic_x, self.periodic_y, self.periodic_z)
 
 
 @dataclass
@@ -113,6 +114,16 @@ class Guard:
 
 
 @dataclass
+class Relaxation:
+    """Damped start: for ``duration`` seconds every fluid acceleration gets an extra
+    -v / ``damping_time`` (a numerical device to let the lattice start settle, not
+    part of the paper's model).  duration = 0 switches it off."""
+
+    duration: float = 0.0
+    damping_time: float = 1e-4
+
+
+@dataclass
 class Case:
     name: str
     resolution: Resolution
@@ -125,6 +136,7 @@ class Case:
     time: TimeControl
     output: Output
     guard: Guard
+    relaxation: Relaxation = field(default_factory=Relaxation)
     seed: int = 0
     source: str = field(default="", compare=False)
 
@@ -220,7 +232,7 @@ NON_NEGATIVE = (lambda v: v >= 0, "must be >= 0")
 VEC3 = ("vector", 3)
 VEC2 = ("vector", 2)
 _SECTIONS = ("case", "resolution", "material", "forces", "model", "gravity", "domain",
-             "bodies", "time", "output", "guard")
+             "bodies", "time", "output", "guard", "relaxation")
 
 
 def load_case(path) -> Case:
@@ -309,9 +321,15 @@ def case_from_dict(data: dict, default_name: str = "case") -> Case:
         on_leave=g_s.get("on_leave", str, "warn", allowed=("warn", "stop")),
     )
     g_s.finish()
+    r_s = _Section(data.get("relaxation", {}), "relaxation")
+    relaxation = Relaxation(
+        duration=r_s.get("duration", float, 0.0, check=NON_NEGATIVE),
+        damping_time=r_s.get("damping_time", float, 1e-4, check=POSITIVE),
+    )
+    r_s.finish()
     top.used.update(data.keys())
     return Case(name, resolution, material, forces, model, gravity, domain, bodies, time,
-                output, guard, seed)
+                output, guard, relaxation, seed)
 
 
 def _parse_gravity(s: _Section) -> tuple:
@@ -394,6 +412,7 @@ def _parse_domain(s: _Section, bodies, h) -> Domain:
     lo_b, hi_b = np.min(lows, axis=0), np.max(highs, axis=0)
     periodic_x = s.get("periodic_x", bool, False)
     periodic_z = s.get("periodic_z", bool, False)
+    periodic_y = s.get("periodic_y", bool, False)
     margin = 4.0 * h
     lower = s.get("lower", VEC3, tuple(lo_b - margin))
     upper = s.get("upper", VEC3, tuple(hi_b + margin))
@@ -401,15 +420,16 @@ def _parse_domain(s: _Section, bodies, h) -> Domain:
     for a in range(3):
         if upper[a] <= lower[a]:
             raise CaseError(f"domain.upper = {_show(upper)}: must exceed domain.lower on every axis")
-    if (periodic_x or periodic_z) and not (s.has("lower") and s.has("upper")):
-        raise CaseError("domain: periodic_x/periodic_z need explicit domain.lower and domain.upper")
+    flags = (periodic_x, periodic_y, periodic_z)
+    if any(flags) and not (s.has("lower") and s.has("upper")):
+        raise CaseError("domain: periodic axes need explicit domain.lower and domain.upper")
     for n, (lo, hi) in enumerate(zip(lows, highs)):
         for a in range(3):
-            periodic = (a == 0 and periodic_x) or (a == 2 and periodic_z)
+            periodic = flags[a]
             if not periodic and (lo[a] < lower[a] or hi[a] > upper[a]):
                 raise CaseError(f"bodies[{n}]: extends beyond the domain box on axis {'xyz'[a]} "
                                 f"([{lo[a]:g}, {hi[a]:g}] not inside [{lower[a]:g}, {upper[a]:g}])")
-    return Domain(lower, upper, periodic_x, periodic_z)
+    return Domain(lower, upper, periodic_x, periodic_z, periodic_y)
 
 
 def _parse_time(s: _Section, res: Resolution, mat: Material) -> TimeControl:

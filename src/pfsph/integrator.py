@@ -55,6 +55,14 @@ def final_kick(vel, acc, dt):
             vel[i, a] += 0.5 * dt * acc[i, a]
 
 
+@njit(cache=True, parallel=True)
+def damp(acc, vel, rate):
+    """Relaxation damping: a -= rate * v (not part of the paper's model)."""
+    for i in prange(acc.shape[0]):
+        for a in range(3):
+            acc[i, a] -= rate * vel[i, a]
+
+
 def sound_speed_limit(support_radius, sound_speed):
     """Eq. 17a: dt <= 0.25 h / (3 c)."""
     return 0.25 * support_radius / (3.0 * sound_speed)

@@ -8,7 +8,8 @@ its density, Eq. 13).  Lists are rebuilt when any fluid particle has moved more
 than half the skin since the last build, so no pair within the support radius is
 ever missed.
 
-Axes x (0) and z (2) may be periodic; y (1) is the surface normal and never is.
+Any axis may be periodic (x and z for flows along a plate; all three for bulk-liquid
+checks).
 Particles outside a non-periodic side of the grid are counted in the edge cells
 (cell indices are clamped), which keeps the search exact for them too.
 """
@@ -143,7 +144,9 @@ def _scan(query_pos, query_cells, query_start, cand_pos, cand_start, skip_self, 
                 for dy in range(-reach, reach + 1):
                     y = cy + dy
                     if y < 0 or y >= ny:
-                        continue
+                        if not periodic[1]:
+                            continue
+                        y = (y + ny) % ny
                     for dx in range(-reach, reach + 1):
                         x = cx + dx
                         if x < 0 or x >= nx:
@@ -165,7 +168,7 @@ def _scan(query_pos, query_cells, query_start, cand_pos, cand_start, skip_self, 
             xi, yi, zi = query_pos[i, 0], query_pos[i, 1], query_pos[i, 2]
             for m in range(n_cand):      # branch-free, vectorisable distance pass
                 ddx = wrap(xi - buf[0, m], length[0], inv_length[0])
-                ddy = yi - buf[1, m]
+                ddy = wrap(yi - buf[1, m], length[1], inv_length[1])
                 ddz = wrap(zi - buf[2, m], length[2], inv_length[2])
                 d2[m] = ddx * ddx + ddy * ddy + ddz * ddz
             k = 0
@@ -196,12 +199,15 @@ class NeighbourList:
     def n_pairs(self) -> int:
         return int(self.count.sum())
 
-    def to_csr(self):
-        """Compact (offsets, neighbours) form; rows with no neighbour are kept."""
-        offsets = np.zeros(self.count.size + 1, dtype=np.int64)
-        np.cumsum(self.count, out=offsets[1:])
-        rows = [self.index[s:s + c] for s, c in zip(self.start, self.count)]
-        return offsets, (np.concatenate(rows) if rows else np.zeros(0, np.int32))
+    def pairs(self):
+        """All (query, candidate) index pairs of the list as two arrays (vectorised)."""
+        total = self.n_pairs
+        rows = np.repeat(np.arange(self.count.size), self.count)
+        first = np.zeros(self.count.size, dtype=np.int64)
+        np.cumsum(self.count[:-1], out=first[1:])
+        within = np.arange(total) - np.repeat(first, self.count)
+        cols = self.index[np.repeat(self.start, self.count) + within]
+        return rows, cols.astype(np.int64)
 
 
 def verlet_list(query_pos, query_start, cand_pos, cand_start, grid: CellGrid, cutoff,

@@ -51,7 +51,7 @@ def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_
         for k in range(ff_start[i], ff_start[i] + ff_count[i]):
             j = ff_nb[k]
             dx = wrap(xi - fluid_pos[j, 0], length[0], inv_length[0])
-            dy = yi - fluid_pos[j, 1]
+            dy = wrap(yi - fluid_pos[j, 1], length[1], inv_length[1])
             dz = wrap(zi - fluid_pos[j, 2], length[2], inv_length[2])
             r2 = dx * dx + dy * dy + dz * dz
             if r2 < h2:
@@ -59,7 +59,7 @@ def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_
         for k in range(fs_start[i], fs_start[i] + fs_count[i]):
             j = fs_nb[k]
             dx = wrap(xi - solid_pos[j, 0], length[0], inv_length[0])
-            dy = yi - solid_pos[j, 1]
+            dy = wrap(yi - solid_pos[j, 1], length[1], inv_length[1])
             dz = wrap(zi - solid_pos[j, 2], length[2], inv_length[2])
             r2 = dx * dx + dy * dy + dz * dz
             if r2 < h2:
@@ -82,7 +82,7 @@ def solid_density(solid_pos, fluid_pos, active, sf_start, sf_count, sf_nb, rho_s
         for k in range(sf_start[a], sf_start[a] + sf_count[a]):
             j = sf_nb[k]
             dx = wrap(xs - fluid_pos[j, 0], length[0], inv_length[0])
-            dy = ys - fluid_pos[j, 1]
+            dy = wrap(ys - fluid_pos[j, 1], length[1], inv_length[1])
             dz = wrap(zs - fluid_pos[j, 2], length[2], inv_length[2])
             r2 = dx * dx + dy * dy + dz * dz
             if r2 < h2:
@@ -148,7 +148,7 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
         for k in range(ff_start[i], ff_start[i] + ff_count[i]):
             j = ff_nb[k]
             dx = wrap(xi - fluid_pos[j, 0], length[0], inv_length[0])
-            dy = yi - fluid_pos[j, 1]
+            dy = wrap(yi - fluid_pos[j, 1], length[1], inv_length[1])
             dz = wrap(zi - fluid_pos[j, 2], length[2], inv_length[2])
             r2 = dx * dx + dy * dy + dz * dz
             if r2 >= h2 or r2 == 0.0:
@@ -165,7 +165,7 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
         for k in range(fs_start[i], fs_start[i] + fs_count[i]):
             j = fs_nb[k]
             dx = wrap(xi - solid_pos[j, 0], length[0], inv_length[0])
-            dy = yi - solid_pos[j, 1]
+            dy = wrap(yi - solid_pos[j, 1], length[1], inv_length[1])
             dz = wrap(zi - solid_pos[j, 2], length[2], inv_length[2])
             r2 = dx * dx + dy * dy + dz * dz
             if r2 >= h2 or r2 == 0.0:
@@ -196,7 +196,7 @@ def solid_self_density(solid_pos, ss_start, ss_count, ss_nb, mass, h, kernel, le
         for k in range(ss_start[s], ss_start[s] + ss_count[s]):
             j = ss_nb[k]
             dx = wrap(solid_pos[s, 0] - solid_pos[j, 0], length[0], inv_length[0])
-            dy = solid_pos[s, 1] - solid_pos[j, 1]
+            dy = wrap(solid_pos[s, 1] - solid_pos[j, 1], length[1], inv_length[1])
             dz = wrap(solid_pos[s, 2] - solid_pos[j, 2], length[2], inv_length[2])
             r2 = dx * dx + dy * dy + dz * dz
             if r2 < h2:

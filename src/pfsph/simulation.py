@@ -86,7 +86,7 @@ def _count_isolated(pos, ff_start, ff_count, ff_nb, h, length, periodic):
         for k in range(ff_start[i], ff_start[i] + ff_count[i]):
             j = ff_nb[k]
             dx = neighbours.minimum_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
-            dy = pos[i, 1] - pos[j, 1]
+            dy = neighbours.minimum_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
             dz = neighbours.minimum_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
             if dx * dx + dy * dy + dz * dz < h2:
                 found = True
@@ -217,6 +217,9 @@ class Simulation:
             self.solid_inv_rho, self.solid_q, ff.start, ff.count, ff.index, fs.start, fs.count, fs.index,
             self.mass, self.h, self.kernel, self.mu, *self.ff_force, *self.sf_force,
             self.gravity, self.length, self.inv_length, self.fluid_acc)
+        relax = self.case.relaxation
+        if self.time < relax.duration:
+            integrator.damp(self.fluid_acc, velocity_for_viscosity, 1.0 / relax.damping_time)
 
     def time_step_limits(self) -> dict:
         """The three limits of Eq. 17 (s) for the current state."""
@@ -237,9 +240,12 @@ class Simulation:
                 "time_step = 'auto'", step=self.step_count)
         return tc.time_step
 
-    def step(self) -> StepReport:
-        """Advance one modified velocity Verlet step (Eq. 16)."""
+    def step(self, max_time_step: float | None = None) -> StepReport:
+        """Advance one modified velocity Verlet step (Eq. 16); an adaptive step is
+        shortened to ``max_time_step`` (to land on an end time)."""
         dt = self.next_time_step()
+        if max_time_step is not None and self.case.time.time_step is None:
+            dt = min(dt, max_time_step)
         closing = integrator.kick_drift(self.fluid_pos, self.fluid_vel, self.fluid_acc, dt,
                                       self.ref_pos, self.lower, self.length, self.inv_length,
                                       self.fluid_vel_extrapolated, self._disp2)

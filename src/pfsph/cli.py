@@ -1,0 +1,121 @@
+"""Command line: ``pfsph run | resume | info | show | bench``."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from . import __version__
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="pfsph", description="Pairwise-force SPH droplets "
+                                "(Shigorina, Kordilla & Tartakovsky, PRE 96, 033115, 2017)")
+    p.add_argument("--version", action="version", version=f"pfsph {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("run", help="run a case file")
+    r.add_argument("case", help="case file (TOML)")
+    r.add_argument("-o", "--out", required=True, help="output directory")
+    r.add_argument("--threads", type=int, default=None, help="Numba threads (default: all cores)")
+    r.add_argument("--overwrite", action="store_true", help="replace an existing output directory")
+    r.add_argument("--quiet", action="store_true", help="no progress line")
+
+    s = sub.add_parser("resume", help="continue a run from its latest checkpoint")
+    s.add_argument("out", help="output directory of the run")
+    s.add_argument("--threads", type=int, default=None,
+                   help="Numba threads (default: as the run; needed for a bitwise identical result)")
+    s.add_argument("--quiet", action="store_true")
+
+    i = sub.add_parser("info", help="particle counts, neighbours, time-step limits, cost estimate")
+    i.add_argument("case")
+    i.add_argument("--threads", type=int, default=None)
+
+    w = sub.add_parser("show", help="PNG of a snapshot: side view and cross-section")
+    w.add_argument("out", help="output directory of a run")
+    w.add_argument("--step", type=int, default=None, help="snapshot step (default: last)")
+    w.add_argument("--png", default=None, help="PNG path (default: OUT/show_step_N.png)")
+
+    b = sub.add_parser("bench", help="pfsph against LAMMPS on the reference sessile droplet")
+    b.add_argument("--steps", type=int, default=300)
+    b.add_argument("--scaling-steps", type=int, default=40)
+    b.add_argument("--threads", type=int, default=2)
+    b.add_argument("--np", type=int, default=2, dest="n_procs", help="LAMMPS MPI ranks")
+    b.add_argument("--no-lammps", action="store_true")
+    b.add_argument("--no-scaling", action="store_true")
+    b.add_argument("--json", default=None, help="also write the numbers to this JSON file")
+    return p
+
+
+def _error(message: str, status: int = 2) -> int:
+    print(f"pfsph: error: {message}", file=sys.stderr)
+    return status
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    from .case import CaseError
+    try:
+        return _dispatch(args)
+    except CaseError as exc:
+        return _error(str(exc))
+
+
+def _dispatch(args) -> int:
+    from .case import load_case
+    if args.command == "run":
+        from .run import run_case
+        case = load_case(args.case)
+        result = run_case(case, args.out, threads=args.threads, progress=not args.quiet,
+                          overwrite=args.overwrite)
+        return _report(result)
+    if args.command == "resume":
+        from .run import resume_run
+        return _report(resume_run(args.out, threads=args.threads, progress=not args.quiet))
+    if args.command == "info":
+        from .info import case_info, format_info
+        from .run import _set_threads
+        _set_threads(args.threads)
+        print(format_info(case_info(load_case(args.case))))
+        return 0
+    if args.command == "show":
+        from .run import load_snapshot
+        from .show import render_snapshot_png
+        snap, path = load_snapshot(args.out, args.step)
+        png = Path(args.png) if args.png else Path(args.out) / f"show_step_{snap.step}.png"
+        render_snapshot_png(path, png)
+        print(png)
+        return 0
+    if args.command == "bench":
+        return _bench(args)
+    raise AssertionError(args.command)
+
+
+def _report(result) -> int:
+    if result.status == "finished":
+        print(f"finished: {result.steps} steps, t = {result.time * 1e3:.4g} ms, "
+              f"{result.wall_time:.1f} s wall; output in {result.out_dir}")
+        return 0
+    print(f"pfsph: run {result.status}: {result.message}", file=sys.stderr)
+    print(f"last good checkpoint kept in {result.out_dir / 'checkpoints'}", file=sys.stderr)
+    return 1
+
+
+def _bench(args) -> int:
+    import json
+
+    from .bench import run_benchmark
+    from .lammps.runner import LammpsNotAvailable
+    try:
+        out = run_benchmark(steps=args.steps, scaling_steps=args.scaling_steps,
+                            threads=args.threads, n_procs=args.n_procs,
+                            with_lammps=not args.no_lammps, scaling=not args.no_scaling)
+    except LammpsNotAvailable as exc:
+        return _error(str(exc), 3)
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,269 @@
+"""Run driver: case -> simulation -> snapshots, diagnostics, checkpoints.
+
+Output directory layout::
+
+    OUT/case.toml            the fully resolved case (every default filled in)
+    OUT/meta.json            pfsph and Numba versions, threads, status, timings
+    OUT/particles.pvd        ParaView time series of the snapshots
+    OUT/snapshots/step_XXXXXXXX.vtu
+    OUT/diagnostics.npz      time series of global quantities (see Simulation.diagnostics)
+    OUT/checkpoints/checkpoint_XXXXXXXX.npz
+
+Every file is written atomically (temporary file + rename), so a killed run never
+leaves a truncated file.  At each checkpoint the neighbour lists are rebuilt before
+the state is saved; a resumed run rebuilds them from the same state and therefore
+continues bitwise identically (for the same number of threads).
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numba
+import numpy as np
+import tomli_w
+
+from . import __version__
+from .case import Case, CaseError, case_from_dict, load_case
+from .io.atomic import atomic_save_npz, atomic_write_text
+from .io.vtk import read_snapshot, write_pvd, write_snapshot
+from .progress import Progress
+from .simulation import Simulation, SimulationError
+
+DIAGNOSTIC_KEYS = ("step", "time", "time_step", "kinetic_energy", "momentum", "centre_of_mass",
+                   "max_speed", "max_density_error", "max_compression", "mean_density",
+                   "n_outside", "n_isolated")
+
+
+@dataclass
+class RunResult:
+    out_dir: Path
+    status: str            # "finished" or "failed"
+    steps: int
+    time: float
+    wall_time: float
+    message: str = ""
+
+
+# ------------------------------------------------------------------ output pieces
+def snapshot_fields(sim: Simulation):
+    """Positions and fields of all particles, ordered by particle id."""
+    fo = np.argsort(sim.fluid_id, kind="stable")
+    so = np.argsort(sim.solid_id, kind="stable")
+    ns = sim.n_solid
+    positions = np.concatenate([sim.fluid_pos[fo], sim.solid_pos[so]])
+    fields = {
+        "velocity": np.concatenate([sim.fluid_vel[fo], np.zeros((ns, 3))]),
+        "density": np.concatenate([sim.fluid_rho[fo], sim.solid_rho[so]]),
+        "pressure": np.concatenate([sim.fluid_pres[fo], sim.solid_pres[so]]),
+        "kind": np.concatenate([np.zeros(sim.n_fluid, np.uint8), np.ones(ns, np.uint8)]),
+        "id": np.concatenate([sim.fluid_id[fo], sim.solid_id[so]]),
+    }
+    return positions, fields
+
+
+def snapshot_name(step: int) -> str:
+    return f"snapshots/step_{step:08d}.vtu"
+
+
+def list_snapshots(out_dir) -> list[Path]:
+    return sorted(Path(out_dir, "snapshots").glob("step_*.vtu"))
+
+
+def load_diagnostics(out_dir) -> dict:
+    with np.load(Path(out_dir, "diagnostics.npz")) as data:
+        return {k: data[k] for k in data.files}
+
+
+class _Writer:
+    """Owns the output directory of one run."""
+
+    def __init__(self, out_dir: Path, case: Case):
+        self.out = out_dir
+        self.case = case
+        self.rows: list[dict] = []
+        self.snapshots: list[tuple[float, str]] = []
+
+    def prepare(self):
+        (self.out / "snapshots").mkdir(parents=True, exist_ok=True)
+        (self.out / "checkpoints").mkdir(exist_ok=True)
+        atomic_write_text(self.out / "case.toml", tomli_w.dumps(self.case.to_dict()))
+
+    def meta(self, **fields):
+        path = self.out / "meta.json"
+        meta = json.loads(path.read_text()) if path.exists() else {}
+        meta.update(fields)
+        atomic_write_text(path, json.dumps(meta, indent=2, default=float) + "\n")
+
+    def record(self, sim: Simulation):
+        self.rows.append(sim.diagnostics())
+
+    def write_diagnostics(self):
+        arrays = {k: np.array([row[k] for row in self.rows]) for k in DIAGNOSTIC_KEYS}
+        atomic_save_npz(self.out / "diagnostics.npz", **arrays)
+
+    def snapshot(self, sim: Simulation):
+        if self.snapshots and self.snapshots[-1][1] == snapshot_name(sim.step_count):
+            return
+        positions, fields = snapshot_fields(sim)
+        name = snapshot_name(sim.step_count)
+        write_snapshot(self.out / name, positions, fields, sim.time, sim.step_count)
+        self.snapshots.append((sim.time, name))
+        write_pvd(self.out / "particles.pvd", self.snapshots)
+
+    def checkpoint(self, sim: Simulation):
+        sim.rebuild()   # the resumed run rebuilds from this very state: identical lists
+        state = sim.state_arrays()
+        state["diagnostics_json"] = np.array(json.dumps(self.rows, default=_jsonable))
+        state["snapshots_json"] = np.array(json.dumps(self.snapshots))
+        path = self.out / "checkpoints" / f"checkpoint_{sim.step_count:08d}.npz"
+        atomic_save_npz(path, **state)
+        for old in sorted(self.out.glob("checkpoints/checkpoint_*.npz"))[:-self.case.output.keep_checkpoints]:
+            old.unlink()
+        self.write_diagnostics()
+
+
+def _jsonable(value):
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(type(value))
+
+
+def latest_checkpoint(out_dir) -> Path | None:
+    found = sorted(Path(out_dir, "checkpoints").glob("checkpoint_*.npz"))
+    return found[-1] if found else None
+
+
+# ------------------------------------------------------------------ public API
+def run_case(case: Case | str | os.PathLike, out_dir, *, threads: int | None = None,
+             progress: bool = True, overwrite: bool = False) -> RunResult:
+    """Run a case (a :class:`Case` or a TOML path) and write its output to ``out_dir``.
+
+    The case is validated and its particles built before anything is written.
+    """
+    if not isinstance(case, Case):
+        case = load_case(case)
+    out = Path(out_dir)
+    if out.exists() and any(out.iterdir()) and not overwrite:
+        raise CaseError(f"{out}: output directory exists and is not empty "
+                        "(use 'pfsph resume' to continue it, or --overwrite)")
+    _set_threads(threads)
+    sim = Simulation.from_case(case)          # CaseError here leaves nothing behind
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in list(out.glob("checkpoints/*.npz")) + list_snapshots(out):
+        stale.unlink()
+    writer = _Writer(out, case)
+    writer.prepare()
+    writer.meta(pfsph_version=__version__, numba_version=numba.__version__,
+                numpy_version=np.__version__, threads=numba.get_num_threads(),
+                n_fluid=sim.n_fluid, n_solid=sim.n_solid, status="running",
+                started=time.strftime("%Y-%m-%dT%H:%M:%S"), case_source=case.source)
+    writer.record(sim)
+    writer.snapshot(sim)
+    writer.checkpoint(sim)
+    return _loop(sim, writer, progress)
+
+
+def resume_run(out_dir, *, threads: int | None = None, progress: bool = True) -> RunResult:
+    """Continue the run in ``out_dir`` from its latest checkpoint."""
+    out = Path(out_dir)
+    if not (out / "case.toml").exists():
+        raise CaseError(f"{out}: not a pfsph output directory (no case.toml)")
+    case = load_case(out / "case.toml")
+    ckpt = latest_checkpoint(out)
+    if ckpt is None:
+        raise CaseError(f"{out}: no checkpoint to resume from")
+    meta = json.loads((out / "meta.json").read_text())
+    if threads is None:
+        threads = meta.get("threads")
+    _set_threads(threads)
+    with np.load(ckpt) as data:
+        state = {k: data[k] for k in data.files}
+    sim = Simulation.from_state(case, state)
+    writer = _Writer(out, case)
+    writer.rows = json.loads(str(state["diagnostics_json"]))
+    writer.snapshots = [tuple(s) for s in json.loads(str(state["snapshots_json"]))]
+    for snap in list_snapshots(out):            # written after the checkpoint: redo them
+        if int(snap.stem.split("_")[1]) > sim.step_count:
+            snap.unlink()
+    writer.meta(status="running", resumed_from=int(sim.step_count),
+                threads=numba.get_num_threads())
+    return _loop(sim, writer, progress)
+
+
+def _set_threads(threads):
+    if threads is not None:
+        if not 1 <= int(threads) <= numba.config.NUMBA_NUM_THREADS:
+            raise CaseError(f"--threads {threads}: must be between 1 and "
+                            f"{numba.config.NUMBA_NUM_THREADS}")
+        numba.set_num_threads(int(threads))
+
+
+def _done(sim: Simulation, case: Case) -> bool:
+    tc = case.time
+    if tc.end_time is not None and tc.time_step is None:
+        return sim.time >= tc.end_time * (1 - 1e-12)
+    return sim.step_count >= tc.n_steps
+
+
+def _loop(sim: Simulation, writer: _Writer, show_progress: bool) -> RunResult:
+    case = writer.case
+    oc = case.output
+    kill_at = int(os.environ.get("PFSPH_DEBUG_KILL_AT_STEP", "-1"))   # for the resume tests
+    bar = Progress(case.time.n_steps, enabled=show_progress, start_step=sim.step_count)
+    t0 = time.perf_counter()
+    status, message = "finished", ""
+    try:
+        while not _done(sim, case):
+            remaining = None
+            if case.time.end_time is not None and case.time.time_step is None:
+                remaining = case.time.end_time - sim.time
+            report = sim.step(max_time_step=remaining)
+            n = sim.step_count
+            if n == kill_at:
+                os.kill(os.getpid(), signal.SIGKILL)
+            finished = _done(sim, case)
+            if n % oc.diagnostics_every == 0 or finished:
+                writer.record(sim)
+            if n % oc.snapshot_every == 0 or finished:
+                writer.snapshot(sim)
+            if n % oc.checkpoint_every == 0 and not finished:
+                writer.checkpoint(sim)
+            bar.update(n, sim.time, report)
+    except SimulationError as exc:
+        status, message = "failed", str(exc)
+    except KeyboardInterrupt:
+        status, message = "interrupted", f"interrupted at step {sim.step_count}"
+    wall = time.perf_counter() - t0
+    bar.close()
+    writer.write_diagnostics()
+    writer.meta(status=status, message=message, steps=int(sim.step_count), time=float(sim.time),
+                wall_time_s=wall, n_rebuilds=int(sim.n_rebuilds),
+                finished=time.strftime("%Y-%m-%dT%H:%M:%S"))
+    return RunResult(writer.out, status, sim.step_count, sim.time, wall, message)
+
+
+def load_snapshot(out_dir, step: int | None = None):
+    """The snapshot of ``step`` (default: the last one) of a run directory."""
+    snaps = list_snapshots(out_dir)
+    if not snaps:
+        raise CaseError(f"{out_dir}: no snapshots")
+    if step is None:
+        return read_snapshot(snaps[-1]), snaps[-1]
+    path = Path(out_dir) / snapshot_name(step)
+    if not path.exists():
+        have = ", ".join(s.stem.split("_")[1].lstrip("0") or "0" for s in snaps[:8])
+        raise CaseError(f"--step {step}: no snapshot at that step (have: {have}"
+                        f"{', ...' if len(snaps) > 8 else ''})")
+    return read_snapshot(path), path
+
+
+__all__ = ["run_case", "resume_run", "load_snapshot", "load_diagnostics", "RunResult",
+           "case_from_dict"]
