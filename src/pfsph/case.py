@@ -144,7 +144,12 @@ class Case:
         """Fully resolved case (all defaults filled in) as TOML-ready data."""
         d = asdict(self)
         d.pop("source")
-        d["bodies"] = [{k: v for k, v in b.items() if v is not None} for b in d["bodies"]]
+        # the TOML layout case_from_dict reads: [case] name/seed, [gravity] vector
+        d["case"] = {"name": d.pop("name"), "seed": d.pop("seed")}
+        d["gravity"] = {"vector": d["gravity"]}
+        d["bodies"] = [{k: v for k, v in b.items()
+                        if v is not None and (k != "velocity" or b["kind"].startswith("fluid"))}
+                       for b in d["bodies"]]
         for sec in ("time", "guard"):
             d[sec] = {k: v for k, v in d[sec].items() if v is not None}
         if self.time.time_step is None:
@@ -422,7 +427,9 @@ def _parse_domain(s: _Section, bodies, h) -> Domain:
             raise CaseError(f"domain.upper = {_show(upper)}: must exceed domain.lower on every axis")
     flags = (periodic_x, periodic_y, periodic_z)
     if any(flags) and not (s.has("lower") and s.has("upper")):
-        raise CaseError("domain: periodic axes need explicit domain.lower and domain.upper")
+        axis = "xyz"[flags.index(True)]
+        raise CaseError(f"domain.periodic_{axis} = true: a periodic axis needs explicit "
+                        "domain.lower and domain.upper")
     for n, (lo, hi) in enumerate(zip(lows, highs)):
         for a in range(3):
             periodic = flags[a]
@@ -454,7 +461,10 @@ def _parse_time(s: _Section, res: Resolution, mat: Material) -> TimeControl:
             raise CaseError(f"time.time_step = {dt:g}: above the viscous limit of Eq. 17c, "
                             f"rho h^2/(9 mu) = {lim_v:.4g} s (at rho = rho0/2)")
     safety = s.get("safety", float, 1.0, check=(lambda v: 0 < v <= 1, "must be in (0, 1]"))
-    if s.has("steps") == s.has("end_time"):
+    if s.has("steps") and s.has("end_time"):
+        raise CaseError(f"time.steps = {_show(s.data['steps'])} and time.end_time = "
+                        f"{_show(s.data['end_time'])}: give exactly one of steps or end_time")
+    if not s.has("steps") and not s.has("end_time"):
         raise CaseError("time: give exactly one of steps or end_time")
     steps = s.get("steps", int, None, check=POSITIVE)
     end_time = s.get("end_time", float, None, check=POSITIVE)

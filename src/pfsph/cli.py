@@ -55,10 +55,13 @@ def _error(message: str, status: int = 2) -> int:
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     from .case import CaseError
+    from .simulation import SimulationError
     try:
         return _dispatch(args)
     except CaseError as exc:
         return _error(str(exc))
+    except SimulationError as exc:   # e.g. the initial state or `info`'s timing steps fail the guard
+        return _error(str(exc), 1)
 
 
 def _dispatch(args) -> int:

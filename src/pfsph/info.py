@@ -10,7 +10,8 @@ from .simulation import Simulation
 
 
 def neighbours_within_support(sim: Simulation) -> tuple[float, float]:
-    """Mean number of fluid and of solid neighbours within h per fluid particle."""
+    """Mean number of fluid and of solid neighbours within h per fluid particle
+    (the fluid list is a half list: every pair counts for both particles)."""
     def mean_inside(lst, cand):
         if sim.n_fluid == 0 or lst.index.size == 0:
             return 0.0
@@ -18,7 +19,7 @@ def neighbours_within_support(sim: Simulation) -> tuple[float, float]:
         d = sim.fluid_pos[rows] - cand[cols]
         d -= sim.length * np.rint(d * sim.inv_length)
         return float(np.count_nonzero(np.einsum("ij,ij->i", d, d) < sim.h**2)) / sim.n_fluid
-    return mean_inside(sim.ff, sim.fluid_pos), mean_inside(sim.fs, sim.solid_pos)
+    return 2.0 * mean_inside(sim.ff, sim.fluid_pos), mean_inside(sim.fs, sim.solid_pos)
 
 
 def case_info(case: Case, timing_steps: int = 10) -> dict:

@@ -4,8 +4,9 @@
   21/(2 pi h^3) = 168/(16 pi h^3) with the polynomial (1 - q)^3, which does not
   integrate to one; the Wendland C2 polynomial that belongs to that constant is
   (1 - q)^4 (1 + 4 q).
-* Lucy (the kernel of LAMMPS' ``sph/rhosum`` and ``sph/taitwater/morris``):
-  W = 105/(16 pi h^3) (1 + 3 q) (1 - q)^3.
+* Lucy (the kernel of LAMMPS' ``sph/taitwater/morris`` pressure and viscosity):
+  W = 105/(16 pi h^3) (1 + 3 q) (1 - q)^3.  (LAMMPS' ``sph/rhosum`` density sum uses
+  a quartic kernel instead, 3465/(512 pi h^3) (1 - q^2)^4; see pfsph.lammps.deck.)
 
 Both are normalised, int W dV = 1 (Eq. 6), which the tests check.  Kernels are
 selected by an integer id so that the compiled loops branch on a loop invariant.

@@ -21,6 +21,12 @@ import numpy as np
 from numba import njit, prange
 
 
+# Verlet-list modes of _scan
+ALL_PAIRS = 0     # query and candidate sets differ
+NOT_SELF = 1      # same set, j != i
+HALF = 2          # same set, each pair once (j > i)
+
+
 @dataclass(frozen=True)
 class CellGrid:
     """Uniform grid over the domain box; cells are at least ``cutoff`` wide."""
@@ -115,13 +121,17 @@ def inverse_lengths(grid: "CellGrid") -> np.ndarray:
 
 
 @njit(cache=True, parallel=True, fastmath={"nsz", "contract", "reassoc"})
-def _scan(query_pos, query_cells, query_start, cand_pos, cand_start, skip_self, dims, periodic,
+def _scan(query_pos, query_cells, query_start, cand_pos, cand_start, mode, dims, periodic,
           length, inv_length, reach, cutoff2, capacity, counts, out):
     """Fill fixed-capacity Verlet rows, one occupied query cell at a time: the
     candidates of the surrounding cells are gathered once into a contiguous buffer,
     then every query particle of the cell is tested against it.  The neighbours of
     query ``i`` go to ``out[i * capacity:(i + 1) * capacity]``; ``counts[i]`` gets the
-    true count (which may exceed ``capacity``: the caller then retries)."""
+    true count (which may exceed ``capacity``: the caller then retries).
+
+    ``mode``: ALL_PAIRS, NOT_SELF (same set, j != i) or HALF (same set, j > i only:
+    cells with a lower index than the query cell are not gathered, so every unordered
+    pair is found once)."""
     nx, ny, nz = dims[0], dims[1], dims[2]
     for ci in prange(query_cells.shape[0]):
         c0 = query_cells[ci]
@@ -154,6 +164,8 @@ def _scan(query_pos, query_cells, query_start, cand_pos, cand_start, skip_self, 
                                 continue
                             x = (x + nx) % nx
                         c = x + nx * (y + ny * z)
+                        if mode == HALF and c < c0:
+                            continue
                         if pass_ == 0:
                             n_cand += cand_start[c + 1] - cand_start[c]
                         else:
@@ -176,7 +188,7 @@ def _scan(query_pos, query_cells, query_start, cand_pos, cand_start, skip_self, 
             for m in range(n_cand):
                 if d2[m] < cutoff2:
                     j = buf_idx[m]
-                    if skip_self and j == i:
+                    if (mode == NOT_SELF and j == i) or (mode == HALF and j <= i):
                         continue
                     if k < capacity:
                         out[base + k] = j
@@ -211,12 +223,13 @@ class NeighbourList:
 
 
 def verlet_list(query_pos, query_start, cand_pos, cand_start, grid: CellGrid, cutoff,
-                same_set=False, capacity=None) -> NeighbourList:
+                same_set=False, capacity=None, half=False) -> NeighbourList:
     """Verlet list of every query point: the candidates within ``cutoff``.
 
     Query and candidate points must both be sorted by cell of ``grid``
     (``*_start`` from :func:`sort_by_cell`).  One pass into fixed-capacity rows,
-    repeated with more room if a row overflows.  ``same_set`` excludes ``j == i``.
+    repeated with more room if a row overflows.  ``same_set`` excludes ``j == i``;
+    ``half`` (same set only) keeps each pair once, as j > i.
     """
     nq = query_pos.shape[0]
     reach = int(np.ceil(cutoff / grid.cell_size.min() - 1e-12))
@@ -227,7 +240,8 @@ def verlet_list(query_pos, query_start, cand_pos, cand_start, grid: CellGrid, cu
     while True:
         start = np.arange(nq, dtype=np.int64) * capacity
         out = np.empty(nq * capacity, dtype=np.int32)
-        _scan(query_pos, occupied, query_start, cand_pos, cand_start, same_set, grid.dims,
+        mode = HALF if half else (NOT_SELF if same_set else ALL_PAIRS)
+        _scan(query_pos, occupied, query_start, cand_pos, cand_start, mode, grid.dims,
               grid.periodic, grid.box_length, inverse_lengths(grid), reach, cutoff * cutoff,
               capacity, counts, out)
         largest = int(counts.max()) if nq else 0

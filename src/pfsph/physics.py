@@ -1,8 +1,9 @@
 """Compiled PF-SPH right-hand side: density (Eq. 13), EOS (Eq. 14-15), momentum (Eq. 9).
 
-Every loop runs over fluid particles (or over the solid particles that have fluid
-within reach) and gathers from their Verlet lists: no atomics, no write conflicts,
-and a result that does not depend on the number of threads.
+Fluid-fluid pairs are visited once each (half Verlet lists) and their terms added to
+both particles through per-chunk buffers (see N_CHUNKS): no atomics, no write
+conflicts, and a result that does not depend on the number of threads.  Fluid-solid
+terms are gathered by the fluid particle; solid densities by the solid particle.
 
 Solid particles are static.  Their density is chosen by ``solid_density_mode``:
 
@@ -38,33 +39,59 @@ def pressure_from_density(rho, reference_density, sound_speed, eos_exponent):
     return p0 * ((rho / reference_density) ** eos_exponent - 1.0)
 
 
+# Fluid-fluid pairs are visited once (half Verlet list, j > i): the pair term is added
+# to i and (with its sign) to j.  To do that without atomics the fluid is split into
+# N_CHUNKS contiguous chunks, each adding into its own buffer row; the rows are then
+# summed in a fixed order.  The result depends on N_CHUNKS, never on the thread count.
+N_CHUNKS = 8
+
+
+@njit(cache=True, inline="always")
+def _chunk_bounds(c, n):
+    return (c * n) // N_CHUNKS, ((c + 1) * n) // N_CHUNKS
+
+
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
 def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_count, fs_nb,
-                  mass, h, kernel, length, inv_length, rho_out):
-    """Eq. 13 for every fluid particle: self term plus fluid and solid neighbours."""
+                  mass, h, kernel, length, inv_length, buffer, rho_out):
+    """Eq. 13 for every fluid particle: self term plus fluid (half list) and solid
+    neighbours.  ``buffer`` is scratch of shape (N_CHUNKS, n_fluid)."""
     h2 = h * h
     inv_h = 1.0 / h
     scale = mass * value_factor(h, kernel)
-    for i in prange(fluid_pos.shape[0]):
-        xi, yi, zi = fluid_pos[i, 0], fluid_pos[i, 1], fluid_pos[i, 2]
-        acc = kernel_shape(0.0, kernel)
-        for k in range(ff_start[i], ff_start[i] + ff_count[i]):
-            j = ff_nb[k]
-            dx = wrap(xi - fluid_pos[j, 0], length[0], inv_length[0])
-            dy = wrap(yi - fluid_pos[j, 1], length[1], inv_length[1])
-            dz = wrap(zi - fluid_pos[j, 2], length[2], inv_length[2])
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 < h2:
-                acc += kernel_shape(np.sqrt(r2) * inv_h, kernel)
-        for k in range(fs_start[i], fs_start[i] + fs_count[i]):
-            j = fs_nb[k]
-            dx = wrap(xi - solid_pos[j, 0], length[0], inv_length[0])
-            dy = wrap(yi - solid_pos[j, 1], length[1], inv_length[1])
-            dz = wrap(zi - solid_pos[j, 2], length[2], inv_length[2])
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 < h2:
-                acc += kernel_shape(np.sqrt(r2) * inv_h, kernel)
-        rho_out[i] = scale * acc
+    n = fluid_pos.shape[0]
+    for c in prange(N_CHUNKS):
+        lo, hi = _chunk_bounds(c, n)
+        acc = buffer[c]
+        acc[:] = 0.0
+        for i in range(lo, hi):
+            xi, yi, zi = fluid_pos[i, 0], fluid_pos[i, 1], fluid_pos[i, 2]
+            own = 0.0
+            for k in range(ff_start[i], ff_start[i] + ff_count[i]):
+                j = ff_nb[k]
+                dx = wrap(xi - fluid_pos[j, 0], length[0], inv_length[0])
+                dy = wrap(yi - fluid_pos[j, 1], length[1], inv_length[1])
+                dz = wrap(zi - fluid_pos[j, 2], length[2], inv_length[2])
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 < h2:
+                    w = kernel_shape(np.sqrt(r2) * inv_h, kernel)
+                    own += w
+                    acc[j] += w
+            for k in range(fs_start[i], fs_start[i] + fs_count[i]):
+                j = fs_nb[k]
+                dx = wrap(xi - solid_pos[j, 0], length[0], inv_length[0])
+                dy = wrap(yi - solid_pos[j, 1], length[1], inv_length[1])
+                dz = wrap(zi - solid_pos[j, 2], length[2], inv_length[2])
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 < h2:
+                    own += kernel_shape(np.sqrt(r2) * inv_h, kernel)
+            acc[i] += own
+    w0 = kernel_shape(0.0, kernel)
+    for i in prange(n):
+        total = w0
+        for c in range(N_CHUNKS):
+            total += buffer[c, i]
+        rho_out[i] = scale * total
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
@@ -121,7 +148,7 @@ def _pair_force_over_r(q, inv_r, strength, ratio):
 def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, solid_inv_rho,
                        solid_q, ff_start, ff_count, ff_nb, fs_start, fs_count, fs_nb, mass, h,
                        kernel, viscosity, ff_strength, ff_ratio, sf_strength, sf_ratio, gravity,
-                       length, inv_length, acc_out):
+                       length, inv_length, buffer, acc_out):
     """Eq. 9 for every fluid particle i (j over fluid and solid neighbours):
 
     dv_i/dt = - sum_j m (P_i/rho_i^2 + P_j/rho_j^2) dW/dr e_ij
@@ -130,58 +157,78 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
 
     ``fluid_vel`` is the extrapolated velocity of Eq. 16b; solid velocity is 0.
     ``*_q`` hold P/rho^2 and ``*_inv_rho`` 1/rho.  With e_ij = d/r and
-    (dW/dr)/r = G g(q), every pair term is a multiple of d or of v_ij.
+    (dW/dr)/r = G g(q), every pair term is a multiple of d or of v_ij.  All masses
+    are equal, so each fluid-fluid term is antisymmetric: visited once (half list),
+    added to i and subtracted from j.  ``buffer``: scratch (N_CHUNKS, n_fluid, 3).
     """
     h2 = h * h
     inv_h = 1.0 / h
     grad = gradient_factor(h, kernel)
     inv_mass = 1.0 / mass
-    for i in prange(fluid_pos.shape[0]):
-        xi, yi, zi = fluid_pos[i, 0], fluid_pos[i, 1], fluid_pos[i, 2]
-        vxi, vyi, vzi = fluid_vel[i, 0], fluid_vel[i, 1], fluid_vel[i, 2]
-        qi = fluid_q[i]
-        visc_i = 2.0 * viscosity * mass * fluid_inv_rho[i] * grad
-        pres_i = -mass * grad
-        ax = gravity[0]
-        ay = gravity[1]
-        az = gravity[2]
-        for k in range(ff_start[i], ff_start[i] + ff_count[i]):
-            j = ff_nb[k]
-            dx = wrap(xi - fluid_pos[j, 0], length[0], inv_length[0])
-            dy = wrap(yi - fluid_pos[j, 1], length[1], inv_length[1])
-            dz = wrap(zi - fluid_pos[j, 2], length[2], inv_length[2])
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 >= h2 or r2 == 0.0:
-                continue
-            inv_r = 1.0 / np.sqrt(r2)
-            q = r2 * inv_r * inv_h
-            g = kernel_gradient_shape(q, kernel)
-            radial = (pres_i * (qi + fluid_q[j]) * g
-                      + inv_mass * _pair_force_over_r(q, inv_r, ff_strength, ff_ratio))
-            visc = visc_i * g * fluid_inv_rho[j]
-            ax += radial * dx + visc * (vxi - fluid_vel[j, 0])
-            ay += radial * dy + visc * (vyi - fluid_vel[j, 1])
-            az += radial * dz + visc * (vzi - fluid_vel[j, 2])
-        for k in range(fs_start[i], fs_start[i] + fs_count[i]):
-            j = fs_nb[k]
-            dx = wrap(xi - solid_pos[j, 0], length[0], inv_length[0])
-            dy = wrap(yi - solid_pos[j, 1], length[1], inv_length[1])
-            dz = wrap(zi - solid_pos[j, 2], length[2], inv_length[2])
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 >= h2 or r2 == 0.0:
-                continue
-            inv_r = 1.0 / np.sqrt(r2)
-            q = r2 * inv_r * inv_h
-            g = kernel_gradient_shape(q, kernel)
-            radial = (pres_i * (qi + solid_q[j]) * g
-                      + inv_mass * _pair_force_over_r(q, inv_r, sf_strength, sf_ratio))
-            visc = visc_i * g * solid_inv_rho[j]
-            ax += radial * dx + visc * vxi
-            ay += radial * dy + visc * vyi
-            az += radial * dz + visc * vzi
-        acc_out[i, 0] = ax
-        acc_out[i, 1] = ay
-        acc_out[i, 2] = az
+    pres = -mass * grad
+    visc0 = 2.0 * viscosity * mass * grad
+    n = fluid_pos.shape[0]
+    for c in prange(N_CHUNKS):
+        lo, hi = _chunk_bounds(c, n)
+        acc = buffer[c]
+        acc[:, :] = 0.0
+        for i in range(lo, hi):
+            xi, yi, zi = fluid_pos[i, 0], fluid_pos[i, 1], fluid_pos[i, 2]
+            vxi, vyi, vzi = fluid_vel[i, 0], fluid_vel[i, 1], fluid_vel[i, 2]
+            qi = fluid_q[i]
+            visc_i = visc0 * fluid_inv_rho[i]
+            ax = 0.0
+            ay = 0.0
+            az = 0.0
+            for k in range(ff_start[i], ff_start[i] + ff_count[i]):
+                j = ff_nb[k]
+                dx = wrap(xi - fluid_pos[j, 0], length[0], inv_length[0])
+                dy = wrap(yi - fluid_pos[j, 1], length[1], inv_length[1])
+                dz = wrap(zi - fluid_pos[j, 2], length[2], inv_length[2])
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 >= h2 or r2 == 0.0:
+                    continue
+                inv_r = 1.0 / np.sqrt(r2)
+                q = r2 * inv_r * inv_h
+                g = kernel_gradient_shape(q, kernel)
+                radial = (pres * (qi + fluid_q[j]) * g
+                          + inv_mass * _pair_force_over_r(q, inv_r, ff_strength, ff_ratio))
+                visc = visc_i * g * fluid_inv_rho[j]
+                fx = radial * dx + visc * (vxi - fluid_vel[j, 0])
+                fy = radial * dy + visc * (vyi - fluid_vel[j, 1])
+                fz = radial * dz + visc * (vzi - fluid_vel[j, 2])
+                ax += fx
+                ay += fy
+                az += fz
+                acc[j, 0] -= fx
+                acc[j, 1] -= fy
+                acc[j, 2] -= fz
+            for k in range(fs_start[i], fs_start[i] + fs_count[i]):
+                j = fs_nb[k]
+                dx = wrap(xi - solid_pos[j, 0], length[0], inv_length[0])
+                dy = wrap(yi - solid_pos[j, 1], length[1], inv_length[1])
+                dz = wrap(zi - solid_pos[j, 2], length[2], inv_length[2])
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 >= h2 or r2 == 0.0:
+                    continue
+                inv_r = 1.0 / np.sqrt(r2)
+                q = r2 * inv_r * inv_h
+                g = kernel_gradient_shape(q, kernel)
+                radial = (pres * (qi + solid_q[j]) * g
+                          + inv_mass * _pair_force_over_r(q, inv_r, sf_strength, sf_ratio))
+                visc = visc_i * g * solid_inv_rho[j]
+                ax += radial * dx + visc * vxi
+                ay += radial * dy + visc * vyi
+                az += radial * dz + visc * vzi
+            acc[i, 0] += ax
+            acc[i, 1] += ay
+            acc[i, 2] += az
+    for i in prange(n):
+        for a in range(3):
+            total = gravity[a]
+            for c in range(N_CHUNKS):
+                total += buffer[c, i, a]
+            acc_out[i, a] = total
 
 
 @njit(cache=True, parallel=True)

@@ -78,26 +78,27 @@ def _extremes(vel, acc, rho, rho0, pos, lower, upper, periodic):
 
 @njit(cache=True)
 def _count_isolated(pos, ff_start, ff_count, ff_nb, h, length, periodic):
-    """Fluid particles with no fluid neighbour within the support radius."""
-    n = 0
+    """Fluid particles with no fluid neighbour within the support radius (half list:
+    a close pair marks both of its particles)."""
     h2 = h * h
+    has_neighbour = np.zeros(pos.shape[0], dtype=np.bool_)
     for i in range(pos.shape[0]):
-        found = False
         for k in range(ff_start[i], ff_start[i] + ff_count[i]):
             j = ff_nb[k]
             dx = neighbours.minimum_image(pos[i, 0] - pos[j, 0], length[0], periodic[0])
             dy = neighbours.minimum_image(pos[i, 1] - pos[j, 1], length[1], periodic[1])
             dz = neighbours.minimum_image(pos[i, 2] - pos[j, 2], length[2], periodic[2])
             if dx * dx + dy * dy + dz * dz < h2:
-                found = True
-                break
-        if not found:
-            n += 1
-    return n
+                has_neighbour[i] = True
+                has_neighbour[j] = True
+    return int(pos.shape[0] - has_neighbour.sum())
 
 
 class Simulation:
-    """PF-SPH system of one case.  Build with :meth:`from_case` or :meth:`from_arrays`."""
+    """PF-SPH system of one case.  Build with :meth:`from_case` or :meth:`from_state`.
+
+    ``ff`` is a half list (each fluid pair once); ``fs`` lists the solid neighbours of
+    every fluid particle; ``sf`` the fluid neighbours of the ``active_solid`` particles."""
 
     def __init__(self, case: Case, particles: ParticleSet, *, _compute_initial=True):
         self.case = case
@@ -135,6 +136,8 @@ class Simulation:
         self.last_dt = 0.0
         self.n_rebuilds = 0
         self._disp2 = np.zeros(nf)
+        self._density_buffer = np.zeros((physics.N_CHUNKS, nf))
+        self._force_buffer = np.zeros((physics.N_CHUNKS, nf, 3))
 
         # solid: sorted by cell once, the constant solid-solid density part computed once
         spos = np.ascontiguousarray(particles.solid_positions, dtype=np.float64)
@@ -183,7 +186,7 @@ class Simulation:
         cap = getattr(self, "_capacity", {})
         fpos, fstart, spos, sstart = self.fluid_pos, self.fluid_start, self.solid_pos, self.solid_start
         self.ff = neighbours.verlet_list(fpos, fstart, fpos, fstart, self.grid, cutoff,
-                                         same_set=True, capacity=cap.get("ff"))
+                                         same_set=True, half=True, capacity=cap.get("ff"))
         self.fs = neighbours.verlet_list(fpos, fstart, spos, sstart, self.grid, cutoff,
                                          capacity=cap.get("fs"))
         sf = neighbours.verlet_list(spos, sstart, fpos, fstart, self.grid, cutoff,
@@ -203,7 +206,7 @@ class Simulation:
         ff, fs, sf = self.ff, self.fs, self.sf
         physics.fluid_density(self.fluid_pos, self.solid_pos, ff.start, ff.count, ff.index,
                               fs.start, fs.count, fs.index, self.mass, self.h, self.kernel,
-                              self.length, self.inv_length, self.fluid_rho)
+                              self.length, self.inv_length, self._density_buffer, self.fluid_rho)
         physics.pressure_terms(self.fluid_rho, self.rho0, self.c, self.gamma,
                                self.fluid_pres, self.fluid_q, self.fluid_inv_rho)
         if self.n_solid and self.solid_mode == physics.SUMMATION:
@@ -216,7 +219,7 @@ class Simulation:
             self.fluid_pos, velocity_for_viscosity, self.fluid_inv_rho, self.fluid_q, self.solid_pos,
             self.solid_inv_rho, self.solid_q, ff.start, ff.count, ff.index, fs.start, fs.count, fs.index,
             self.mass, self.h, self.kernel, self.mu, *self.ff_force, *self.sf_force,
-            self.gravity, self.length, self.inv_length, self.fluid_acc)
+            self.gravity, self.length, self.inv_length, self._force_buffer, self.fluid_acc)
         relax = self.case.relaxation
         if self.time < relax.duration:
             integrator.damp(self.fluid_acc, velocity_for_viscosity, 1.0 / relax.damping_time)
