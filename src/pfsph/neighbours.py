@@ -145,19 +145,19 @@ def _scan(query_pos, query_cells, query_start, cand_pos, cand_start, mode, dims,
                 buf_idx = np.empty(n_cand, dtype=np.int32)
                 buf = np.empty((3, n_cand))
                 n_cand = 0
-            for dz in range(-reach, reach + 1):
+            for dz in range(-reach[2], reach[2] + 1):
                 z = cz + dz
                 if z < 0 or z >= nz:
                     if not periodic[2]:
                         continue
                     z = (z + nz) % nz
-                for dy in range(-reach, reach + 1):
+                for dy in range(-reach[1], reach[1] + 1):
                     y = cy + dy
                     if y < 0 or y >= ny:
                         if not periodic[1]:
                             continue
                         y = (y + ny) % ny
-                    for dx in range(-reach, reach + 1):
+                    for dx in range(-reach[0], reach[0] + 1):
                         x = cx + dx
                         if x < 0 or x >= nx:
                             if not periodic[0]:
@@ -232,7 +232,8 @@ def verlet_list(query_pos, query_start, cand_pos, cand_start, grid: CellGrid, cu
     ``half`` (same set only) keeps each pair once, as j > i.
     """
     nq = query_pos.shape[0]
-    reach = int(np.ceil(cutoff / grid.cell_size.min() - 1e-12))
+    # cells to scan on each side, per axis (a thin non-periodic axis has one short cell)
+    reach = np.ceil(cutoff / grid.cell_size - 1e-12).astype(np.int64)
     occupied = np.flatnonzero(np.diff(query_start)).astype(np.int64)
     if capacity is None:
         capacity = 64

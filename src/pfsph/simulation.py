@@ -40,6 +40,7 @@ class StepReport:
     max_density_error: float     # max |rho/rho0 - 1| (surface particles: rho < rho0)
     max_compression: float       # max rho/rho0 - 1 (what the guard checks)
     n_outside: int
+    fastest_accelerating: int = -1   # particle id with the largest |a|
 
 
 @njit(cache=True)
@@ -239,8 +240,9 @@ class Simulation:
             raise SimulationError(
                 f"step {self.step_count}: time.time_step = {tc.time_step:g} s exceeds the "
                 f"acceleration limit of Eq. 17b, {limits['acceleration']:.4g} s "
-                f"(max |a| = {self.report.max_acceleration:.4g} m/s^2); use a smaller step or "
-                "time_step = 'auto'", step=self.step_count)
+                f"(|a| = {self.report.max_acceleration:.4g} m/s^2 at fluid particle "
+                f"{self.report.fastest_accelerating}); use a smaller step or time_step = 'auto'",
+                step=self.step_count, particle=self.report.fastest_accelerating)
         return tc.time_step
 
     def step(self, max_time_step: float | None = None) -> StepReport:
@@ -285,7 +287,8 @@ class Simulation:
         if outside and g.on_leave == "stop":
             raise SimulationError(f"{where}: {outside} fluid particle(s) left the domain box",
                                   self.step_count)
-        return StepReport(vmax, math.sqrt(amax2), dmax, cmax, outside)
+        return StepReport(vmax, math.sqrt(amax2), dmax, cmax, outside, int(self.fluid_id[ia])
+                          if self.n_fluid else -1)
 
     # ------------------------------------------------------------------ diagnostics
     def diagnostics(self) -> dict:
