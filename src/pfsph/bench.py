@@ -3,11 +3,14 @@
 The case: R0 = 0.8 mm droplet on the 5e-5 m lattice (about 17 000 fluid particles),
 centre 0.9 mm above the top of a 4 x 4 x 0.2 mm plate, gravity on, dt = 1e-6 s.  Both
 engines start from the identical particle set (the lattice start), run the same
-number of steps with the same neighbour skin on two cores (pfsph: two Numba threads;
+number of steps on two cores (pfsph: two Numba threads;
 LAMMPS: two MPI ranks) and are timed over their step loops only (LAMMPS' "Loop
-time"; pfsph after one warm-up step).  LAMMPS runs its own PF-SPH variant (Lucy and
-quartic kernels, gamma = 7, see :mod:`pfsph.lammps.deck`), which costs the same per
-step.  The scaling part times pfsph alone on about 4k, 17k and 70k fluid particles.
+time"; pfsph after one warm-up step).  Both run the LAMMPS variant of the model:
+pfsph with its Lucy kernel and gamma = 7 (LAMMPS' density sum uses a quartic kernel,
+see :mod:`pfsph.lammps.deck`).  With the paper's Wendland C2 and gamma = 3 the
+undamped lattice start is not a stable stretch: its focusing compression wave takes
+the centre past rho = 2 rho0 near step 145 (the paper's cases start with a settling
+phase, ``[relaxation]``).  The per-step cost of the two pfsph kernels is the same.  The scaling part times pfsph alone on about 4k, 17k and 70k fluid particles.
 """
 from __future__ import annotations
 
@@ -22,18 +25,33 @@ from .case import case_from_dict
 from .simulation import Simulation
 
 
-def reference_case(radius=0.8e-3, *, steps=300, plate_half_width=None, gap=1e-4, skin=0.1):
+# LAMMPS neighbour settings of the anchor deck (shared/anchors/lammps-droplet): with a
+# larger skin and a check every step, LAMMPS' dynamics bring two fluid particles
+# closer than the table's inner cutoff near step 250 and it stops ("Pair distance <
+# table inner cutoff"), as the anchor notes record; these settings run through.
+LAMMPS_SKIN = 1e-5      # m
+LAMMPS_EVERY = 5        # steps between neighbour-list checks
+
+
+def reference_case(radius=0.8e-3, *, steps=200, plate_half_width=None, gap=1e-4, skin=0.1):
     """The reference sessile droplet (sizes scale the plate with the radius: 5 R0 wide)."""
     half = plate_half_width if plate_half_width is not None else 2.5 * radius
     return case_from_dict({
         "case": {"name": f"bench_R{radius * 1e3:.2f}mm"},
-        "model": {"neighbour_skin": skin},
+        # the model LAMMPS runs (Lucy kernel, Tait gamma = 7; see pfsph.lammps.deck), so
+        # that both engines follow nearly the same trajectory from the lattice start
+        "model": {"neighbour_skin": skin, "kernel": "lucy"},
+        "material": {"eos_exponent": 7.0},
         "bodies": [
             {"kind": "fluid_sphere", "centre": [0.0, radius + gap, 0.0], "radius": radius},
             {"kind": "solid_plate", "x_range": [-half, half], "z_range": [-half, half],
              "top": 0.0, "thickness": 2e-4},
         ],
         "time": {"time_step": 1e-6, "steps": steps},
+        # the lattice start's inward compression wave focuses in the centre (rho/rho0 - 1
+        # passes 0.5 near step 115 even with gamma = 7) and surface particles are flung
+        # off faster than c (LAMMPS saw one at 11 m/s): allow both, as LAMMPS does
+        "guard": {"max_compression": 1.0, "max_speed": 30.0},
     })
 
 
@@ -70,13 +88,13 @@ def time_lammps(case, steps, n_procs, workdir):
                             reference_density=mat.reference_density,
                             sound_speed=mat.sound_speed, viscosity=mat.viscosity,
                             gravity_vector=case.gravity, time_step=case.time.time_step,
-                            neighbor_skin=case.model.neighbour_skin * res.support_radius,
-                            neighbor_every=1, thermo_every=max(steps // 3, 1))
+                            neighbor_skin=LAMMPS_SKIN, neighbor_every=LAMMPS_EVERY,
+                            thermo_every=max(steps // 3, 1))
     run = runner.run_deck(workdir, "droplet.lmp", n_procs=n_procs, variables={"nsteps": steps})
     return run.seconds_per_step, run
 
 
-def run_benchmark(steps=300, scaling_steps=40, threads=2, n_procs=2, with_lammps=True,
+def run_benchmark(steps=200, scaling_steps=40, threads=2, n_procs=2, with_lammps=True,
                   scaling=True, echo=print) -> dict:
     """Run the benchmark; returns the numbers and prints a report through ``echo``."""
     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))

@@ -37,7 +37,8 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--png", default=None, help="PNG path (default: OUT/show_step_N.png)")
 
     b = sub.add_parser("bench", help="pfsph against LAMMPS on the reference sessile droplet")
-    b.add_argument("--steps", type=int, default=300)
+    b.add_argument("--steps", type=int, default=200,
+                   help="steps of each engine (LAMMPS stops near step 250 on this start)")
     b.add_argument("--scaling-steps", type=int, default=40)
     b.add_argument("--threads", type=int, default=2)
     b.add_argument("--np", type=int, default=2, dest="n_procs", help="LAMMPS MPI ranks")
