@@ -69,20 +69,14 @@ def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_
             own = 0.0
             for k in range(ff_start[i], ff_start[i] + ff_count[i]):
                 j = ff_nb[k]
-                dx = wrap(xi - fluid_pos[j, 0], length[0], inv_length[0])
-                dy = wrap(yi - fluid_pos[j, 1], length[1], inv_length[1])
-                dz = wrap(zi - fluid_pos[j, 2], length[2], inv_length[2])
-                r2 = dx * dx + dy * dy + dz * dz
+                dx, dy, dz, r2 = _separation(xi, yi, zi, fluid_pos, j, length, inv_length)
                 if r2 < h2:
                     w = kernel_shape(np.sqrt(r2) * inv_h, kernel)
                     own += w
                     acc[j] += w
             for k in range(fs_start[i], fs_start[i] + fs_count[i]):
                 j = fs_nb[k]
-                dx = wrap(xi - solid_pos[j, 0], length[0], inv_length[0])
-                dy = wrap(yi - solid_pos[j, 1], length[1], inv_length[1])
-                dz = wrap(zi - solid_pos[j, 2], length[2], inv_length[2])
-                r2 = dx * dx + dy * dy + dz * dz
+                dx, dy, dz, r2 = _separation(xi, yi, zi, solid_pos, j, length, inv_length)
                 if r2 < h2:
                     own += kernel_shape(np.sqrt(r2) * inv_h, kernel)
             acc[i] += own
@@ -108,10 +102,7 @@ def solid_density(solid_pos, fluid_pos, active, sf_start, sf_count, sf_nb, rho_s
         acc = 0.0
         for k in range(sf_start[a], sf_start[a] + sf_count[a]):
             j = sf_nb[k]
-            dx = wrap(xs - fluid_pos[j, 0], length[0], inv_length[0])
-            dy = wrap(ys - fluid_pos[j, 1], length[1], inv_length[1])
-            dz = wrap(zs - fluid_pos[j, 2], length[2], inv_length[2])
-            r2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz, r2 = _separation(xs, ys, zs, fluid_pos, j, length, inv_length)
             if r2 < h2:
                 acc += kernel_shape(np.sqrt(r2) * inv_h, kernel)
         rho_out[s] = rho_solid_part[s] + scale * acc
@@ -126,6 +117,25 @@ def pressure_terms(rho, reference_density, sound_speed, eos_exponent, p_out, q_o
         inv_rho = 1.0 / rho[i]
         q_out[i] = p * inv_rho * inv_rho
         inv_rho_out[i] = inv_rho
+
+
+@njit(cache=True, inline="always")
+def _separation(xi, yi, zi, pos, j, length, inv_length):
+    """Minimum-image separation r_i - r_j and its squared length."""
+    dx = wrap(xi - pos[j, 0], length[0], inv_length[0])
+    dy = wrap(yi - pos[j, 1], length[1], inv_length[1])
+    dz = wrap(zi - pos[j, 2], length[2], inv_length[2])
+    return dx, dy, dz, dx * dx + dy * dy + dz * dz
+
+
+@njit(cache=True, inline="always")
+def _pair_coefficients(r2, inv_h, kernel, pres_q_sum, strength, ratio, inv_mass, visc_ij):
+    """Coefficients of one pair term of Eq. 9: a_i += radial d_ij + viscous v_ij."""
+    inv_r = 1.0 / np.sqrt(r2)
+    q = r2 * inv_r * inv_h
+    g = kernel_gradient_shape(q, kernel)
+    radial = pres_q_sum * g + inv_mass * _pair_force_over_r(q, inv_r, strength, ratio)
+    return radial, visc_ij * g
 
 
 @njit(cache=True, inline="always")
@@ -182,18 +192,12 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
             az = 0.0
             for k in range(ff_start[i], ff_start[i] + ff_count[i]):
                 j = ff_nb[k]
-                dx = wrap(xi - fluid_pos[j, 0], length[0], inv_length[0])
-                dy = wrap(yi - fluid_pos[j, 1], length[1], inv_length[1])
-                dz = wrap(zi - fluid_pos[j, 2], length[2], inv_length[2])
-                r2 = dx * dx + dy * dy + dz * dz
+                dx, dy, dz, r2 = _separation(xi, yi, zi, fluid_pos, j, length, inv_length)
                 if r2 >= h2 or r2 == 0.0:
                     continue
-                inv_r = 1.0 / np.sqrt(r2)
-                q = r2 * inv_r * inv_h
-                g = kernel_gradient_shape(q, kernel)
-                radial = (pres * (qi + fluid_q[j]) * g
-                          + inv_mass * _pair_force_over_r(q, inv_r, ff_strength, ff_ratio))
-                visc = visc_i * g * fluid_inv_rho[j]
+                radial, visc = _pair_coefficients(r2, inv_h, kernel, pres * (qi + fluid_q[j]),
+                                                  ff_strength, ff_ratio, inv_mass,
+                                                  visc_i * fluid_inv_rho[j])
                 fx = radial * dx + visc * (vxi - fluid_vel[j, 0])
                 fy = radial * dy + visc * (vyi - fluid_vel[j, 1])
                 fz = radial * dz + visc * (vzi - fluid_vel[j, 2])
@@ -205,18 +209,12 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
                 acc[j, 2] -= fz
             for k in range(fs_start[i], fs_start[i] + fs_count[i]):
                 j = fs_nb[k]
-                dx = wrap(xi - solid_pos[j, 0], length[0], inv_length[0])
-                dy = wrap(yi - solid_pos[j, 1], length[1], inv_length[1])
-                dz = wrap(zi - solid_pos[j, 2], length[2], inv_length[2])
-                r2 = dx * dx + dy * dy + dz * dz
+                dx, dy, dz, r2 = _separation(xi, yi, zi, solid_pos, j, length, inv_length)
                 if r2 >= h2 or r2 == 0.0:
                     continue
-                inv_r = 1.0 / np.sqrt(r2)
-                q = r2 * inv_r * inv_h
-                g = kernel_gradient_shape(q, kernel)
-                radial = (pres * (qi + solid_q[j]) * g
-                          + inv_mass * _pair_force_over_r(q, inv_r, sf_strength, sf_ratio))
-                visc = visc_i * g * solid_inv_rho[j]
+                radial, visc = _pair_coefficients(r2, inv_h, kernel, pres * (qi + solid_q[j]),
+                                                  sf_strength, sf_ratio, inv_mass,
+                                                  visc_i * solid_inv_rho[j])
                 ax += radial * dx + visc * vxi
                 ay += radial * dy + visc * vyi
                 az += radial * dz + visc * vzi
