@@ -19,7 +19,6 @@ import time
 from pathlib import Path
 
 import numba
-import numpy as np
 
 from .case import case_from_dict
 from .simulation import Simulation

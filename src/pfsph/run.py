@@ -19,7 +19,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,7 +28,7 @@ import numpy as np
 import tomli_w
 
 from . import __version__
-from .case import Case, CaseError, case_from_dict, load_case
+from .case import Case, CaseError, load_case
 from .io.atomic import atomic_save_npz, atomic_write_text
 from .io.vtk import read_snapshot, write_pvd, write_snapshot
 from .progress import Progress
@@ -265,5 +264,4 @@ def load_snapshot(out_dir, step: int | None = None):
     return read_snapshot(path), path
 
 
-__all__ = ["run_case", "resume_run", "load_snapshot", "load_diagnostics", "RunResult",
-           "case_from_dict"]
+__all__ = ["run_case", "resume_run", "load_snapshot", "load_diagnostics", "RunResult"]

@@ -14,7 +14,7 @@ from numba import njit
 
 from . import integrator, neighbours, physics
 from .case import Case
-from .kernels import kernel_id, kernel_value
+from .kernels import kernel_id
 from .particles import ParticleSet, build_particles
 
 FLUID_ARRAYS = ("fluid_pos", "fluid_vel", "fluid_vel_extrapolated", "fluid_acc", "fluid_rho",
@@ -312,10 +312,6 @@ class Simulation:
             "n_outside": self.report.n_outside,
             "n_isolated": n_isolated,
         }
-
-    def fluid_density_at_rest(self) -> float:
-        """m W(0): the density of a fluid particle with no neighbour."""
-        return self.mass * kernel_value(0.0, self.h, self.kernel)
 
     # ------------------------------------------------------------------ state I/O
     def state_arrays(self) -> dict:

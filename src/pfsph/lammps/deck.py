@@ -245,7 +245,7 @@ def write_pair_table(path, support_radius, fluid_fluid_strength, fluid_fluid_rat
     index = np.arange(1, n_points + 1)
     parts = [
         "# PF-SPH pairwise force for LAMMPS pair_style table (written by pfsph)\n",
-        f"# F(r) = s [A psi(r; h/2) - psi(r; h)] (N, > 0 repulsive), E(r) = int_r^h F dr' (J)\n",
+        "# F(r) = s [A psi(r; h/2) - psi(r; h)] (N, > 0 repulsive), E(r) = int_r^h F dr' (J)\n",
         f"# support radius h = {h:.17g} m\n",
     ]
     sections = ((keywords.fluid_fluid, fluid_fluid_strength, fluid_fluid_ratio, "fluid-fluid"),
