@@ -12,6 +12,7 @@ import tomli_w
 from pfsph.case import CaseError, case_from_dict, load_case
 from pfsph.integrator import sound_speed_limit
 from pfsph.particles import build_particles
+from case_edits import set_body, set_section
 
 DX = 1e-4
 H = 3.42 * DX                       # default support radius at DX
@@ -38,16 +39,6 @@ def modified(change) -> dict:
     return d
 
 
-def _set(section, **values):
-    def change(d):
-        d.setdefault(section, {}).update(values)
-    return change
-
-
-def _body(n, **values):
-    def change(d):
-        d["bodies"][n].update(values)
-    return change
 
 
 def _pop(section, key):
@@ -65,51 +56,51 @@ def test_tiny_case_is_valid_and_builds():
 # (id, change, stage, substrings the one-line message must contain)
 #   stage "case": case_from_dict raises; "particles": build_particles raises
 BAD = [
-    ("support_radius_below_dx", _set("resolution", support_radius=5e-5), "case",
+    ("support_radius_below_dx", set_section("resolution", support_radius=5e-5), "case",
      ["resolution.support_radius", "5e-05", "larger than", "lattice_spacing"]),
-    ("support_radius_equal_dx", _set("resolution", support_radius=DX), "case",
+    ("support_radius_equal_dx", set_section("resolution", support_radius=DX), "case",
      ["resolution.support_radius", "0.0001", "larger than"]),
-    ("droplet_in_plate", _body(0, centre=[0.0, 2e-4, 0.0]), "particles",
+    ("droplet_in_plate", set_body(0, centre=[0.0, 2e-4, 0.0]), "particles",
      ["bodies", "overlaps the solid", "move the fluid body"]),
-    ("droplet_below_plate_top", _body(0, centre=[0.0, -2e-4, 0.0]), "particles",
+    ("droplet_below_plate_top", set_body(0, centre=[0.0, -2e-4, 0.0]), "particles",
      ["bodies", "overlaps the solid"]),
-    ("negative_viscosity", _set("material", viscosity=-1e-3), "case",
+    ("negative_viscosity", set_section("material", viscosity=-1e-3), "case",
      ["material.viscosity", "-0.001", ">= 0"]),
-    ("time_step_above_eq17a", _set("time", time_step=7e-6), "case",
+    ("time_step_above_eq17a", set_section("time", time_step=7e-6), "case",
      ["time.time_step", "7e-06", "Eq. 17a", f"{DT_LIMIT:.4g}"]),
-    ("time_step_far_above_eq17a", _set("time", time_step=1e-3), "case",
+    ("time_step_far_above_eq17a", set_section("time", time_step=1e-3), "case",
      ["time.time_step", "0.001", "Eq. 17a"]),
-    ("unknown_key_in_section", _set("time", stepz=3), "case",
+    ("unknown_key_in_section", set_section("time", stepz=3), "case",
      ["time.stepz", "unknown key", "steps", "end_time"]),
-    ("unknown_key_in_body", _body(0, colour="blue"), "case",
+    ("unknown_key_in_body", set_body(0, colour="blue"), "case",
      ["bodies[0].colour", "unknown key", "radius"]),
-    ("unknown_section", _set("solver", threads=2), "case",
+    ("unknown_section", set_section("solver", threads=2), "case",
      ["[solver]", "unknown section", "resolution", "material"]),
-    ("string_for_number", _set("resolution", lattice_spacing="1e-4"), "case",
+    ("string_for_number", set_section("resolution", lattice_spacing="1e-4"), "case",
      ["resolution.lattice_spacing", "'1e-4'", "must be a number"]),
-    ("string_for_number_material", _set("material", sound_speed="fast"), "case",
+    ("string_for_number_material", set_section("material", sound_speed="fast"), "case",
      ["material.sound_speed", "'fast'", "must be a number"]),
-    ("string_for_time_step", _set("time", time_step="small"), "case",
+    ("string_for_time_step", set_section("time", time_step="small"), "case",
      ["time.time_step", "'small'", "number", "'auto'"]),
-    ("bool_for_number", _set("material", viscosity=True), "case",
+    ("bool_for_number", set_section("material", viscosity=True), "case",
      ["material.viscosity", "True", "must be a number"]),
-    ("float_for_steps", _set("time", steps=60.5), "case",
+    ("float_for_steps", set_section("time", steps=60.5), "case",
      ["time.steps", "60.5", "whole number"]),
-    ("plate_thinner_than_h", _body(1, thickness=2e-4), "case",
+    ("plate_thinner_than_h", set_body(1, thickness=2e-4), "case",
      ["bodies[1].thickness", "0.0002", "support_radius", f"{H:g}"]),
     ("neither_steps_nor_end_time", _pop("time", "steps"), "case",
      ["time", "steps", "end_time", "exactly one"]),
-    ("both_steps_and_end_time", _set("time", end_time=1e-3), "case",
+    ("both_steps_and_end_time", set_section("time", end_time=1e-3), "case",
      ["time.steps = 60", "time.end_time = 0.001", "exactly one"]),
-    ("unknown_kernel", _set("model", kernel="cubic_spline"), "case",
+    ("unknown_kernel", set_section("model", kernel="cubic_spline"), "case",
      ["model.kernel", "'cubic_spline'", "'wendland_c2'", "'lucy'"]),
     ("body_outside_domain",
-     _set("domain", lower=[-1e-3, -1e-3, -1e-3], upper=[1e-3, 8e-4, 1e-3]), "case",
+     set_section("domain", lower=[-1e-3, -1e-3, -1e-3], upper=[1e-3, 8e-4, 1e-3]), "case",
      ["bodies[0]", "domain box", "axis y", "0.001", "0.0008"]),
-    ("periodic_without_bounds", _set("domain", periodic_x=True), "case",
+    ("periodic_without_bounds", set_section("domain", periodic_x=True), "case",
      ["domain.periodic_x", "domain.lower", "domain.upper"]),
     ("periodic_with_lower_only",
-     _set("domain", periodic_z=True, lower=[-2e-3, -2e-3, -2e-3]), "case",
+     set_section("domain", periodic_z=True, lower=[-2e-3, -2e-3, -2e-3]), "case",
      ["domain.periodic_z", "domain.upper"]),
 ]
 
@@ -129,7 +120,7 @@ def test_bad_input_gives_one_line_case_error(change, stage, needles):
 
 def test_case_error_is_a_value_error_and_load_case_reports_the_field(tmp_path):
     path = tmp_path / "bad.toml"
-    path.write_text(tomli_w.dumps(modified(_set("material", viscosity=-2.0))))
+    path.write_text(tomli_w.dumps(modified(set_section("material", viscosity=-2.0))))
     with pytest.raises(ValueError, match=r"^material\.viscosity = -2(\.0)?: must be >= 0$"):
         load_case(path)
     path.write_text("[time\nsteps = 3\n")
@@ -140,10 +131,10 @@ def test_case_error_is_a_value_error_and_load_case_reports_the_field(tmp_path):
 
 def test_time_step_at_the_eq17a_limit_is_accepted_just_above_rejected():
     assert sound_speed_limit(H, 4.5) == pytest.approx(DT_LIMIT, rel=1e-12)
-    ok = case_from_dict(modified(_set("time", time_step=0.999 * DT_LIMIT)))
+    ok = case_from_dict(modified(set_section("time", time_step=0.999 * DT_LIMIT)))
     assert ok.time.time_step == pytest.approx(0.999 * DT_LIMIT)
     with pytest.raises(CaseError, match="Eq. 17a"):
-        case_from_dict(modified(_set("time", time_step=1.001 * DT_LIMIT)))
+        case_from_dict(modified(set_section("time", time_step=1.001 * DT_LIMIT)))
     # the limit follows h and c: a larger h allows the larger step
     big_h = case_from_dict(modified(lambda d: (d["resolution"].update(support_radius=4e-4),
                                                d["bodies"][1].update(thickness=4e-4),
@@ -166,7 +157,7 @@ def test_support_radius_and_mass_follow_lattice_spacing(dx):
 
 
 def test_mass_default_uses_reference_density():
-    case = case_from_dict(modified(_set("material", reference_density=998.0)))
+    case = case_from_dict(modified(set_section("material", reference_density=998.0)))
     assert case.resolution.particle_mass == pytest.approx(998.0 * DX**3, rel=1e-12)
 
 
@@ -185,7 +176,7 @@ def test_resolution_and_strength_defaults_are_overridable():
 
 @pytest.mark.parametrize("inclination", [0.0, 30.0, 60.0, -45.0, 90.0])
 def test_gravity_from_inclination(inclination):
-    case = case_from_dict(modified(_set("gravity", inclination_deg=inclination)))
+    case = case_from_dict(modified(set_section("gravity", inclination_deg=inclination)))
     a = math.radians(inclination)
     expected = (9.81 * math.sin(a), -9.81 * math.cos(a), 0.0)
     assert case.gravity == pytest.approx(expected, abs=1e-12)
@@ -194,14 +185,14 @@ def test_gravity_from_inclination(inclination):
 
 def test_gravity_default_magnitude_vector_and_conflict():
     assert case_from_dict(tiny()).gravity == pytest.approx((0.0, -9.81, 0.0))
-    g = case_from_dict(modified(_set("gravity", magnitude=2.0, inclination_deg=30.0))).gravity
+    g = case_from_dict(modified(set_section("gravity", magnitude=2.0, inclination_deg=30.0))).gravity
     assert g == pytest.approx((1.0, -math.sqrt(3.0), 0.0))
-    assert case_from_dict(modified(_set("gravity", vector=[1, 2, 3]))).gravity == (1.0, 2.0, 3.0)
+    assert case_from_dict(modified(set_section("gravity", vector=[1, 2, 3]))).gravity == (1.0, 2.0, 3.0)
     with pytest.raises(CaseError, match="gravity") as info:
-        case_from_dict(modified(_set("gravity", vector=[0, -1, 0], inclination_deg=10.0)))
+        case_from_dict(modified(set_section("gravity", vector=[0, -1, 0], inclination_deg=10.0)))
     assert "\n" not in str(info.value)
     with pytest.raises(CaseError, match=r"gravity\.inclination_deg = 120"):
-        case_from_dict(modified(_set("gravity", inclination_deg=120.0)))
+        case_from_dict(modified(set_section("gravity", inclination_deg=120.0)))
 
 
 # ------------------------------------------------------------------ round trip

@@ -21,6 +21,7 @@ import pfsph
 from pfsph.case import case_from_dict, load_case
 from pfsph.io.vtk import read_snapshot
 from pfsph.particles import build_particles
+from case_edits import set_body, set_section
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 TIMEOUT = 300            # s per command; generous for a first (compiling) Numba run
@@ -95,28 +96,18 @@ def reference_run(tmp_path_factory):
 
 
 # ------------------------------------------------------------------ bad case files
-def _change(section, **values):
-    def change(d):
-        d.setdefault(section, {}).update(values)
-    return change
-
-
-def _body(n, **values):
-    def change(d):
-        d["bodies"][n].update(values)
-    return change
 
 
 BAD_CASES = [
-    ("unknown_key", _change("time", stepz=3), ["time.stepz", "unknown key"]),
-    ("unknown_section", _change("solver", threads=2), ["[solver]", "unknown section"]),
-    ("string_for_number", _change("resolution", lattice_spacing="fine"),
+    ("unknown_key", set_section("time", stepz=3), ["time.stepz", "unknown key"]),
+    ("unknown_section", set_section("solver", threads=2), ["[solver]", "unknown section"]),
+    ("string_for_number", set_section("resolution", lattice_spacing="fine"),
      ["resolution.lattice_spacing", "'fine'", "number"]),
-    ("time_step_above_eq17a", _change("time", time_step=1e-5),
+    ("time_step_above_eq17a", set_section("time", time_step=1e-5),
      ["time.time_step", "1e-05", "Eq. 17a"]),
-    ("plate_thinner_than_h", _body(1, thickness=1e-4), ["bodies[1].thickness", "0.0001"]),
-    ("periodic_without_bounds", _change("domain", periodic_z=True), ["domain.periodic_z"]),
-    ("droplet_overlaps_plate", _body(0, centre=[0.0, 1e-4, 0.0]), ["bodies", "overlaps"]),
+    ("plate_thinner_than_h", set_body(1, thickness=1e-4), ["bodies[1].thickness", "0.0001"]),
+    ("periodic_without_bounds", set_section("domain", periodic_z=True), ["domain.periodic_z"]),
+    ("droplet_overlaps_plate", set_body(0, centre=[0.0, 1e-4, 0.0]), ["bodies", "overlaps"]),
     # the initial state already violates the guard (raised while building the simulation)
     ("initial_speed_above_guard",
      lambda d: (d["bodies"][0].update(velocity=[1.0, 0.0, 0.0]),
