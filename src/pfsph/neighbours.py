@@ -120,79 +120,87 @@ def inverse_lengths(grid: "CellGrid") -> np.ndarray:
     return np.where(grid.periodic, 1.0 / grid.box_length, 0.0)
 
 
+@njit(cache=True, inline="always")
+def _axis_window(c, reach, n, periodic, length):
+    """Cells c - reach .. c + reach along one axis as up to two index ranges:
+    [lo0, hi0] in the box and, where a periodic window wraps around, [lo1, hi1] on
+    the far side, whose particles are images displaced by ``shift1`` (+-L); lo1 > hi1
+    when there is none."""
+    lo, hi = c - reach, c + reach
+    if not periodic:
+        return max(lo, 0), min(hi, n - 1), 1, 0, 0.0
+    if lo < 0:
+        return 0, hi, lo + n, n - 1, -length
+    if hi >= n:
+        return lo, n - 1, 0, hi - n, length
+    return lo, hi, 1, 0, 0.0
+
+
+@njit(cache=True, inline="always")
+def _scan_range(xq, yq, zq, i, cand_pos, a, b, mode, cutoff2, out, base, capacity, k):
+    """Test candidates a..b-1 against the query point (xq, yq, zq) (already shifted by
+    the image displacement of the range); append the kept ones at out[base + k]."""
+    if mode == HALF and a <= i:
+        a = i + 1
+    for j in range(a, b):
+        dx = xq - cand_pos[j, 0]
+        dy = yq - cand_pos[j, 1]
+        dz = zq - cand_pos[j, 2]
+        if dx * dx + dy * dy + dz * dz < cutoff2:
+            if mode == NOT_SELF and j == i:
+                continue
+            if k < capacity:
+                out[base + k] = j
+            k += 1
+    return k
+
+
 @njit(cache=True, parallel=True, fastmath={"nsz", "contract", "reassoc"})
 def _scan(query_pos, query_cells, query_start, cand_pos, cand_start, mode, dims, periodic,
-          length, inv_length, reach, cutoff2, capacity, counts, out):
-    """Fill fixed-capacity Verlet rows, one occupied query cell at a time: the
-    candidates of the surrounding cells are gathered once into a contiguous buffer,
-    then every query particle of the cell is tested against it.  The neighbours of
-    query ``i`` go to ``out[i * capacity:(i + 1) * capacity]``; ``counts[i]`` gets the
-    true count (which may exceed ``capacity``: the caller then retries).
+          length, reach, cutoff2, capacity, counts, out):
+    """Fill fixed-capacity Verlet rows, one occupied query cell at a time.  Cells are
+    numbered x fastest and the candidates are sorted by cell, so the cells
+    cx - reach .. cx + reach of one (y, z) row are one contiguous index range (two
+    where a periodic x window wraps): each query particle scans a few such ranges
+    directly, without gathering.  Ranges across a periodic boundary are tested
+    against the query point shifted by the image displacement, so the distance test
+    needs no minimum-image arithmetic.  The neighbours of query ``i`` go to
+    ``out[i * capacity:(i + 1) * capacity]``; ``counts[i]`` gets the true count (which
+    may exceed ``capacity``: the caller then retries).
 
     ``mode``: ALL_PAIRS, NOT_SELF (same set, j != i) or HALF (same set, j > i only:
-    cells with a lower index than the query cell are not gathered, so every unordered
-    pair is found once)."""
+    the candidates are the query set in the same order, so every unordered pair is
+    found once)."""
     nx, ny, nz = dims[0], dims[1], dims[2]
     for ci in prange(query_cells.shape[0]):
         c0 = query_cells[ci]
         cx = c0 % nx
         cy = (c0 // nx) % ny
         cz = c0 // (nx * ny)
-        # gather candidate cells
-        n_cand = 0
-        for pass_ in range(2):
-            if pass_ == 1:
-                buf_idx = np.empty(n_cand, dtype=np.int32)
-                buf = np.empty((3, n_cand))
-                n_cand = 0
-            for dz in range(-reach[2], reach[2] + 1):
-                z = cz + dz
-                if z < 0 or z >= nz:
-                    if not periodic[2]:
-                        continue
-                    z = (z + nz) % nz
-                for dy in range(-reach[1], reach[1] + 1):
-                    y = cy + dy
-                    if y < 0 or y >= ny:
-                        if not periodic[1]:
-                            continue
-                        y = (y + ny) % ny
-                    for dx in range(-reach[0], reach[0] + 1):
-                        x = cx + dx
-                        if x < 0 or x >= nx:
-                            if not periodic[0]:
-                                continue
-                            x = (x + nx) % nx
-                        c = x + nx * (y + ny * z)
-                        if mode == HALF and c < c0:
-                            continue
-                        if pass_ == 0:
-                            n_cand += cand_start[c + 1] - cand_start[c]
-                        else:
-                            for j in range(cand_start[c], cand_start[c + 1]):
-                                buf_idx[n_cand] = j
-                                buf[0, n_cand] = cand_pos[j, 0]
-                                buf[1, n_cand] = cand_pos[j, 1]
-                                buf[2, n_cand] = cand_pos[j, 2]
-                                n_cand += 1
-        d2 = np.empty(n_cand)
+        x0, x1, x2, x3, sx = _axis_window(cx, reach[0], nx, periodic[0], length[0])
+        y0, y1, y2, y3, sy = _axis_window(cy, reach[1], ny, periodic[1], length[1])
+        z0, z1, z2, z3, sz = _axis_window(cz, reach[2], nz, periodic[2], length[2])
         for i in range(query_start[c0], query_start[c0 + 1]):
-            xi, yi, zi = query_pos[i, 0], query_pos[i, 1], query_pos[i, 2]
-            for m in range(n_cand):      # branch-free, vectorisable distance pass
-                ddx = wrap(xi - buf[0, m], length[0], inv_length[0])
-                ddy = wrap(yi - buf[1, m], length[1], inv_length[1])
-                ddz = wrap(zi - buf[2, m], length[2], inv_length[2])
-                d2[m] = ddx * ddx + ddy * ddy + ddz * ddz
-            k = 0
             base = i * capacity
-            for m in range(n_cand):
-                if d2[m] < cutoff2:
-                    j = buf_idx[m]
-                    if (mode == NOT_SELF and j == i) or (mode == HALF and j <= i):
-                        continue
-                    if k < capacity:
-                        out[base + k] = j
-                    k += 1
+            k = 0
+            for zpart in range(2):
+                zlo, zhi, zq = (z0, z1, query_pos[i, 2]) if zpart == 0 else (z2, z3, query_pos[i, 2] - sz)
+                for z in range(zlo, zhi + 1):
+                    for ypart in range(2):
+                        if ypart == 0:
+                            ylo, yhi, yq = y0, y1, query_pos[i, 1]
+                        else:
+                            ylo, yhi, yq = y2, y3, query_pos[i, 1] - sy
+                        for y in range(ylo, yhi + 1):
+                            row = nx * (y + ny * z)
+                            xq = query_pos[i, 0]
+                            k = _scan_range(xq, yq, zq, i, cand_pos, cand_start[row + x0],
+                                            cand_start[row + x1 + 1], mode, cutoff2, out,
+                                            base, capacity, k)
+                            if x2 <= x3:
+                                k = _scan_range(xq - sx, yq, zq, i, cand_pos,
+                                                cand_start[row + x2], cand_start[row + x3 + 1],
+                                                mode, cutoff2, out, base, capacity, k)
             counts[i] = k
 
 
@@ -223,13 +231,15 @@ class NeighbourList:
 
 
 def verlet_list(query_pos, query_start, cand_pos, cand_start, grid: CellGrid, cutoff,
-                same_set=False, capacity=None, half=False) -> NeighbourList:
+                same_set=False, capacity=None, half=False, reuse=None) -> NeighbourList:
     """Verlet list of every query point: the candidates within ``cutoff``.
 
     Query and candidate points must both be sorted by cell of ``grid``
     (``*_start`` from :func:`sort_by_cell`).  One pass into fixed-capacity rows,
     repeated with more room if a row overflows.  ``same_set`` excludes ``j == i``;
-    ``half`` (same set only) keeps each pair once, as j > i.
+    ``half`` (same set only) keeps each pair once, as j > i.  ``reuse``: a list this
+    one replaces; its index buffer is overwritten if it is large enough (saves
+    allocating and page-faulting tens of MB at every rebuild).
     """
     nq = query_pos.shape[0]
     # cells to scan on each side, per axis (a thin non-periodic axis has one short cell)
@@ -237,18 +247,53 @@ def verlet_list(query_pos, query_start, cand_pos, cand_start, grid: CellGrid, cu
     occupied = np.flatnonzero(np.diff(query_start)).astype(np.int64)
     if capacity is None:
         capacity = 64
-    counts = np.zeros(nq, dtype=np.int64)
+    counts = np.empty(nq, dtype=np.int64)
     while True:
         start = np.arange(nq, dtype=np.int64) * capacity
-        out = np.empty(nq * capacity, dtype=np.int32)
+        if reuse is not None and reuse.index.size >= nq * capacity:
+            out = reuse.index
+        else:
+            out = np.empty(nq * capacity, dtype=np.int32)
         mode = HALF if half else (NOT_SELF if same_set else ALL_PAIRS)
         _scan(query_pos, occupied, query_start, cand_pos, cand_start, mode, grid.dims,
-              grid.periodic, grid.box_length, inverse_lengths(grid), reach, cutoff * cutoff,
+              grid.periodic, grid.box_length, reach, cutoff * cutoff,
               capacity, counts, out)
         largest = int(counts.max()) if nq else 0
         if largest <= capacity:
             return NeighbourList(start, counts, out, capacity)
         capacity = int(largest * 1.25) + 8
+
+
+@njit(cache=True)
+def _transpose(start, count, index, n_cand):
+    counts = np.zeros(n_cand, dtype=np.int64)
+    for i in range(start.shape[0]):
+        for k in range(start[i], start[i] + count[i]):
+            counts[index[k]] += 1
+    active = np.flatnonzero(counts)
+    row = np.full(n_cand, -1, dtype=np.int64)
+    t_start = np.empty(active.shape[0], dtype=np.int64)
+    t_count = np.zeros(active.shape[0], dtype=np.int64)
+    total = 0
+    for a in range(active.shape[0]):
+        row[active[a]] = a
+        t_start[a] = total
+        total += counts[active[a]]
+    t_index = np.empty(total, dtype=np.int32)
+    for i in range(start.shape[0]):          # ascending query index within every row
+        for k in range(start[i], start[i] + count[i]):
+            a = row[index[k]]
+            t_index[t_start[a] + t_count[a]] = i
+            t_count[a] += 1
+    return active.astype(np.int64), t_start, t_count, t_index
+
+
+def transpose(nl: NeighbourList, n_candidates: int):
+    """The reverse relation of a Verlet list: for every candidate that appears in some
+    row (``active``, ascending), the queries listing it, in ascending order.  Returns
+    ``(active, NeighbourList)``; rows are packed (capacity = longest row)."""
+    active, start, count, index = _transpose(nl.start, nl.count, nl.index, n_candidates)
+    return active, NeighbourList(start, count, index, int(count.max()) if count.size else 0)
 
 
 def brute_force_pairs(query_pos, cand_pos, cutoff, box_length=None, periodic=(False, False, False),
