@@ -14,8 +14,9 @@ from scipy.optimize import brentq
 from pfsph import forces, kernels, physics
 
 H = 1.71e-4                       # the paper's support radius (m)
-KERNELS = [kernels.WENDLAND_C2, kernels.LUCY]
-KERNEL_NAMES = {kernels.WENDLAND_C2: "wendland_c2", kernels.LUCY: "lucy"}
+KERNELS = [kernels.WENDLAND_C2, kernels.LUCY, kernels.QUARTIC]
+KERNEL_NAMES = {kernels.WENDLAND_C2: "wendland_c2", kernels.LUCY: "lucy",
+                kernels.QUARTIC: "quartic"}
 
 
 def W(r, kind, h=H):
@@ -30,6 +31,7 @@ def dW(r, kind, h=H):
 def test_kernel_ids():
     assert kernels.kernel_id("wendland_c2") == kernels.WENDLAND_C2
     assert kernels.kernel_id("lucy") == kernels.LUCY
+    assert kernels.kernel_id("quartic") == kernels.QUARTIC
     with pytest.raises(ValueError):
         kernels.kernel_id("cubic_spline")
 
@@ -52,6 +54,9 @@ def test_kernel_closed_form(kind):
     for q in (0.0, 0.2, 0.5, 0.9):
         if kind == kernels.WENDLAND_C2:
             expect = 21.0 / (2.0 * math.pi * H**3) * (1 - q) ** 4 * (1 + 4 * q)
+        elif kind == kernels.QUARTIC:
+            # LAMMPS sph/rhosum (3-d): 2.1541870227086614782 / h^3 (1 - r^2/h^2)^4
+            expect = 2.1541870227086614782 / H**3 * (1 - q * q) ** 4
         else:
             expect = 105.0 / (16.0 * math.pi * H**3) * (1 + 3 * q) * (1 - q) ** 3
         assert W(q * H, kind) == pytest.approx(expect, rel=1e-13)

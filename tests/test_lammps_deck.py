@@ -7,6 +7,7 @@ loop time each).
 from __future__ import annotations
 
 import io
+import re
 
 import numpy as np
 import pytest
@@ -95,14 +96,14 @@ def test_table_keywords_and_headers(table):
     assert keywords == PairTableKeywords("FF", "SF")
     assert set(sections) == {"FF", "SF"}
     for header, data in sections.values():
-        assert header[0] == "N" and int(header[1]) == 2000 and header[2] == "R"
+        assert header[0] == "N" and int(header[1]) == 2000 and header[2] == "RSQ"
         r_lo, r_hi = float(header[3]), float(header[4])
         assert r_lo == pytest.approx(SUPPORT_RADIUS / 2000, rel=1e-15)  # anchor default
         assert r_hi == SUPPORT_RADIUS
         np.testing.assert_array_equal(data[:, 0], np.arange(1, 2001))
-        # the R keyword: LAMMPS regenerates r evenly from rlo to rhi
-        np.testing.assert_allclose(data[:, 1], np.linspace(r_lo, r_hi, 2000),
-                                   rtol=1e-15, atol=0.0)
+        # the RSQ keyword: nodes evenly spaced in r^2 from rlo^2 to rhi^2
+        np.testing.assert_allclose(data[:, 1] ** 2, np.linspace(r_lo**2, r_hi**2, 2000),
+                                   rtol=1e-13, atol=0.0)
 
 
 @pytest.mark.parametrize("keyword, strength, ratio", [
@@ -118,16 +119,15 @@ def test_table_force_and_energy(table, keyword, strength, ratio):
     np.testing.assert_array_equal(force, pair_force_curve(r, h, strength, ratio))
     assert force[-1] == 0.0
 
-    # E(h) = 0 and -dE/dr = F: central differences on the table grid.  E is piecewise
-    # quartic, so the error is dr^2/6 |F''| <= dr^2/6 * 12 s (4A + 1)/h^2, i.e.
-    # about 2.3e-6 max|F| for the FF section; tolerance 1e-5 max|F|.
+    # E(h) = 0 and -dE/dr = F: secant slopes of E between neighbouring nodes against F
+    # at the segment midpoint (the table is evenly spaced in r^2, so the segments are
+    # short, 4e-4 h, except near r = 0); checked where r > h/10.
     assert energy[-1] == 0.0
-    minus_dE_dr = -(energy[2:] - energy[:-2]) / (r[2:] - r[:-2])
-    dr = r[1] - r[0]
-    bound = dr**2 / 6.0 * 12.0 * strength * (4.0 * ratio + 1.0) / h**2
-    assert np.max(np.abs(minus_dE_dr - force[1:-1])) <= 1.01 * bound
-    np.testing.assert_allclose(minus_dE_dr, force[1:-1], rtol=0.0,
-                               atol=1e-5 * np.max(np.abs(force)))
+    secant = -(energy[1:] - energy[:-1]) / (r[1:] - r[:-1])
+    mid = 0.5 * (r[1:] + r[:-1])
+    far = mid > 0.1 * h
+    np.testing.assert_allclose(secant[far], pair_force_curve(mid[far], h, strength, ratio),
+                               rtol=0.0, atol=1e-5 * np.max(np.abs(force)))
 
     # E is the integral of F from r to h: independent quadrature at a few radii
     # (breakpoints h/4, h/2 passed to quad), tolerance 1e-10 max|E|.
@@ -276,15 +276,17 @@ def test_tiny_lammps_run(droplet_deck, lammps_install, n_procs):
     assert run.seconds_per_step == pytest.approx(run.loop_time_s / 20)
     assert "ERROR" not in run.stdout
     # LAMMPS' table check flags at most the inflection point (force minimum)
-    assert "inconsistent with -dE/dr" not in run.stdout or \
-        "1 of 2000 force values in table FF" in run.stdout
+    flagged = re.findall(r"(\d+) of 2000 force values in table (\w+) are inconsistent",
+                         run.stdout)
+    assert all(count == "1" for count, _ in flagged), flagged
 
     # the dump has every atom with a summed density
     text = (deck / "dump.lammpstrj").read_text().split("ITEM: ATOMS")[-1]
     columns = text.splitlines()[0].split()
-    assert columns == ["id", "type", "x", "y", "z", "vx", "vy", "vz", "c_particle_density"]
+    assert columns == ["id", "type", "x", "y", "z", "vx", "vy", "vz", "c_particle_props[1]",
+                       "c_particle_props[2]"]
     frame = np.loadtxt(io.StringIO("\n".join(text.splitlines()[1:])))
-    assert frame.shape == (n_atoms, 9)
+    assert frame.shape == (n_atoms, 10)
     assert np.all(frame[:, 8] > 0.0)
 
 

@@ -54,9 +54,20 @@ class PairForces:
 
 @dataclass
 class Model:
-    kernel: str = "wendland_c2"
+    kernel: str = "wendland_c2"          # pressure and viscosity terms of Eq. 9
     solid_density: str = "summation"
     neighbour_skin: float = 0.1      # fraction of the support radius
+    density_kernel: str = ""         # density sum of Eq. 13; "" = the same as ``kernel``
+    pair_force: str = "analytic"     # Eq. 11-12 exactly, or "table": as LAMMPS' table
+    table_points: int = 2000         # pair_force = "table": N of ``pair_style table linear N``
+    table_inner_radius: float = 0.0  # m; pair_force = "table": innermost tabulated r
+
+    @property
+    def lammps_compatible(self) -> bool:
+        """True when the model is the one LAMMPS' SPH styles compute (see
+        :mod:`pfsph.lammps.deck`): Lucy forces, quartic density sum, tabulated F."""
+        return (self.kernel == "lucy" and self.density_kernel == "quartic"
+                and self.pair_force == "table")
 
 
 @dataclass
@@ -304,6 +315,13 @@ def case_from_dict(data: dict, default_name: str = "case") -> Case:
         neighbour_skin=m_s.get("neighbour_skin", float, 0.1,
                                check=(lambda v: 0 < v <= 1, "must be in (0, 1] (fraction of support_radius)")),
     )
+    model.density_kernel = m_s.get("density_kernel", str, model.kernel, allowed=tuple(KERNEL_IDS))
+    model.pair_force = m_s.get("pair_force", str, "analytic", allowed=("analytic", "table"))
+    model.table_points = m_s.get("table_points", int, 2000,
+                                 check=(lambda v: v >= 2, "must be at least 2"))
+    model.table_inner_radius = m_s.get(
+        "table_inner_radius", float, h / model.table_points,
+        check=(lambda v: 0 < v < h, f"must lie in (0, support_radius = {h:g}) m"))
     m_s.finish()
 
     gravity = _parse_gravity(_Section(data.get("gravity", {}), "gravity"))

@@ -50,3 +50,50 @@ def pair_force_curve(r, support_radius, strength, ratio):
     export), plots and tests."""
     return strength * (ratio * spline_shape_array(r, 0.5 * support_radius)
                        - spline_shape_array(r, support_radius))
+
+
+# ---------------------------------------------------------------- tabulated F (LAMMPS)
+# ``[model] pair_force = "table"`` evaluates F exactly as LAMMPS' ``pair_style table
+# linear N`` does with a table written in its ``RSQ`` format with N points (then
+# LAMMPS uses the file values unchanged, ``match`` in src/pair_table.cpp): N nodes
+# evenly spaced in r^2 from r_in^2 to h^2, node values F(r_k)/r_k, and linear
+# interpolation in r^2 between them.  pfsph's LAMMPS export writes the same nodes.
+
+class PairTable:
+    """Nodes of the tabulated pair force of one pair kind (fluid-fluid or solid-fluid).
+
+    ``radius`` (m) and ``force`` (N) are the file rows; ``rsq``, ``force_over_r``
+    and ``delta_force_over_r`` the arrays LAMMPS builds from them; ``inner_sq`` and
+    ``inv_delta`` its bin constants (bins of width delta in r^2)."""
+
+    def __init__(self, support_radius, strength, ratio, n_points, inner_radius):
+        n = int(n_points)
+        if n < 2:
+            raise ValueError("a pair table needs at least 2 points")
+        if not 0.0 < inner_radius < support_radius:
+            raise ValueError("the table's inner radius must lie in (0, support_radius)")
+        self.n_points = n
+        self.inner_radius = float(inner_radius)
+        self.support_radius = float(support_radius)
+        self.inner_sq = self.inner_radius * self.inner_radius
+        delta = (self.support_radius * self.support_radius - self.inner_sq) / (n - 1)
+        self.inv_delta = 1.0 / delta
+        self.rsq = self.inner_sq + np.arange(n) * delta
+        self.radius = np.sqrt(self.rsq)
+        self.force = pair_force_curve(self.radius, support_radius, strength, ratio)
+        self.force_over_r = self.force / self.radius
+        self.delta_force_over_r = np.append(np.diff(self.force_over_r), 0.0)
+
+
+@njit(cache=True, inline="always")
+def table_force_over_r(r2, rsq, force_over_r, delta_force_over_r, inner_sq, inv_delta):
+    """F(r)/r from a :class:`PairTable` at r^2 = ``r2`` (LAMMPS' linear lookup).  Below
+    the inner radius, where LAMMPS stops with "Pair distance < table inner cutoff",
+    the first bin is extrapolated linearly."""
+    k = int((r2 - inner_sq) * inv_delta)
+    if k < 0:
+        k = 0
+    elif k > rsq.shape[0] - 2:
+        k = rsq.shape[0] - 2
+    fraction = (r2 - rsq[k]) * inv_delta
+    return force_over_r[k] + fraction * delta_force_over_r[k]

@@ -21,6 +21,7 @@ from numba import njit, prange
 
 from .kernels import (gradient_factor, kernel_gradient_shape, kernel_shape, kernel_value,
                       value_factor)
+from .forces import table_force_over_r
 from .neighbours import wrap
 
 # IEEE-safe fast-math: reassociation and contraction, but NaN/inf stay visible to the
@@ -141,12 +142,20 @@ def _separation(xi, yi, zi, pos, j, length, inv_length, periodic_any):
 
 
 @njit(cache=True, inline="always")
-def _pair_coefficients(r2, inv_h, kernel, pres_q_sum, strength, ratio, inv_mass, visc_ij):
-    """Coefficients of one pair term of Eq. 9: a_i += radial d_ij + viscous v_ij."""
+def _pair_coefficients(r2, inv_h, kernel, pres_q_sum, strength, ratio, inv_mass, visc_ij,
+                       tables, table_row, table_consts):
+    """Coefficients of one pair term of Eq. 9: a_i += radial d_ij + viscous v_ij.
+    F/r is analytic (Eq. 11-12) or, when ``tables`` has columns, LAMMPS' linear
+    table lookup (rows ``table_row`` and ``table_row + 1`` of ``tables``)."""
     inv_r = 1.0 / np.sqrt(r2)
     q = r2 * inv_r * inv_h
     g = kernel_gradient_shape(q, kernel)
-    radial = pres_q_sum * g + inv_mass * _pair_force_over_r(q, inv_r, strength, ratio)
+    if tables.shape[1] > 0:
+        force_over_r = table_force_over_r(r2, tables[0], tables[table_row], tables[table_row + 1],
+                                          table_consts[0], table_consts[1])
+    else:
+        force_over_r = _pair_force_over_r(q, inv_r, strength, ratio)
+    radial = pres_q_sum * g + inv_mass * force_over_r
     return radial, visc_ij * g
 
 
@@ -169,8 +178,8 @@ def _pair_force_over_r(q, inv_r, strength, ratio):
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
 def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, solid_inv_rho,
                        solid_q, ff_start, ff_count, ff_nb, fs_start, fs_count, fs_nb, mass, h,
-                       kernel, viscosity, ff_strength, ff_ratio, sf_strength, sf_ratio, gravity,
-                       length, inv_length, buffer, acc_out):
+                       kernel, viscosity, ff_strength, ff_ratio, sf_strength, sf_ratio,
+                       pair_tables, table_consts, gravity, length, inv_length, buffer, acc_out):
     """Eq. 9 for every fluid particle i (j over fluid and solid neighbours):
 
     dv_i/dt = - sum_j m (P_i/rho_i^2 + P_j/rho_j^2) dW/dr e_ij
@@ -182,6 +191,10 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
     (dW/dr)/r = G g(q), every pair term is a multiple of d or of v_ij.  All masses
     are equal, so each fluid-fluid term is antisymmetric: visited once (half list),
     added to i and subtracted from j.  ``buffer``: scratch (N_CHUNKS, n_fluid, 3).
+
+    ``pair_tables`` (5, N): r^2 nodes, fluid-fluid F/r and its bin increments,
+    solid-fluid F/r and increments (:class:`pfsph.forces.PairTable`), with
+    ``table_consts`` = (r_in^2, 1/delta); shape (5, 0) selects the analytic F.
     """
     h2 = h * h
     inv_h = 1.0 / h
@@ -210,7 +223,8 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
                     continue
                 radial, visc = _pair_coefficients(r2, inv_h, kernel, pres * (qi + fluid_q[j]),
                                                   ff_strength, ff_ratio, inv_mass,
-                                                  visc_i * fluid_inv_rho[j])
+                                                  visc_i * fluid_inv_rho[j], pair_tables, 1,
+                                                  table_consts)
                 fx = radial * dx + visc * (vxi - fluid_vel[j, 0])
                 fy = radial * dy + visc * (vyi - fluid_vel[j, 1])
                 fz = radial * dz + visc * (vzi - fluid_vel[j, 2])
@@ -227,7 +241,8 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
                     continue
                 radial, visc = _pair_coefficients(r2, inv_h, kernel, pres * (qi + solid_q[j]),
                                                   sf_strength, sf_ratio, inv_mass,
-                                                  visc_i * solid_inv_rho[j])
+                                                  visc_i * solid_inv_rho[j], pair_tables, 3,
+                                                  table_consts)
                 ax += radial * dx + visc * vxi
                 ay += radial * dy + visc * vyi
                 az += radial * dz + visc * vzi

@@ -14,6 +14,7 @@ from numba import njit
 
 from . import integrator, neighbours, physics
 from .case import Case
+from .forces import PairTable
 from .kernels import kernel_id
 from .particles import ParticleSet, build_particles
 
@@ -24,6 +25,23 @@ FLUID_ARRAYS = ("fluid_pos", "fluid_vel", "fluid_vel_extrapolated", "fluid_acc",
 CELLS_PER_CUTOFF = 2
 SOLID_ARRAYS = ("solid_pos", "solid_rho", "solid_pres", "solid_q", "solid_inv_rho", "solid_id",
                 "solid_part")
+
+
+def pair_table_arrays(case: Case):
+    """(5, N) table rows and (2,) constants for ``physics.fluid_acceleration``: the
+    LAMMPS-style tabulated F of ``[model] pair_force = "table"``, or (5, 0) for the
+    analytic F."""
+    model, frc = case.model, case.forces
+    if model.pair_force != "table":
+        return np.zeros((5, 0)), np.zeros(2)
+    h = case.resolution.support_radius
+    ff = PairTable(h, frc.fluid_fluid_strength, frc.fluid_fluid_ratio, model.table_points,
+                   model.table_inner_radius)
+    sf = PairTable(h, frc.solid_fluid_strength, frc.solid_fluid_ratio, model.table_points,
+                   model.table_inner_radius)
+    rows = np.vstack([ff.rsq, ff.force_over_r, ff.delta_force_over_r, sf.force_over_r,
+                      sf.delta_force_over_r])
+    return np.ascontiguousarray(rows), np.array([ff.inner_sq, ff.inv_delta])
 
 
 class SimulationError(RuntimeError):
@@ -110,6 +128,7 @@ class Simulation:
         self.h = res.support_radius
         self.mass = res.particle_mass
         self.kernel = kernel_id(case.model.kernel)
+        self.density_kernel = kernel_id(case.model.density_kernel or case.model.kernel)
         self.solid_mode = physics.SOLID_DENSITY_MODES[case.model.solid_density]
         self.skin = case.model.neighbour_skin * self.h
         self.gravity = np.asarray(case.gravity, dtype=np.float64)
@@ -117,6 +136,7 @@ class Simulation:
                                                   mat.eos_exponent, mat.viscosity)
         self.ff_force = (frc.fluid_fluid_strength, frc.fluid_fluid_ratio)
         self.sf_force = (frc.solid_fluid_strength, frc.solid_fluid_ratio)
+        self.pair_tables, self.table_consts = pair_table_arrays(case)
         dom = case.domain
         self.lower = np.asarray(dom.lower, dtype=np.float64)
         self.upper = np.asarray(dom.upper, dtype=np.float64)
@@ -154,7 +174,7 @@ class Simulation:
                                         self.solid_start, self.grid, self.h, same_set=True)
             self.solid_part = physics.solid_self_density(self.solid_pos, ss.start, ss.count,
                                                          ss.index, self.mass,
-                                                         self.h, self.kernel, self.length,
+                                                         self.h, self.density_kernel, self.length,
                                                          self.inv_length)
         else:
             self.solid_part = np.full(ns, self.rho0)
@@ -210,13 +230,14 @@ class Simulation:
         current positions; viscosity uses ``velocity_for_viscosity`` (Eq. 16 step 4)."""
         ff, fs, sf = self.ff, self.fs, self.sf
         physics.fluid_density(self.fluid_pos, self.solid_pos, ff.start, ff.count, ff.index,
-                              fs.start, fs.count, fs.index, self.mass, self.h, self.kernel,
+                              fs.start, fs.count, fs.index, self.mass, self.h, self.density_kernel,
                               self.length, self.inv_length, self._density_buffer, self.fluid_rho)
         physics.pressure_terms(self.fluid_rho, self.rho0, self.c, self.gamma,
                                self.fluid_pres, self.fluid_q, self.fluid_inv_rho)
         if self.n_solid and self.solid_mode == physics.SUMMATION:
             physics.solid_density(self.solid_pos, self.fluid_pos, self.active_solid, sf.start,
-                                  sf.count, sf.index, self.solid_part, self.mass, self.h, self.kernel,
+                                  sf.count, sf.index, self.solid_part, self.mass, self.h,
+                                  self.density_kernel,
                                   self.length, self.inv_length, self.solid_rho)
             physics.pressure_terms(self.solid_rho, self.rho0, self.c, self.gamma,
                                    self.solid_pres, self.solid_q, self.solid_inv_rho)
@@ -224,7 +245,7 @@ class Simulation:
             self.fluid_pos, velocity_for_viscosity, self.fluid_inv_rho, self.fluid_q, self.solid_pos,
             self.solid_inv_rho, self.solid_q, ff.start, ff.count, ff.index, fs.start, fs.count, fs.index,
             self.mass, self.h, self.kernel, self.mu, *self.ff_force, *self.sf_force,
-            self.gravity, self.length, self.inv_length, self._force_buffer, self.fluid_acc)
+            self.pair_tables, self.table_consts, self.gravity, self.length, self.inv_length, self._force_buffer, self.fluid_acc)
         relax = self.case.relaxation
         if self.time < relax.duration:
             integrator.damp(self.fluid_acc, velocity_for_viscosity, 1.0 / relax.damping_time)

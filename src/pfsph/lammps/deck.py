@@ -34,7 +34,7 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from pfsph.forces import pair_force_curve
+from pfsph.forces import PairTable
 
 FLUID_TYPE = 1
 SOLID_TYPE = 2
@@ -215,11 +215,14 @@ def write_pair_table(path, support_radius, fluid_fluid_strength, fluid_fluid_rat
 
     Two sections, ``FF`` (fluid-fluid: ``fluid_fluid_strength`` s_ff in N,
     ``fluid_fluid_ratio`` A_ff) and ``SF`` (solid-fluid: s_sf, A_sf), each with header
-    ``N n R rlo rhi`` and ``n`` lines ``i r E F``:
+    ``N n RSQ rlo rhi`` and ``n`` lines ``i r E F``:
 
-    * r = linspace(rlo, rhi, n), rlo = ``inner_radius`` (default h / n_points, as the
-      reference anchor), rhi = h = ``support_radius``; the ``R`` keyword makes LAMMPS
-      generate the same evenly spaced r itself;
+    * the nodes are evenly spaced in r^2 from rlo^2 to rhi^2 = h^2 (rlo =
+      ``inner_radius``, default h / n_points), computed exactly as LAMMPS computes
+      its own table nodes (:class:`pfsph.forces.PairTable`).  With the ``RSQ``
+      keyword, n = N of ``pair_style table linear N`` and rhi = the cutoff, LAMMPS
+      uses the file values unchanged (no spline re-interpolation), and pfsph's
+      ``[model] pair_force = "table"`` interpolates the very same numbers;
     * F(r) = s [A psi(r; h/2) - psi(r; h)] in N from
       :func:`pfsph.forces.pair_force_curve` (positive = repulsive, as in LAMMPS);
     * E(r) = int_r^h F dr' in J, the analytic integral of the piecewise cubic
@@ -241,22 +244,23 @@ def write_pair_table(path, support_radius, fluid_fluid_strength, fluid_fluid_rat
         raise ValueError(f"inner_radius must lie in (0, support_radius), got {r_lo}")
 
     keywords = PairTableKeywords()
-    r = np.linspace(r_lo, h, n_points)
     index = np.arange(1, n_points + 1)
     parts = [
         "# PF-SPH pairwise force for LAMMPS pair_style table (written by pfsph)\n",
         "# F(r) = s [A psi(r; h/2) - psi(r; h)] (N, > 0 repulsive), E(r) = int_r^h F dr' (J)\n",
+        "# nodes evenly spaced in r^2 (RSQ): LAMMPS uses these values without re-splining\n",
         f"# support radius h = {h:.17g} m\n",
     ]
     sections = ((keywords.fluid_fluid, fluid_fluid_strength, fluid_fluid_ratio, "fluid-fluid"),
                 (keywords.solid_fluid, solid_fluid_strength, solid_fluid_ratio, "solid-fluid"))
     for keyword, strength, ratio, label in sections:
         strength, ratio = float(strength), float(ratio)
-        force = pair_force_curve(r, h, strength, ratio)
-        energy = pair_energy_curve(r, h, strength, ratio)
+        table = PairTable(h, strength, ratio, n_points, r_lo)
+        energy = pair_energy_curve(table.radius, h, strength, ratio)
         parts.append(f"\n# {label}: s = {strength:.17g} N, A = {ratio:.17g}\n")
-        parts.append(f"{keyword}\nN {n_points} R {r_lo:.17g} {h:.17g}\n\n")
-        parts.append(_rows_text([index, r, energy, force], ["%d", _FULL, _FULL, _FULL]))
+        parts.append(f"{keyword}\nN {n_points} RSQ {r_lo:.17g} {h:.17g}\n\n")
+        parts.append(_rows_text([index, table.radius, energy, table.force],
+                                ["%d", _FULL, _FULL, _FULL]))
 
     Path(path).write_text("".join(parts))
     return keywords
@@ -270,7 +274,8 @@ def write_input_script(path, *, data_file, table_file, n_table_points, support_r
                        gravity_vector=(0.0, -9.81, 0.0), time_step,
                        n_steps_variable="nsteps", periodic=(False, False, False),
                        neighbor_skin, neighbor_every=1, thermo_every=100,
-                       dump_every=None, dump_file=None,
+                       dump_every=None, dump_file=None, dump_digits=10,
+                       stages=None, notes=(),
                        table_keywords: PairTableKeywords = PairTableKeywords()) -> Path:
     """Write the LAMMPS input script of a PF-SPH droplet run (mainline styles only).
 
@@ -300,11 +305,21 @@ def write_input_script(path, *, data_file, table_file, n_table_points, support_r
         ``neighbor SKIN bin`` and ``neigh_modify every E delay 0 check yes``.
     thermo_every:
         Thermo output interval (``thermo_style custom step atoms ke cpu``).
-    dump_every, dump_file:
+    dump_every, dump_file, dump_digits:
         If ``dump_every`` is given, a ``dump custom`` with columns
-        ``id type x y z vx vy vz c_particle_density`` (the last from
-        ``compute sph/rho/atom``, since ``dump custom`` has no ``rho`` keyword; sorted by
-        id, 10 significant digits) goes to ``dump_file`` (default ``dump.lammpstrj``).
+        ``id type x y z vx vy vz c_particle_props[1] c_particle_props[2]`` (rho and drho
+        from ``compute property/atom rho drho``, since ``dump custom`` has no ``rho``
+        keyword; sorted by id, ``dump_digits`` significant digits) goes to
+        ``dump_file`` (default ``dump.lammpstrj``; a ``*`` in it gives one file per
+        frame).  After a step, LAMMPS' rho is the summed density plus dt/2 drho
+        (``fix sph`` integrates drho after the force computation; see
+        :func:`pfsph.lammps.convert.summed_density`).
+    stages:
+        None: one ``run ${nsteps}``.  Otherwise a list of ``(steps, damping)``: each
+        stage is a ``run steps``; a stage with ``damping`` (kg/s) runs with ``fix
+        viscous`` on the fluid (force -damping v), pfsph's ``[relaxation]``.
+    notes:
+        Extra comment lines for the header (e.g. how the case's model differs).
     table_keywords:
         Section names of the table (as returned by :func:`write_pair_table`).
 
@@ -337,7 +352,9 @@ def write_input_script(path, *, data_file, table_file, n_table_points, support_r
         "#   Wendland C2 kernel and gamma = 3 (SPEC.md §1).",
         "# The PF-SPH pair force F = s [A psi(r; h/2) - psi(r; h)] comes from the table",
         "#   (section FF: fluid-fluid, SF: solid-fluid); type 1 = fluid, type 2 = solid.",
-        f"# Run: lmp -in <this file> -var {n_steps_variable} <steps>",
+        *(f"# {line}" for line in notes),
+        (f"# Run: lmp -in <this file> -var {n_steps_variable} <steps>" if stages is None
+         else "# Run: lmp -in <this file>"),
         "",
         "units           si",
         "atom_style      sph",
@@ -372,18 +389,35 @@ def write_input_script(path, *, data_file, table_file, n_table_points, support_r
     lines += [
         "",
         f"timestep        {float(time_step):.17g}",
+        "compute         particle_props all property/atom rho drho",
+        "variable        speed atom sqrt(vx*vx+vy*vy+vz*vz)",
+        "compute         max_speed fluid reduce max v_speed",
+        "compute         rho_max fluid reduce max c_particle_props[1]",
+        "compute         rho_min fluid reduce min c_particle_props[1]",
         f"thermo          {int(thermo_every)}",
-        "thermo_style    custom step atoms ke cpu",
+        "thermo_style    custom step time ke c_max_speed c_rho_max c_rho_min cpu",
+        "thermo_modify   norm no flush yes",
     ]
     if dump_every is not None:
         target = _format_path(dump_file if dump_file is not None else "dump.lammpstrj")
         lines += [
-            "compute         particle_density all sph/rho/atom",
             f"dump            particles all custom {int(dump_every)} {target} "
-            "id type x y z vx vy vz c_particle_density",
-            'dump_modify     particles sort id format float "%.10g"',
+            "id type x y z vx vy vz c_particle_props[1] c_particle_props[2]",
+            f'dump_modify     particles sort id format float "%.{int(dump_digits)}g"',
         ]
-    lines += ["", f"run             ${{{n_steps_variable}}}", ""]
+    lines.append("")
+    if stages is None:
+        lines.append(f"run             ${{{n_steps_variable}}}")
+    else:
+        for k, (steps, damping) in enumerate(stages):
+            if int(steps) <= 0:
+                continue
+            if damping:
+                lines.append(f"fix             relax_{k} fluid viscous {float(damping):.17g}")
+            lines.append(f"run             {int(steps)}")
+            if damping:
+                lines.append(f"unfix           relax_{k}")
+    lines.append("")
 
     path = Path(path)
     path.write_text("\n".join(lines))
