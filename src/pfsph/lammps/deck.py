@@ -409,6 +409,14 @@ def write_input_script(path, *, data_file, table_file, n_table_points, support_r
     if stages is None:
         lines.append(f"run             ${{{n_steps_variable}}}")
     else:
+        # With more than one MPI rank, the first set-up computes forces before fix sph
+        # copies v into vest (setup_pre_force runs after the ghost atoms were made, and
+        # data files cannot set vest): ghost atoms then carry vest = 0 and a droplet
+        # that starts moving gets wrong viscous forces at step 0 near sub-domain
+        # boundaries.  A "run 0" first sets vest, and the real run's set-up sends it
+        # to the ghosts.
+        lines += ["# set vest = v everywhere, ghost atoms included, before the first step",
+                  "run             0 post no"]
         for k, (steps, damping) in enumerate(stages):
             if int(steps) <= 0:
                 continue

@@ -141,13 +141,15 @@ def _kill_group(process: subprocess.Popen, fired: list) -> None:
 
 def run_deck(deck_dir, input_file, n_procs: int = 1, variables: dict | None = None,
              timeout_s: float | None = None, log_file=None, *,
-             install: LammpsInstall | None = None, stream: bool = False) -> LammpsRun:
+             install: LammpsInstall | None = None, stream: bool = False,
+             on_line=None) -> LammpsRun:
     """Run a LAMMPS input script and return its loop timing.
 
     Runs ``mpirun -np N lmp -in INPUT -var k v ... -log none -nocite`` (``lmp`` alone
     for ``n_procs == 1``; ``-log log_file`` when given) with the working directory
     ``deck_dir`` and the environment of :func:`find_lammps` (or of ``install``).
-    Output (stdout and stderr together) is captured, not shown, unless ``stream``.
+    Output (stdout and stderr together) is captured, not shown, unless ``stream``;
+    ``on_line(line)`` is called with every line as it arrives (progress display).
 
     Raises :class:`LammpsNotAvailable` when LAMMPS (or, for ``n_procs > 1``, mpirun) is
     missing, ``TimeoutError`` after ``timeout_s`` seconds (the whole process group is
@@ -184,6 +186,8 @@ def run_deck(deck_dir, input_file, n_procs: int = 1, variables: dict | None = No
             lines.append(line)
             if stream:
                 sys.stdout.write(line)
+            if on_line is not None:
+                on_line(line)
         returncode = process.wait()
     except BaseException:
         _kill_group(process, [])
