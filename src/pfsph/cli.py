@@ -1,4 +1,4 @@
-"""Command line: ``pfsph run | resume | info | show | bench``."""
+"""Command line: ``pfsph run | resume | info | show | bench | export | parity``."""
 from __future__ import annotations
 
 import argparse
@@ -20,6 +20,10 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--threads", type=int, default=None, help="Numba threads (default: all cores)")
     r.add_argument("--overwrite", action="store_true", help="replace an existing output directory")
     r.add_argument("--quiet", action="store_true", help="no progress line")
+    r.add_argument("--engine", choices=("pfsph", "lammps"), default="pfsph",
+                   help="pfsph (default) or LAMMPS through mpirun (see 'pfsph export lammps')")
+    r.add_argument("--np", type=int, default=1, dest="n_procs",
+                   help="MPI ranks for --engine lammps (default 1)")
 
     s = sub.add_parser("resume", help="continue a run from its latest checkpoint")
     s.add_argument("out", help="output directory of the run")
@@ -35,6 +39,17 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("out", help="output directory of a run")
     w.add_argument("--step", type=int, default=None, help="snapshot step (default: last)")
     w.add_argument("--png", default=None, help="PNG path (default: OUT/show_step_N.png)")
+
+    e = sub.add_parser("export", help="write a case as a deck for another engine")
+    e.add_argument("engine", choices=("lammps",), help="target engine")
+    e.add_argument("case", help="case file (TOML)")
+    e.add_argument("-o", "--out", required=True, help="deck directory")
+
+    q = sub.add_parser("parity", help="pfsph's LAMMPS-compatible mode against LAMMPS, "
+                       "particle by particle")
+    q.add_argument("--steps", type=int, default=200)
+    q.add_argument("--np", type=int, default=1, dest="n_procs", help="LAMMPS MPI ranks")
+    q.add_argument("--radius", type=float, default=0.3e-3, help="droplet radius (m)")
 
     b = sub.add_parser("bench", help="pfsph against LAMMPS on the reference sessile droplet")
     b.add_argument("--steps", type=int, default=200,
@@ -56,6 +71,7 @@ def _error(message: str, status: int = 2) -> int:
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     from .case import CaseError
+    from .lammps.runner import LammpsNotAvailable
     from .simulation import SimulationError
     try:
         return _dispatch(args)
@@ -63,16 +79,39 @@ def main(argv=None) -> int:
         return _error(str(exc))
     except SimulationError as exc:   # e.g. the initial state or `info`'s timing steps fail the guard
         return _error(str(exc), 1)
+    except LammpsNotAvailable as exc:
+        return _error(str(exc), 3)
 
 
 def _dispatch(args) -> int:
     from .case import load_case
     if args.command == "run":
-        from .run import run_case
         case = load_case(args.case)
+        if args.engine == "lammps":
+            from .lammps.engine import run_with_lammps
+            if args.n_procs < 1:
+                return _error(f"--np {args.n_procs}: must be at least 1")
+            result = run_with_lammps(case, args.out, n_procs=args.n_procs,
+                                     progress=not args.quiet, overwrite=args.overwrite)
+            return _report(result)
+        from .run import run_case
         result = run_case(case, args.out, threads=args.threads, progress=not args.quiet,
                           overwrite=args.overwrite)
         return _report(result)
+    if args.command == "export":
+        from .lammps.export import export_case
+        deck = export_case(load_case(args.case), args.out)
+        for note in deck.notes:
+            print(f"note: LAMMPS' model differs: {note}", file=sys.stderr)
+        print(f"{deck.directory}/{deck.input_file}: {deck.n_fluid} fluid + {deck.n_solid} solid "
+              f"particles, {deck.n_steps} steps; run with: cd {deck.directory} && "
+              f"mpirun -np N lmp -in {deck.input_file}")
+        return 0
+    if args.command == "parity":
+        from .lammps.parity import format_parity, parity_case, run_parity
+        print(format_parity(run_parity(parity_case(radius=args.radius, steps=args.steps),
+                                       n_procs=args.n_procs)))
+        return 0
     if args.command == "resume":
         from .run import resume_run
         return _report(resume_run(args.out, threads=args.threads, progress=not args.quiet))

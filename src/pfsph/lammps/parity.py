@@ -97,12 +97,15 @@ def run_parity(case: Case | None = None, particles: ParticleSet | None = None, *
 
         t0 = time.perf_counter()
         sim = Simulation(case, particles)
+        pfsph_seconds = time.perf_counter() - t0
         rows = []
         nf = sim.n_fluid
         dx = case.resolution.lattice_spacing
         for step in range(deck.n_steps + 1):
             if step > 0:
+                t0 = time.perf_counter()
                 sim.step()
+                pfsph_seconds += time.perf_counter() - t0
             if step not in frames:
                 continue
             frame = read_dump(frames[step])
@@ -113,7 +116,6 @@ def run_parity(case: Case | None = None, particles: ParticleSet | None = None, *
             dfl = np.abs(rho[:nf] / sim.fluid_rho[fo] - 1.0).max()
             dso = np.abs(rho[nf:] / sim.solid_rho[so] - 1.0).max() if sim.n_solid else 0.0
             rows.append(ParityRow(step, float(dpos), float(dfl), float(dso)))
-        pfsph_seconds = time.perf_counter() - t0
     finally:
         if tmp is not None:
             tmp.cleanup()
@@ -128,6 +130,6 @@ def format_parity(result: ParityResult) -> str:
     for r in result.rows:
         lines.append(f"  {r.step:4d}   {r.max_position_error:10.3e}   "
                      f"{r.max_fluid_density_error:19.3e}   {r.max_solid_density_error:19.3e}")
-    lines.append(f"wall time (whole run incl. start-up): pfsph {result.pfsph_seconds:.2f} s, "
-                 f"LAMMPS {result.lammps_seconds:.2f} s")
+    lines.append(f"wall time: pfsph {result.pfsph_seconds:.2f} s (set-up and steps), "
+                 f"LAMMPS {result.lammps_seconds:.2f} s (whole lmp process)")
     return "\n".join(lines)
