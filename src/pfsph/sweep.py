@@ -1,0 +1,542 @@
+"""Sweeps: a study of many pfsph runs (a base case plus overrides) run through Dask.
+
+Sweep file (TOML; paths relative to it)::
+
+    [sweep]
+    name = "plate_strength"
+    base = "sessile_droplet.toml"          # a case file
+    [sweep.set]                            # optional: overrides of every run
+    "time.steps" = 200
+    [sweep.grid]                           # optional: Cartesian product of values
+    "gravity.magnitude" = [0.0, 9.81]
+    [[run]]                                # optional (needs a grid otherwise)
+    name = "ssf_0"
+    set = { "forces.solid_fluid_strength" = 0.0 }
+
+Dotted keys address the TOML layout of a case (``Case.to_dict()``), with list indices
+(``"bodies.0.radius"``).  They are applied to the base file *as written*, so derived
+defaults follow (a new ``resolution.lattice_spacing`` also moves the default support
+radius, mass and pair-force strengths); setting one of two exclusive keys drops the
+other (``time.steps`` / ``time.end_time``; ``gravity.vector`` / ``gravity.magnitude``,
+``gravity.inclination_deg``).  Precedence: base < ``[sweep.set]`` < a run's ``set`` <
+grid values (a key in both a run's set and the grid is an error).  Grid points are
+named ``KEY_VALUE__KEY_VALUE`` (last part of each key, the whole key where those
+clash); with ``[[run]]`` tables too, every run is crossed with every point
+(``RUN__POINT``).  Every run's case is validated before anything runs or is written.
+
+Output directory (a file system shared by the client and all workers)::
+
+    OUT/sweep.json            the sweep: names, overrides and resolved cases
+    OUT/runs/<name>/          the pfsph output of each run (see pfsph.run)
+    OUT/results/<name>.json   written atomically by the worker when the run ends
+
+A result holds name, sweep, overrides, status ("finished"/"failed"), message, steps,
+time (simulated), wall_time (of the last segment, when resumed), resumed_from,
+threads, worker (host), pfsph_version, git_commit (of the package checkout, or null),
+measure (``measure(run_dir)``, default :func:`final_diagnostics`), case, finished_at.
+
+Resume rules, per run, when the sweep is started again on the same OUT:
+
+* a result file whose stored case equals the run's resolved case: skipped (a failed
+  one is redone only with ``retry_failed`` / ``--retry-failed``);
+* no result, but ``runs/<name>`` holds the same case: the run is continued from its
+  latest checkpoint (``resume_run``), or, when its meta.json already says finished or
+  failed, only its result file is written;
+* nothing there: a fresh run;
+* a result or run directory made with a *different* case is an error (nothing is
+  run or written) unless ``restart_changed`` / ``--restart-changed``: then it is
+  redone from scratch.  Overrides, measure, pfsph version and commit do not count.
+
+A failed run (guard violation, exception, lost worker, failing measure) gets a result
+with status "failed" and its message; the other runs go on (a guard failure recurs on
+``--retry-failed``; that option is for lost workers and failing measures).
+
+Python: ``run_sweep(load_sweep("s.toml"), "OUT", n_workers=2)`` (or
+:func:`sweep_from_base`, :func:`sweep_from_cases`).  Command line: ``pfsph sweep
+S.toml -o OUT [--scheduler ADDRESS] [--workers N] [--threads-per-worker T] [--quiet]
+[--restart-changed] [--retry-failed] [--measure MODULE:FUNCTION]``; exit status 0 when
+every run finished, 1 when one failed, 2 for a bad sweep file or option.
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import functools
+import importlib
+import itertools
+import json
+import os
+import re
+import socket
+import subprocess
+import sys
+import time
+import tomllib
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .case import _SECTIONS, Case, CaseError, case_from_dict, load_case
+from .io.atomic import atomic_write_text
+from .progress import _clock
+
+
+class SweepError(CaseError):
+    """Invalid sweep description or output directory; the message is one line."""
+
+
+@dataclass
+class SweepRun:
+    name: str
+    case: Case
+    overrides: dict = field(default_factory=dict)
+
+
+@dataclass
+class Sweep:
+    name: str
+    runs: list[SweepRun]
+    source: str = ""
+
+
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+=-]{0,199}\Z")
+_EXCLUSIVE = {"time.steps": ("time.end_time",), "time.end_time": ("time.steps",),
+              "gravity.vector": ("gravity.magnitude", "gravity.inclination_deg"),
+              "gravity.magnitude": ("gravity.vector",),
+              "gravity.inclination_deg": ("gravity.vector",)}
+
+
+def _check_name(name, what="run") -> str:
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise SweepError(f"{what} name {name!r}: must be 1-200 characters of letters, digits "
+                         "and ._+=- (starting with a letter or digit)")
+    return name
+
+
+def _show(value) -> str:
+    return json.dumps(value) if isinstance(value, (str, list, dict)) else str(value)
+
+
+# ------------------------------------------------------------------ building runs
+def _apply(data: dict, key: str, value):
+    parts = key.split(".")
+    if len(parts) < 2 or not all(parts):
+        raise ValueError("a key must read 'section.key' (e.g. 'time.steps', 'bodies.0.radius')")
+    if parts[0] not in _SECTIONS:
+        raise ValueError(f"unknown section {parts[0]!r}; known sections: " + ", ".join(_SECTIONS))
+    node = data
+    for depth, part in enumerate(parts):
+        last = depth == len(parts) - 1
+        if isinstance(node, list):
+            if not part.isdigit() or int(part) >= len(node):
+                raise ValueError(f"{part!r}: not an index of {'.'.join(parts[:depth])} "
+                                 f"(0 to {len(node) - 1})")
+            part = int(part)
+        elif not isinstance(node, dict):
+            raise ValueError(f"{'.'.join(parts[:depth])} is not a table")
+        if last:
+            node[part] = copy.deepcopy(value)
+        else:
+            if isinstance(node, dict) and part not in node:
+                node[part] = {}
+            node = node[part]
+
+
+def _build(run_name: str, raw: dict, overrides: dict, default_name: str) -> Case:
+    data = copy.deepcopy(raw)
+    for key, value in overrides.items():
+        try:
+            _apply(data, key, value)
+        except ValueError as exc:
+            raise SweepError(f"run {run_name!r}: set {key!r} = {_show(value)}: {exc}") from None
+        for other in _EXCLUSIVE.get(key, ()):
+            section, name = other.split(".")
+            if other not in overrides and isinstance(data.get(section), dict):
+                data[section].pop(name, None)
+    try:
+        return case_from_dict(data, default_name)
+    except CaseError as exc:
+        msg = str(exc)
+        paths = {k: re.sub(r"\.(\d+)(?=\.|$)", r"[\1]", k) for k in overrides}
+        hits = [k for k, p in paths.items() if p in msg]
+        where = f"set {max(hits, key=len)!r}: " if hits else ""
+        raise SweepError(f"run {run_name!r}: {where}{msg}") from None
+
+
+def _label(value) -> str:
+    if isinstance(value, list):
+        return "x".join(_label(v) for v in value)
+    text = json.dumps(value) if isinstance(value, bool) else repr(value) if isinstance(
+        value, float) else str(value)
+    return re.sub(r"[^A-Za-z0-9._+=-]", "-", text)
+
+
+def sweep_from_base(name: str, base, runs: dict | None = None, *, common: dict | None = None,
+                    grid: dict | None = None, source: str = "") -> Sweep:
+    """A sweep from a base case (a case file path, a TOML-layout dict or a Case, whose
+    ``to_dict()`` then fixes the derived defaults), ``runs`` {run name: overrides},
+    ``common`` overrides of all runs and a ``grid`` {key: [values]} (see module doc)."""
+    _check_name(name, "sweep")
+    if isinstance(base, Case):
+        raw, default_name = base.to_dict(), base.name
+    elif isinstance(base, dict):
+        raw, default_name = base, "case"
+    else:
+        path = Path(base)
+        try:
+            load_case(path)                     # validates; errors name the file
+        except CaseError as exc:
+            raise SweepError(f"sweep.base: {exc}") from None
+        raw, default_name = tomllib.loads(path.read_text()), path.stem
+    grid = dict(grid or {})
+    for key, values in grid.items():
+        if not isinstance(values, list) or not values:
+            raise SweepError(f"sweep.grid.{key!r} = {_show(values)}: must be a non-empty list")
+    leaves = [k.rsplit(".", 1)[-1] for k in grid]
+    labels = [leaf if leaves.count(leaf) == 1 else k.replace(".", "-")
+              for leaf, k in zip(leaves, grid)]
+    points = [("__".join(f"{lab}_{_label(v)}" for lab, v in zip(labels, combo)),
+               dict(zip(grid, combo))) for combo in itertools.product(*grid.values())]
+    explicit = dict(runs or {}) if runs or not grid else {"": {}}
+    if not explicit:
+        raise SweepError("no runs: give [[run]] tables and/or a [sweep.grid]")
+    out, seen = [], set()
+    for run_name, own in explicit.items():
+        for point_name, values in (points or [("", {})]):
+            full = "__".join(n for n in (run_name, point_name) if n)
+            _check_name(full)
+            if full in seen:
+                raise SweepError(f"run {full!r}: duplicate run name")
+            seen.add(full)
+            clash = sorted(set(own) & set(values))
+            if clash:
+                raise SweepError(f"run {full!r}: {clash[0]!r} is set by both the run and [sweep.grid]")
+            overrides = {**(common or {}), **own, **values}
+            out.append(SweepRun(full, _build(full, raw, overrides, default_name), overrides))
+    return Sweep(name, out, source)
+
+
+def sweep_from_cases(name: str, cases: dict[str, Case]) -> Sweep:
+    """A sweep of ready-made cases {run name: Case} (no overrides)."""
+    _check_name(name, "sweep")
+    if not cases:
+        raise SweepError("no runs")
+    return Sweep(name, [SweepRun(_check_name(n), c, {}) for n, c in cases.items()])
+
+
+def _table(value, where: str, known: tuple | None) -> dict:
+    if not isinstance(value, dict):
+        raise SweepError(f"{where}: must be a table, got {_show(value)}")
+    for key in value:
+        if known is not None and key not in known:
+            raise SweepError(f"{where}.{key}: unknown key; known keys here: " + ", ".join(known))
+    return value
+
+
+def load_sweep(path) -> Sweep:
+    """Read and validate a sweep file; every run's case is built (and checked) here."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise SweepError(f"{path}: cannot read ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SweepError(f"{path}: not valid TOML ({exc})") from None
+    try:
+        for key in data:
+            if key not in ("sweep", "run"):
+                raise SweepError(f"[{key}]: unknown section; known: [sweep], [[run]]")
+        sw = _table(data.get("sweep", {}), "sweep", ("name", "base", "set", "grid"))
+        if not isinstance(sw.get("base"), str):
+            raise SweepError("sweep.base: missing or not a string (the base case file)")
+        runs_raw = data.get("run", [])
+        if not isinstance(runs_raw, list):
+            raise SweepError("run: must be [[run]] tables")
+        runs = {}
+        for n, entry in enumerate(runs_raw):
+            entry = _table(entry, f"run[{n}]", ("name", "set"))
+            if "name" not in entry:
+                raise SweepError(f"run[{n}].name: missing")
+            run_name = _check_name(entry["name"])
+            if run_name in runs:
+                raise SweepError(f"run {run_name!r}: duplicate run name")
+            runs[run_name] = _table(entry.get("set", {}), f"run {run_name!r}: set", None)
+        common = _table(sw.get("set", {}), "sweep.set", None)
+        grid = _table(sw.get("grid", {}), "sweep.grid", None)
+        return sweep_from_base(sw.get("name", path.stem), path.parent / sw["base"], runs,
+                               common=common, grid=grid, source=str(path))
+    except SweepError as exc:
+        raise SweepError(f"{path}: {exc}") from None
+
+
+# ------------------------------------------------------------------ worker side
+def _jsonify(obj):
+    return json.loads(json.dumps(obj, default=lambda v: v.tolist() if isinstance(
+        v, (np.ndarray, np.generic)) else str(v)))
+
+
+def _read_json(path: Path):
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def final_diagnostics(run_dir) -> dict:
+    """The default measure: the last diagnostics row of a run."""
+    from .run import load_diagnostics
+    d = load_diagnostics(run_dir)
+    return {k: _jsonify(d[k][-1]) for k in ("step", "time", "kinetic_energy", "centre_of_mass",
+                                            "mean_density", "max_speed", "n_outside") if k in d}
+
+
+@functools.lru_cache(maxsize=None)
+def git_commit() -> str | None:
+    """HEAD of the git checkout this pfsph is imported from (None if not in one)."""
+    here = Path(__file__).resolve()
+    try:
+        tracked = subprocess.run(["git", "ls-files", "--error-unmatch", "__init__.py"],
+                                 cwd=here.parent, capture_output=True, timeout=10)
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here.parent,
+                              capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    ok = tracked.returncode == 0 and head.returncode == 0
+    return (head.stdout.strip() or None) if ok else None
+
+
+def _run_dir_case(run_dir: Path):
+    if not (run_dir / "case.toml").exists():
+        return None
+    try:
+        return _jsonify(load_case(run_dir / "case.toml").to_dict())
+    except CaseError:
+        return "unreadable"
+
+
+def _run_task(spec: dict) -> dict:
+    """One run on a worker: fresh, resumed or completed from meta.json; writes its result."""
+    import numba
+
+    from .run import latest_checkpoint, resume_run, run_case
+    run_dir = Path(spec["run_dir"])
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    threads = spec["threads"] or max(1, min(numba.config.NUMBA_NUM_THREADS,
+                                            cores // spec["per_host"]))
+    status, message, steps, sim_time, wall, measured, resumed = "failed", "", 0, 0.0, 0.0, None, None
+    try:
+        same = _run_dir_case(run_dir) == spec["case"]
+        meta = (_read_json(run_dir / "meta.json") or {}) if same else {}
+        if meta.get("status") in ("finished", "failed") and "steps" in meta:
+            status, message, steps = meta["status"], meta.get("message", ""), meta["steps"]
+            sim_time, wall = meta["time"], meta["wall_time_s"]
+            resumed = meta.get("resumed_from")
+        else:
+            if same and latest_checkpoint(run_dir) is not None:
+                r = resume_run(run_dir, threads=threads, progress=False)
+                resumed = (_read_json(run_dir / "meta.json") or {}).get("resumed_from")
+            else:
+                case = case_from_dict(spec["case"], spec["case"]["case"]["name"])
+                r = run_case(case, run_dir, threads=threads, progress=False, overwrite=True)
+            status, message, steps, sim_time, wall = r.status, r.message, r.steps, r.time, r.wall_time
+        if status == "finished":
+            try:
+                measured = _jsonify((spec["measure"] or final_diagnostics)(run_dir))
+            except Exception as exc:        # noqa: BLE001 - recorded, the sweep goes on
+                status, message = "failed", f"measure failed: {type(exc).__name__}: {exc}"
+    except Exception as exc:                # noqa: BLE001
+        status, message = "failed", f"{type(exc).__name__}: {exc}" if not isinstance(
+            exc, CaseError) else str(exc)
+    return _write_result(spec, status=status, message=message, steps=steps, time=sim_time,
+                         wall_time=wall, resumed_from=resumed, threads=threads, measure=measured)
+
+
+def _write_result(spec: dict, **fields) -> dict:
+    result = dict(name=spec["name"], sweep=spec["sweep"], overrides=spec["overrides"],
+                  **{**dict(status="failed", message="", steps=0, time=0.0, wall_time=0.0,
+                            resumed_from=None, threads=None, measure=None), **fields},
+                  worker=socket.gethostname(), pfsph_version=__version__, git_commit=git_commit(),
+                  case=spec["case"], finished_at=time.strftime("%Y-%m-%dT%H:%M:%S"))
+    result["message"] = " ".join(str(result["message"]).split())
+    atomic_write_text(spec["result"], json.dumps(_jsonify(result), indent=2) + "\n")
+    return result
+
+
+# ------------------------------------------------------------------ client side
+def _connect(scheduler, n_workers: int):
+    import logging
+
+    from distributed import Client, LocalCluster
+    if isinstance(scheduler, Client):
+        return scheduler, None, False
+    try:
+        if scheduler is None:
+            cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.ERROR)
+            return Client(cluster), cluster, True
+        return Client(scheduler, timeout="20s"), None, True
+    except (OSError, ValueError) as exc:
+        raise SweepError(f"cannot reach the Dask scheduler {scheduler or '(local)'}: {exc}") from None
+
+
+def run_sweep(sweep: Sweep, out_dir, *, scheduler=None, n_workers: int = 1,
+              threads_per_worker: int | None = None, progress: bool = True, measure=None,
+              restart_changed: bool = False, retry_failed: bool = False) -> dict[str, dict]:
+    """Run every run of ``sweep`` as one Dask task; return {run name: result dict}.
+
+    ``scheduler``: None starts a local cluster of ``n_workers`` processes (one task at a
+    time each); a string is the address of a running scheduler (dask-jobqueue,
+    Kubernetes, ...; ``n_workers`` is then ignored); a ``distributed.Client`` is used as
+    is.  ``threads_per_worker``: Numba threads of each run (None: the worker machine's
+    cores / its number of workers).  ``measure(run_dir) -> dict`` (picklable; default
+    :func:`final_diagnostics`) is stored in the result of finished runs.  Resume rules
+    and the layout of ``out_dir``: see the module docstring.  Returned dicts equal the
+    result files plus ``skipped`` (True for stored results that were not redone).
+    """
+    if n_workers < 1 or (threads_per_worker is not None and threads_per_worker < 1):
+        raise SweepError("workers and threads per worker must be >= 1")
+    if len({r.name for r in sweep.runs}) != len(sweep.runs):
+        raise SweepError("duplicate run names")
+    out = Path(out_dir).absolute()
+    stored, todo, changed = {}, [], []
+    for run in sweep.runs:
+        cd = _jsonify(run.case.to_dict())
+        old = _read_json(out / "results" / f"{run.name}.json")
+        if old is not None and old.get("case") == cd:
+            if old.get("status") == "finished" or not retry_failed:
+                stored[run.name] = {**old, "skipped": True}
+                continue
+        elif old is not None or _run_dir_case(out / "runs" / run.name) not in (None, cd):
+            changed.append(run.name)
+        todo.append((run, cd))
+    if changed and not restart_changed:
+        raise SweepError(f"{out}: stored output of run(s) {', '.join(changed)} was made with a "
+                         "different case; use --restart-changed to redo them, or another -o")
+    say = (lambda text: print(text, file=sys.stderr, flush=True)) if progress else (lambda _: 0)
+    total, t0, done, failed = len(sweep.runs), time.perf_counter(), 0, 0
+    say(f"sweep {sweep.name}: {total} runs, {len(stored)} already done, {len(todo)} to run")
+    computed = {}
+    client = cluster = None
+    owned = False
+    try:
+        if todo:
+            client, cluster, owned = _connect(scheduler, n_workers)
+        (out / "results").mkdir(parents=True, exist_ok=True)
+        atomic_write_text(out / "sweep.json", json.dumps(_jsonify(dict(
+            name=sweep.name, source=sweep.source, pfsph_version=__version__,
+            git_commit=git_commit(), runs=[dict(name=r.name, overrides=r.overrides,
+                                                case=r.case.to_dict()) for r in sweep.runs])),
+            indent=2) + "\n")
+        if not todo:
+            return {r.name: stored[r.name] for r in sweep.runs}
+        from distributed import as_completed
+        hosts = [w.get("host") for w in client.scheduler_info().get("workers", {}).values()]
+        per_host = max([hosts.count(h) for h in hosts] or [1])
+        futures = {}
+        for run, cd in todo:
+            if run.name in changed:
+                (out / "results" / f"{run.name}.json").unlink(missing_ok=True)
+            spec = dict(name=run.name, sweep=sweep.name, overrides=_jsonify(run.overrides),
+                        case=cd, run_dir=str(out / "runs" / run.name), measure=measure,
+                        result=str(out / "results" / f"{run.name}.json"),
+                        threads=threads_per_worker, per_host=per_host)
+            key = f"pfsph-{sweep.name}-{run.name}-{uuid.uuid4().hex[:8]}"
+            futures[client.submit(_run_task, spec, key=key, pure=False)] = spec
+        for fut in as_completed(futures):
+            spec = futures[fut]
+            try:
+                res = fut.result()
+            except Exception as exc:        # noqa: BLE001 - e.g. a lost worker
+                res = _write_result(spec, status="failed",
+                                    message=f"{type(exc).__name__}: {exc}")
+            computed[spec["name"]] = {**res, "skipped": False}
+            done, failed = done + 1, failed + (res["status"] != "finished")
+            elapsed = time.perf_counter() - t0
+            eta = elapsed / done * (len(todo) - done)
+            say(f"sweep {sweep.name}: {len(stored) + done}/{total} done "
+                f"({len(stored)} skipped, {failed} failed)  elapsed {_clock(elapsed)}  "
+                f"ETA {_clock(eta)}  | {spec['name']}: {res['status']}, {res['steps']} steps, "
+                f"{res['wall_time']:.1f} s")
+    finally:
+        if client is not None and owned:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    return {r.name: stored.get(r.name) or computed[r.name] for r in sweep.runs}
+
+
+# ------------------------------------------------------------------ command line
+def add_cli(subparsers) -> None:
+    """Add the ``sweep`` sub-command to an argparse ``subparsers`` object."""
+    p = subparsers.add_parser("sweep", help="run a study (a list of runs) through Dask",
+                              description="Run the runs of a sweep file through Dask; rerun "
+                              "to resume (finished runs are skipped).")
+    p.add_argument("sweep", help="sweep file (TOML)")
+    p.add_argument("-o", "--out", required=True, help="output directory (shared by all workers)")
+    p.add_argument("--scheduler", default=None,
+                   help="address of a running Dask scheduler (default: a local cluster)")
+    p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1; not with --scheduler)")
+    p.add_argument("--threads-per-worker", type=int, default=None,
+                   help="Numba threads per run (default: cores / workers of the machine)")
+    p.add_argument("--measure", default=None, metavar="MODULE:FUNCTION",
+                   help="importable measure(run_dir) -> dict stored in each result")
+    p.add_argument("--restart-changed", action="store_true",
+                   help="redo runs whose stored output was made with a different case")
+    p.add_argument("--retry-failed", action="store_true", help="redo runs stored as failed")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def format_table(results: dict[str, dict]) -> str:
+    width = max([len(n) for n in results] + [3])
+    lines = [f"{'run':<{width}}  status    steps   wall [s]  note"]
+    for name, r in results.items():
+        note = "stored" if r.get("skipped") else (
+            f"resumed from step {r['resumed_from']}" if r.get("resumed_from") else "")
+        lines.append(f"{name:<{width}}  {r['status']:<8}  {r['steps']:>5}  {r['wall_time']:>9.1f}"
+                     f"  {note}".rstrip())
+    return "\n".join(lines)
+
+
+def cli_main(args) -> int:
+    """Run ``pfsph sweep``; exit status 0 (all finished), 1 (a run failed), 2 (bad input)."""
+    try:
+        measure = None
+        if args.measure:
+            module, _, func = args.measure.partition(":")
+            try:
+                measure = getattr(importlib.import_module(module), func)
+            except (ImportError, AttributeError, ValueError) as exc:
+                raise SweepError(f"--measure {args.measure}: cannot import ({exc})") from None
+        sweep = load_sweep(args.sweep)
+        results = run_sweep(sweep, args.out, scheduler=args.scheduler, n_workers=args.workers,
+                            threads_per_worker=args.threads_per_worker, progress=not args.quiet,
+                            measure=measure, restart_changed=args.restart_changed,
+                            retry_failed=args.retry_failed)
+    except CaseError as exc:
+        print(f"pfsph: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("pfsph: sweep interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
+    print(format_table(results))
+    failed = [r for r in results.values() if r["status"] != "finished"]
+    for r in failed:
+        print(f"pfsph: run {r['name']!r} failed: {r['message']}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def _main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="pfsph")
+    add_cli(parser.add_subparsers(dest="command", required=True))
+    return cli_main(parser.parse_args(["sweep", *(sys.argv[1:] if argv is None else argv)]))
+
+
+__all__ = ["Sweep", "SweepRun", "SweepError", "load_sweep", "sweep_from_base", "sweep_from_cases",
+           "run_sweep", "final_diagnostics", "add_cli", "cli_main"]
+
+if __name__ == "__main__":
+    from pfsph.sweep import _main as _entry     # the importable module, not __main__ (pickling)
+    sys.exit(_entry())
