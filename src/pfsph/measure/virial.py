@@ -1,0 +1,101 @@
+"""Total pressure inside a droplet from the virial (paper Eq. 19, prefactor corrected).
+
+    P_T = 1/(3V) [ sum_i m |v_i|^2 + sum_i W_i ],   W_i = 1/2 sum_j r_ij . f_ij,
+
+over the fluid particles within r_v = R_eq - h of the droplet centre, V = 4/3 pi r_v^3,
+f_ij the force on i from j: SPH pressure, viscous and pair force (Eq. 9, 11).  Each
+pair's virial is shared equally between its two particles.  For a uniform liquid at
+rest without pair force this is the EOS pressure (the SPH estimate of
+sum_j (m/rho) r_ij . grad W_ij = -3; tested), and for a droplet it is the pressure
+jump of Young-Laplace, 2 sigma / R (Eq. 18).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ..kernels import gradient_factor
+from ..physics import _any_periodic, _pair_coefficients, _separation
+
+
+@njit(cache=True)
+def _particle_virial(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, solid_inv_rho,
+                     solid_q, ff_start, ff_count, ff_nb, fs_start, fs_count, fs_nb, mass, h,
+                     kernel, viscosity, ff_strength, ff_ratio, sf_strength, sf_ratio,
+                     pair_tables, table_consts, length, inv_length):
+    """W_i = 1/2 sum_j r_ij . f_ij for every fluid particle (same pair terms as
+    physics.fluid_acceleration, times the mass)."""
+    n = fluid_pos.shape[0]
+    out = np.zeros(n)
+    h2 = h * h
+    inv_h = 1.0 / h
+    grad = gradient_factor(h, kernel)
+    inv_mass = 1.0 / mass
+    pres = -mass * grad
+    visc0 = 2.0 * viscosity * mass * grad
+    periodic_any = _any_periodic(inv_length)
+    for i in range(n):
+        xi, yi, zi = fluid_pos[i, 0], fluid_pos[i, 1], fluid_pos[i, 2]
+        vxi, vyi, vzi = fluid_vel[i, 0], fluid_vel[i, 1], fluid_vel[i, 2]
+        visc_i = visc0 * fluid_inv_rho[i]
+        for k in range(ff_start[i], ff_start[i] + ff_count[i]):
+            j = np.uint64(ff_nb[k])
+            dx, dy, dz, r2 = _separation(xi, yi, zi, fluid_pos, j, length, inv_length, periodic_any)
+            if r2 >= h2 or r2 == 0.0:
+                continue
+            radial, visc = _pair_coefficients(r2, inv_h, kernel, pres * (fluid_q[i] + fluid_q[j]),
+                                              ff_strength, ff_ratio, inv_mass,
+                                              visc_i * fluid_inv_rho[j], pair_tables, 1,
+                                              table_consts)
+            w = mass * (radial * r2 + visc * (dx * (vxi - fluid_vel[j, 0]) + dy * (vyi - fluid_vel[j, 1])
+                                              + dz * (vzi - fluid_vel[j, 2])))
+            out[i] += 0.5 * w
+            out[j] += 0.5 * w
+        for k in range(fs_start[i], fs_start[i] + fs_count[i]):
+            j = np.uint64(fs_nb[k])
+            dx, dy, dz, r2 = _separation(xi, yi, zi, solid_pos, j, length, inv_length, periodic_any)
+            if r2 >= h2 or r2 == 0.0:
+                continue
+            radial, visc = _pair_coefficients(r2, inv_h, kernel, pres * (fluid_q[i] + solid_q[j]),
+                                              sf_strength, sf_ratio, inv_mass,
+                                              visc_i * solid_inv_rho[j], pair_tables, 3,
+                                              table_consts)
+            out[i] += 0.5 * mass * (radial * r2 + visc * (dx * vxi + dy * vyi + dz * vzi))
+    return out
+
+
+def particle_virial(sim) -> np.ndarray:
+    """W_i of every fluid particle of a :class:`pfsph.simulation.Simulation` (in its
+    internal, cell-sorted order; ``sim.fluid_id`` maps to particle ids), at the
+    densities of its last right-hand-side evaluation and its current velocities."""
+    ff, fs = sim.ff, sim.fs
+    return _particle_virial(sim.fluid_pos, sim.fluid_vel, sim.fluid_inv_rho, sim.fluid_q,
+                            sim.solid_pos, sim.solid_inv_rho, sim.solid_q, ff.start, ff.count,
+                            ff.index, fs.start, fs.count, fs.index, sim.mass, sim.h, sim.kernel,
+                            sim.mu, *sim.ff_force, *sim.sf_force, sim.pair_tables,
+                            sim.table_consts, sim.length, sim.inv_length)
+
+
+@dataclass
+class VirialPressure:
+    pressure: float          # P_T (Pa)
+    kinetic: float           # kinetic part (Pa)
+    radius: float            # r_v (m)
+    n_particles: int         # fluid particles inside r_v
+
+
+def virial_pressure(sim, centre, radius) -> VirialPressure:
+    """P_T of Eq. 19 over the fluid particles of ``sim`` within ``radius`` of ``centre``."""
+    if not radius > 0:
+        raise ValueError(f"virial radius {radius:g} m must be positive (R_eq - h > 0)")
+    w = particle_virial(sim)
+    d = sim.fluid_pos - np.asarray(centre)
+    inside = np.einsum("ij,ij->i", d, d) < radius * radius
+    v = sim.fluid_vel[inside]
+    kinetic = sim.mass * float(np.einsum("ij,ij->", v, v))
+    volume = 4.0 / 3.0 * math.pi * radius**3
+    return VirialPressure((kinetic + float(w[inside].sum())) / (3.0 * volume),
+                          kinetic / (3.0 * volume), radius, int(inside.sum()))

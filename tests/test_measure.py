@@ -1,0 +1,157 @@
+"""Measurements: circle fit and contact angle on exact and noisy spherical caps,
+droplet selection, virial pressure of a uniform block against the EOS."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pfsph.case import case_from_dict
+from pfsph.kernels import kernel_derivative
+from pfsph.measure import (angle_from_circle, cap_angle, contact_angle, droplet_members,
+                           equivalent_radius, fit_circle, slice_outline, virial_pressure)
+from pfsph.simulation import Simulation
+
+DX = 5e-5
+
+
+def spherical_cap(theta_deg, radius=1e-3, plane=0.0, spacing=DX, rng=None, noise=0.0):
+    """Points of a sessile spherical cap (sphere of ``radius`` cut by y = plane with
+    contact angle theta): the curved surface sampled every ~spacing/2, a flat base and
+    interior points on a lattice of ``spacing`` from plane + spacing/4 up; optional
+    Gaussian noise (std ``noise``) on every point."""
+    theta = math.radians(theta_deg)
+    yc = plane - radius * math.cos(theta)           # sphere centre height
+    # surface: golden-spiral points on the sphere, kept above the plane
+    n = int(4 * math.pi * radius**2 / (0.5 * spacing) ** 2)
+    k = np.arange(n) + 0.5
+    polar = np.arccos(1 - 2 * k / n)
+    azim = math.pi * (1 + 5**0.5) * k
+    surf = radius * np.column_stack([np.sin(polar) * np.cos(azim), np.cos(polar),
+                                     np.sin(polar) * np.sin(azim)])
+    surf[:, 1] += yc
+    surf = surf[surf[:, 1] > plane]
+    g = np.arange(-radius, radius + spacing, spacing)
+    lattice = np.stack(np.meshgrid(g, plane + 0.25 * spacing + np.arange(0.0, 2 * radius, spacing), g,
+                                   indexing="ij"), -1).reshape(-1, 3)
+    d = lattice - [0.0, yc, 0.0]
+    inner = lattice[np.einsum("ij,ij->i", d, d) < (radius - 0.5 * spacing) ** 2]
+    pts = np.vstack([surf, inner])
+    if noise:
+        pts = pts + (rng or np.random.default_rng(0)).normal(0.0, noise, pts.shape)
+    return pts
+
+
+def cap_radius_for(theta_deg, spacing=DX, layers=12):
+    """A sphere radius that gives the cap at least ``layers`` spacings of height."""
+    return max(1e-3, layers * spacing / (1 - math.cos(math.radians(theta_deg))))
+
+
+def test_fit_circle_exact_and_angle_formula():
+    t = np.linspace(0.3, 2.6, 40)
+    pts = np.column_stack([2e-4 + 1e-3 * np.cos(t), -3e-4 + 1e-3 * np.sin(t)])
+    xc, yc, r, rms = fit_circle(pts)
+    assert (xc, yc, r) == pytest.approx((2e-4, -3e-4, 1e-3), rel=1e-10, abs=1e-15)
+    assert rms < 1e-15
+    # Eq. 20: centre on the plane -> 90 deg; above -> obtuse; below -> acute
+    assert angle_from_circle(0.0, 1.0) == 90.0
+    assert angle_from_circle(0.5, 1.0) == pytest.approx(120.0)
+    assert angle_from_circle(-0.5, 1.0) == pytest.approx(60.0)
+    assert cap_angle(1.0, 1.0) == pytest.approx(90.0)
+
+
+@pytest.mark.parametrize("theta", [20, 45, 72.8, 90, 122.7, 160])
+def test_contact_angle_of_exact_cap(theta):
+    # the outline above the flat base (excluded: below plane + spacing/2) lies exactly
+    # on the sphere, so the fit must recover theta to rounding; 0.01 deg stated
+    radius = cap_radius_for(theta)
+    spacing = DX * radius / 1e-3
+    pts = spherical_cap(theta, radius=radius, spacing=spacing)
+    ca = contact_angle(pts, 0.0, lattice_spacing=spacing, surface_offset=0.0,
+                       wall_exclusion=0.5 * spacing)
+    assert ca.theta_x == pytest.approx(theta, abs=0.01)
+    assert ca.theta_z == pytest.approx(theta, abs=0.01)
+    assert ca.asymmetry < 0.01
+    for fit in ca.fits:
+        assert fit.radius == pytest.approx(radius, rel=1e-4)
+
+
+@pytest.mark.parametrize("theta", [60, 100.9, 150])
+def test_contact_angle_with_particle_noise(theta):
+    # particle-level disorder: 0.2 dx Gaussian noise on every point (equilibrated
+    # PF-SPH droplets are disordered at about this level).  Stated tolerance: 1.5 deg
+    # for the fitted angles, 4 deg for the spherical-cap cross-check (which rests on
+    # the two extreme particles only).
+    rng = np.random.default_rng(42)
+    radius = cap_radius_for(theta)
+    spacing = DX * radius / 1e-3
+    pts = spherical_cap(theta, radius=radius, spacing=spacing, noise=0.2 * spacing, rng=rng)
+    ca = contact_angle(pts, 0.0, lattice_spacing=spacing, surface_offset=0.0)
+    assert ca.theta_x == pytest.approx(theta, abs=1.5)
+    assert ca.theta_z == pytest.approx(theta, abs=1.5)
+    if theta <= 90:   # the footprint is the widest part only for acute angles
+        assert ca.cap_angle == pytest.approx(theta, abs=4.0)
+
+
+def test_slice_outline_is_the_outline():
+    # a filled disc: the envelope points lie on its rim; a flat bottom is not picked
+    rng = np.random.default_rng(1)
+    r = np.sqrt(rng.uniform(0, 1, 20000))
+    phi = rng.uniform(0, 2 * np.pi, 20000)
+    pts = np.column_stack([r * np.cos(phi), r * np.sin(phi)])
+    edge = pts[slice_outline(pts, 0.05)]
+    assert len(edge) > 80
+    assert np.all(np.hypot(edge[:, 0], edge[:, 1]) > 0.9)
+    half = pts[pts[:, 1] > 0.0]                    # a half disc on the line y = 0
+    edge = half[slice_outline(half, 0.05)]
+    on_base = edge[np.hypot(edge[:, 0], edge[:, 1]) < 0.9]
+    assert np.all(on_base[:, 1] < 0.05)            # only the two rim strips touch the base
+
+
+def test_droplet_members_drops_strays():
+    rng = np.random.default_rng(3)
+    blob = rng.normal(0, 1e-4, (500, 3))
+    strays = np.array([[5e-3, 0, 0], [0, 6e-3, 0]])
+    mask = droplet_members(np.vstack([blob, strays]), 1.71e-4)
+    assert mask[:500].all() and not mask[500:].any()
+    assert equivalent_radius(4 / 3 * math.pi * 2e-3**3) == pytest.approx(2e-3)
+
+
+def _bulk_block(strength, n=16):
+    case = case_from_dict({
+        "forces": {"fluid_fluid_strength": strength},
+        "bodies": [{"kind": "fluid_box", "lower": [0.0] * 3, "upper": [(n - 1) * DX] * 3}],
+        "domain": {"lower": [0.0] * 3, "upper": [n * DX] * 3, "periodic_x": True,
+                   "periodic_y": True, "periodic_z": True},
+        "time": {"time_step": 1e-6, "steps": 1}})
+    return Simulation.from_case(case), n
+
+
+def test_virial_pressure_of_uniform_block_is_the_eos_pressure():
+    sim, n = _bulk_block(0.0)
+    vp = virial_pressure(sim, [0.5 * n * DX] * 3, 3 * DX)
+    p_eos = float(sim.fluid_pres.mean())
+    rho = float(sim.fluid_rho.mean())
+    # exact: W_i = -(m P / rho^2) m sum_j r_ij . grad W_ij over the lattice
+    lattice_sum = sum(kernel_derivative(DX * math.sqrt(i * i + j * j + k * k), sim.h, sim.kernel)
+                      * DX * math.sqrt(i * i + j * j + k * k)
+                      for i in range(-4, 5) for j in range(-4, 5) for k in range(-4, 5)
+                      if (i, j, k) != (0, 0, 0))
+    per_particle = -sim.mass**2 * p_eos / rho**2 * lattice_sum
+    expect = vp.n_particles * per_particle / (3 * 4 / 3 * math.pi * (3 * DX) ** 3)
+    assert vp.pressure == pytest.approx(expect, rel=1e-9)
+    # physics: the virial of the SPH pressure forces is the EOS pressure, to the
+    # lattice's SPH estimate of sum_j (m/rho) r_ij . grad W_ij = -3 (-3.08 here)
+    particles_volume = vp.n_particles * sim.mass / rho
+    assert vp.pressure * (4 / 3 * math.pi * (3 * DX) ** 3) / particles_volume == pytest.approx(
+        p_eos, rel=0.04)
+    assert vp.kinetic == 0.0
+
+
+def test_virial_pressure_includes_the_cohesive_pair_force():
+    # s_ff = 3.5e-6 N: the attractive pair force gives the lattice liquid a cohesive
+    # pressure of about -3.6 kPa (SPEC.md §4: "about -3 kPa")
+    sim, n = _bulk_block(3.5e-6)
+    vp = virial_pressure(sim, [0.5 * n * DX] * 3, 3 * DX)
+    assert -4.5e3 < vp.pressure < -2.5e3
