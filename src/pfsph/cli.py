@@ -1,4 +1,4 @@
-"""Command line: ``pfsph run | resume | info | show | bench | export | parity``."""
+"""Command line: ``pfsph run | resume | info | show | bench | export | parity | sweep``."""
 from __future__ import annotations
 
 import argparse
@@ -50,6 +50,9 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument("--steps", type=int, default=200)
     q.add_argument("--np", type=int, default=1, dest="n_procs", help="LAMMPS MPI ranks")
     q.add_argument("--radius", type=float, default=0.3e-3, help="droplet radius (m)")
+
+    from .sweep import add_cli as add_sweep
+    add_sweep(sub)
 
     b = sub.add_parser("bench", help="pfsph against LAMMPS on the reference sessile droplet")
     b.add_argument("--steps", type=int, default=200,
@@ -131,6 +134,9 @@ def _dispatch(args) -> int:
         return 0
     if args.command == "bench":
         return _bench(args)
+    if args.command == "sweep":
+        from .sweep import cli_main
+        return cli_main(args)
     raise AssertionError(args.command)
 
 
