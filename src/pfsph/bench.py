@@ -94,20 +94,36 @@ def time_lammps(case, steps, n_procs, workdir):
 
 
 def run_benchmark(steps=200, scaling_steps=40, threads=2, n_procs=2, with_lammps=True,
-                  scaling=True, echo=print) -> dict:
-    """Run the benchmark; returns the numbers and prints a report through ``echo``."""
+                  scaling=True, repeats=3, echo=print) -> dict:
+    """Run the benchmark; returns the numbers and prints a report through ``echo``.
+
+    The two engines are timed alternately ``repeats`` times (pfsph, LAMMPS, pfsph, ...)
+    and the ratio is that of the medians: on a shared machine the speed of both drifts
+    by tens of percent over minutes, and alternating exposes both to the same drift."""
+    import statistics
     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-    out = {"threads": numba.get_num_threads(), "steps": steps}
+    out = {"threads": numba.get_num_threads(), "steps": steps, "repeats": repeats}
     case = reference_case(steps=steps)
     # compile (or load the cache) outside the timing
     time_pfsph(reference_case(0.3e-3, steps=2), 1)
-    sps, sim = time_pfsph(case, steps)
+    pf_times, lmp_times = [], []
+    sim = run = None
+    for k in range(repeats):
+        sps, sim = time_pfsph(case, steps)
+        pf_times.append(sps)
+        echo(f"run {k + 1}/{repeats}: pfsph  ({out['threads']} threads): {sps:.4f} s/step "
+             f"({sim.n_rebuilds} neighbour-list builds)")
+        if with_lammps:
+            with tempfile.TemporaryDirectory(prefix="pfsph-bench-") as tmp:
+                lsps, run = time_lammps(case, steps, n_procs, tmp)
+            lmp_times.append(lsps)
+            echo(f"run {k + 1}/{repeats}: LAMMPS ({n_procs} MPI ranks): {lsps:.4f} s/step")
+    sps = statistics.median(pf_times)
     out.update(n_fluid=sim.n_fluid, n_solid=sim.n_solid, pfsph_s_per_step=sps,
-               pfsph_rebuilds=sim.n_rebuilds)
+               pfsph_s_per_step_all=pf_times, pfsph_rebuilds=sim.n_rebuilds)
     echo(f"reference droplet: {sim.n_fluid} fluid + {sim.n_solid} solid particles, "
          f"{steps} steps from the lattice start, dt = 1e-6 s")
-    echo(f"pfsph  ({out['threads']} threads): {sps:.4f} s/step = {1 / sps:.1f} steps/s "
-         f"({sim.n_rebuilds} neighbour-list builds)")
+    echo(f"pfsph  ({out['threads']} threads): median {sps:.4f} s/step = {1 / sps:.1f} steps/s")
     if scaling:
         rows = []
         for radius in (0.5e-3, 0.8e-3, 1.28e-3):
@@ -117,11 +133,11 @@ def run_benchmark(steps=200, scaling_steps=40, threads=2, n_procs=2, with_lammps
                  f"{s / ssim.n_fluid * 1e6:.3f} us per fluid particle and step")
         out["scaling"] = rows
     if with_lammps:
-        with tempfile.TemporaryDirectory(prefix="pfsph-bench-") as tmp:
-            lsps, run = time_lammps(case, steps, n_procs, tmp)
+        lsps = statistics.median(lmp_times)
         out["lammps_s_per_step"] = lsps
+        out["lammps_s_per_step_all"] = lmp_times
         out["lammps_procs"] = n_procs
-        echo(f"LAMMPS ({n_procs} MPI ranks): {lsps:.4f} s/step = {1 / lsps:.1f} steps/s "
+        echo(f"LAMMPS ({n_procs} MPI ranks): median {lsps:.4f} s/step = {1 / lsps:.1f} steps/s "
              f"({run.n_atoms} atoms)")
         out["ratio"] = lsps / sps
         echo(f"pfsph / LAMMPS speed ratio: {out['ratio']:.2f}")

@@ -60,6 +60,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--scaling-steps", type=int, default=40)
     b.add_argument("--threads", type=int, default=2)
     b.add_argument("--np", type=int, default=2, dest="n_procs", help="LAMMPS MPI ranks")
+    b.add_argument("--repeats", type=int, default=3,
+                   help="alternating timings of each engine; medians are compared")
     b.add_argument("--no-lammps", action="store_true")
     b.add_argument("--no-scaling", action="store_true")
     b.add_argument("--json", default=None, help="also write the numbers to this JSON file")
@@ -158,7 +160,8 @@ def _bench(args) -> int:
     try:
         out = run_benchmark(steps=args.steps, scaling_steps=args.scaling_steps,
                             threads=args.threads, n_procs=args.n_procs,
-                            with_lammps=not args.no_lammps, scaling=not args.no_scaling)
+                            with_lammps=not args.no_lammps, scaling=not args.no_scaling,
+                            repeats=max(1, args.repeats))
     except LammpsNotAvailable as exc:
         return _error(str(exc), 3)
     if args.json:
