@@ -135,6 +135,20 @@ class Relaxation:
 
 
 @dataclass
+class Equilibrium:
+    """Stop when the droplet is static (checked every ``check_every`` seconds of
+    simulated time, 0 = never): the rms fluid speed sqrt(2 KE / (N m)) is below
+    ``max_rms_speed`` and, when there is a solid, the contact angle (Eq. 20) changed by
+    less than ``max_angle_drift`` degrees since the previous check; not before
+    ``min_time``.  The run otherwise ends at its end time or step count."""
+
+    check_every: float = 0.0
+    max_rms_speed: float = 2e-3
+    max_angle_drift: float = 0.5
+    min_time: float = 0.0
+
+
+@dataclass
 class Case:
     name: str
     resolution: Resolution
@@ -149,6 +163,7 @@ class Case:
     guard: Guard
     relaxation: Relaxation = field(default_factory=Relaxation)
     seed: int = 0
+    equilibrium: Equilibrium = field(default_factory=Equilibrium)
     source: str = field(default="", compare=False)
 
     def to_dict(self) -> dict:
@@ -248,6 +263,7 @@ NON_NEGATIVE = (lambda v: v >= 0, "must be >= 0")
 VEC3 = ("vector", 3)
 VEC2 = ("vector", 2)
 _SECTIONS = ("case", "resolution", "material", "forces", "model", "gravity", "domain",
+             "equilibrium",
              "bodies", "time", "output", "guard", "relaxation")
 
 
@@ -350,9 +366,17 @@ def case_from_dict(data: dict, default_name: str = "case") -> Case:
         damping_time=r_s.get("damping_time", float, 1e-4, check=POSITIVE),
     )
     r_s.finish()
+    e_s = _Section(data.get("equilibrium", {}), "equilibrium")
+    equilibrium = Equilibrium(
+        check_every=e_s.get("check_every", float, 0.0, check=NON_NEGATIVE),
+        max_rms_speed=e_s.get("max_rms_speed", float, 2e-3, check=POSITIVE),
+        max_angle_drift=e_s.get("max_angle_drift", float, 0.5, check=POSITIVE),
+        min_time=e_s.get("min_time", float, 0.0, check=NON_NEGATIVE),
+    )
+    e_s.finish()
     top.used.update(data.keys())
     return Case(name, resolution, material, forces, model, gravity, domain, bodies, time,
-                output, guard, relaxation, seed)
+                output, guard, relaxation, seed, equilibrium)
 
 
 def _parse_gravity(s: _Section) -> tuple:

@@ -1,4 +1,5 @@
-"""Command line: ``pfsph run | resume | info | show | bench | export | parity | sweep``."""
+"""Command line: ``pfsph run | resume | info | show | measure | bench | export | parity |
+sweep``."""
 from __future__ import annotations
 
 import argparse
@@ -40,6 +41,12 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--step", type=int, default=None, help="snapshot step (default: last)")
     w.add_argument("--png", default=None, help="PNG path (default: OUT/show_step_N.png)")
 
+    m = sub.add_parser("measure", help="droplet measurements of a snapshot (contact angle, "
+                       "volume, virial pressure)")
+    m.add_argument("out", help="output directory of a run (pfsph or --engine lammps)")
+    m.add_argument("--step", type=int, default=None, help="snapshot step (default: last)")
+    m.add_argument("--json", default=None, help="also write the numbers to this JSON file")
+
     e = sub.add_parser("export", help="write a case as a deck for another engine")
     e.add_argument("engine", choices=("lammps",), help="target engine")
     e.add_argument("case", help="case file (TOML)")
@@ -53,6 +60,8 @@ def _parser() -> argparse.ArgumentParser:
 
     from .sweep import add_cli as add_sweep
     add_sweep(sub)
+    from .studies.cli import add_cli as add_studies
+    add_studies(sub)
 
     b = sub.add_parser("bench", help="pfsph against LAMMPS on the reference sessile droplet")
     b.add_argument("--steps", type=int, default=200,
@@ -103,6 +112,17 @@ def _dispatch(args) -> int:
         result = run_case(case, args.out, threads=args.threads, progress=not args.quiet,
                           overwrite=args.overwrite)
         return _report(result)
+    if args.command == "measure":
+        import json
+        from .measure.snapshot import format_measurement, measure_snapshot
+        try:
+            result = measure_snapshot(args.out, args.step)
+        except ValueError as exc:
+            return _error(f"{args.out}: {exc}", 1)
+        print(format_measurement(result))
+        if args.json:
+            Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
+        return 0
     if args.command == "export":
         from .lammps.export import export_case
         deck = export_case(load_case(args.case), args.out)
@@ -139,6 +159,9 @@ def _dispatch(args) -> int:
     if args.command == "sweep":
         from .sweep import cli_main
         return cli_main(args)
+    if args.command in ("calibrate", "study"):
+        from .studies.cli import main as studies_main
+        return studies_main(args)
     raise AssertionError(args.command)
 
 

@@ -17,6 +17,7 @@ continues bitwise identically (for the same number of threads).
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import time
@@ -219,8 +220,9 @@ def _loop(sim: Simulation, writer: _Writer, show_progress: bool) -> RunResult:
     bar = Progress(case.time.n_steps, enabled=show_progress, start_step=sim.step_count)
     t0 = time.perf_counter()
     status, message = "finished", ""
+    watch = _EquilibriumWatch(case, writer)
     try:
-        while not _done(sim, case):
+        while not _done(sim, case) and not watch.reached:
             remaining = None
             if case.time.end_time is not None and case.time.time_step is None:
                 remaining = case.time.end_time - sim.time
@@ -228,7 +230,7 @@ def _loop(sim: Simulation, writer: _Writer, show_progress: bool) -> RunResult:
             n = sim.step_count
             if n == kill_at:
                 os.kill(os.getpid(), signal.SIGKILL)
-            finished = _done(sim, case)
+            finished = _done(sim, case) or watch.check(sim)
             if n % oc.diagnostics_every == 0 or finished:
                 writer.record(sim)
             if n % oc.snapshot_every == 0 or finished:
@@ -247,6 +249,53 @@ def _loop(sim: Simulation, writer: _Writer, show_progress: bool) -> RunResult:
                 wall_time_s=wall, n_rebuilds=int(sim.n_rebuilds),
                 finished=time.strftime("%Y-%m-%dT%H:%M:%S"))
     return RunResult(writer.out, status, sim.step_count, sim.time, wall, message)
+
+
+class _EquilibriumWatch:
+    """The ``[equilibrium]`` stop rule (see :class:`pfsph.case.Equilibrium`); its
+    checks are recorded in meta.json under ``equilibrium``."""
+
+    def __init__(self, case: Case, writer: "_Writer"):
+        self.rule = case.equilibrium
+        self.case = case
+        self.writer = writer
+        path = writer.out / "meta.json"
+        previous = json.loads(path.read_text()).get("equilibrium") if path.exists() else None
+        self.checks = list(previous["checks"]) if previous else []
+        self.next_time = (self.checks[-1]["time"] + self.rule.check_every if self.checks
+                          else self.rule.check_every)
+        self.reached = False
+
+    def check(self, sim: Simulation) -> bool:
+        rule = self.rule
+        if rule.check_every <= 0 or sim.time < self.next_time * (1 - 1e-9):
+            return False
+        self.next_time = sim.time + rule.check_every
+        v = sim.fluid_vel
+        rms = math.sqrt(float(np.einsum("ij,ij->", v, v)) / max(sim.n_fluid, 1))
+        entry = {"time": sim.time, "step": sim.step_count, "rms_speed": rms}
+        ok = rms < rule.max_rms_speed
+        if sim.n_solid:
+            from .measure.droplet import sessile_angle
+            res = self.case.resolution
+            try:
+                angle = sessile_angle(sim.fluid_pos, sim.solid_pos, res.support_radius,
+                                      res.lattice_spacing)
+                entry.update(theta_x=angle.theta_x, theta_z=angle.theta_z, theta=angle.theta)
+                if self.checks and "theta" in self.checks[-1]:
+                    entry["angle_drift"] = abs(angle.theta - self.checks[-1]["theta"])
+                    ok = ok and entry["angle_drift"] < rule.max_angle_drift
+                else:
+                    ok = False
+            except ValueError as exc:          # e.g. no droplet on the plate yet
+                entry["note"] = str(exc)
+                ok = False
+        ok = ok and sim.time >= rule.min_time
+        self.checks.append(entry)
+        self.reached = ok
+        self.writer.meta(equilibrium={"reached": ok, "checks": self.checks,
+                                      **({"time": sim.time, "steps": sim.step_count} if ok else {})})
+        return ok
 
 
 def load_snapshot(out_dir, step: int | None = None):

@@ -197,3 +197,15 @@ def contact_angle(fluid_positions: np.ndarray, plane: float, *, lattice_spacing:
     footprint = float(np.mean(ext)) + offset
     return ContactAngle(fx.angle, fz.angle, (fx, fz), height, footprint,
                         cap_angle(height, footprint), centre, plane)
+
+
+def sessile_angle(fluid_positions, solid_positions, support_radius, lattice_spacing,
+                  surface_offset=None) -> ContactAngle:
+    """Contact angle of the droplet (the largest fluid cluster) on the solid below
+    it, with the reference plane at the top of the solid plus the surface offset
+    (the nominal surface: a flat plate's surface, or the top of a roughness)."""
+    offset = 0.5 * lattice_spacing if surface_offset is None else surface_offset
+    members = droplet_members(fluid_positions, support_radius)
+    plane = plate_reference_plane(solid_positions, offset)
+    return contact_angle(fluid_positions[members], plane, lattice_spacing=lattice_spacing,
+                         surface_offset=offset)

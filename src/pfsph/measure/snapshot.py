@@ -1,0 +1,94 @@
+"""Measurements of one snapshot of a run directory (pfsph or ``--engine lammps``
+output alike: both hold ``case.toml`` and ``snapshots/``): ``pfsph measure OUT``.
+
+* every droplet: number of particles in the droplet (the largest cluster), particles
+  outside it, centre of mass, SPH volume sum m/rho, equivalent radius R_eq, height;
+* on a solid: contact angles theta_x, theta_z (Eq. 20), theta_0, epsilon (Eq. 22),
+  fitted circle radii, contact radius, the spherical-cap cross-check;
+* without a solid (a free droplet): the virial pressure P_T over r_v = R_eq - h
+  (Eq. 19), and 2 sigma = P_T R_eq (Young-Laplace, Eq. 18) for a quick look.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..case import load_case
+from ..particles import ParticleSet
+from .droplet import (droplet_members, equivalent_radius, plate_reference_plane, contact_angle,
+                      sph_volume)
+from .virial import virial_pressure
+
+
+def measure_state(case, positions, velocities, density, kind) -> dict:
+    """The measurements of one particle state (arrays over all particles; ``kind`` 0
+    fluid, 1 solid) as a flat dict of numbers (SI, angles in degrees)."""
+    res = case.resolution
+    dx, h, m = res.lattice_spacing, res.support_radius, res.particle_mass
+    fluid = kind == 0
+    fpos, fvel, frho = positions[fluid], velocities[fluid], density[fluid]
+    spos = positions[~fluid]
+    members = droplet_members(fpos, h)
+    dpos = fpos[members]
+    volume = sph_volume(frho[members], m)
+    out = {"n_droplet": int(members.sum()), "n_stray": int((~members).sum()),
+           "centre": dpos.mean(axis=0).tolist(), "volume": volume,
+           "equivalent_radius": equivalent_radius(volume),
+           "mean_density": float(frho[members].mean()),
+           "rms_speed": float(np.sqrt(np.mean(np.einsum("ij,ij->i", fvel, fvel))))}
+    if len(spos):
+        plane = plate_reference_plane(spos, 0.5 * dx)
+        ca = contact_angle(dpos, plane, lattice_spacing=dx)
+        fx, fz = ca.fits
+        out.update(reference_plane=plane, theta_x=ca.theta_x, theta_z=ca.theta_z,
+                   theta=ca.theta, epsilon=ca.asymmetry, height=ca.height,
+                   circle_radius_x=fx.radius, circle_radius_z=fz.radius,
+                   contact_radius_x=fx.contact_radius, contact_radius_z=fz.contact_radius,
+                   footprint_radius=ca.footprint_radius, cap_angle=ca.cap_angle,
+                   fit_rms_x=fx.rms_residual, fit_rms_z=fz.rms_residual)
+    else:
+        out["height"] = float(dpos[:, 1].max() - dpos[:, 1].min()) + dx
+        from ..simulation import Simulation
+        sim = Simulation(case, ParticleSet(dpos, fvel[members], np.zeros((0, 3))))
+        r_v = out["equivalent_radius"] - h
+        vp = virial_pressure(sim, np.asarray(out["centre"]), r_v)
+        out.update(virial_pressure=vp.pressure, virial_kinetic=vp.kinetic, virial_radius=r_v,
+                   virial_particles=vp.n_particles,
+                   laplace_two_sigma=vp.pressure * out["equivalent_radius"])
+    return out
+
+
+def measure_snapshot(out_dir, step: int | None = None) -> dict:
+    """:func:`measure_state` of a run directory's snapshot (default: the last)."""
+    from ..run import load_snapshot
+    case = load_case(Path(out_dir) / "case.toml")
+    snap, path = load_snapshot(out_dir, step)
+    f = snap.fields
+    result = measure_state(case, snap.positions, f["velocity"], f["density"],
+                           np.asarray(f["kind"]))
+    result.update(step=int(snap.step), time=float(snap.time), snapshot=str(path))
+    return result
+
+
+def format_measurement(m: dict) -> str:
+    mm = 1e3
+    lines = [f"step {m['step']}, t = {m['time'] * 1e3:.4g} ms ({m['snapshot']})",
+             f"  droplet          {m['n_droplet']} particles ({m['n_stray']} elsewhere), "
+             f"centre [{', '.join(f'{c * mm:.4f}' for c in m['centre'])}] mm",
+             f"  volume           {m['volume'] * 1e9:.4f} mm^3, R_eq = "
+             f"{m['equivalent_radius'] * mm:.4f} mm, mean density {m['mean_density']:.1f} kg/m^3, "
+             f"rms speed {m['rms_speed']:.3g} m/s"]
+    if "theta" in m:
+        lines += [f"  contact angle    theta_x = {m['theta_x']:.2f} deg, theta_z = {m['theta_z']:.2f} deg, "
+                  f"theta_0 = {m['theta']:.2f} deg, epsilon = {m['epsilon']:.2f} deg",
+                  f"  circle fits      R = {m['circle_radius_x'] * mm:.4f} / {m['circle_radius_z'] * mm:.4f} mm, "
+                  f"contact radius {m['contact_radius_x'] * mm:.4f} / {m['contact_radius_z'] * mm:.4f} mm, "
+                  f"rms residual {m['fit_rms_x'] * mm:.4f} / {m['fit_rms_z'] * mm:.4f} mm",
+                  f"  spherical cap    height {m['height'] * mm:.4f} mm, footprint radius "
+                  f"{m['footprint_radius'] * mm:.4f} mm -> {m['cap_angle']:.2f} deg"]
+    else:
+        lines += [f"  virial pressure  P_T = {m['virial_pressure']:.2f} Pa over r_v = "
+                  f"{m['virial_radius'] * mm:.4f} mm ({m['virial_particles']} particles; kinetic "
+                  f"{m['virial_kinetic']:.3g} Pa); P_T R_eq / 2 = {m['laplace_two_sigma'] / 2 * 1e3:.2f} mN/m"]
+    return "\n".join(lines)

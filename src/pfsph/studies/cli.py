@@ -1,0 +1,136 @@
+"""``pfsph calibrate surface-tension | contact-angle`` and ``pfsph study table1``."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .common import load_result
+
+
+def add_cli(sub) -> None:
+    c = sub.add_parser("calibrate", help="pair-force strengths for a target surface tension or "
+                       "contact angle (or measure sigma at the given strength)")
+    csub = c.add_subparsers(dest="what", required=True)
+    st = csub.add_parser("surface-tension", help="Fig. 1: Young-Laplace fit on free droplets")
+    st.add_argument("-o", "--out", default="studies/surface_tension", help="run directory")
+    st.add_argument("--lattice-spacing", type=float, default=5e-5)
+    st.add_argument("--strength", type=float, default=None,
+                    help="s_ff in N (default: 3.5e-6 x dx / 5e-5)")
+    st.add_argument("--target", type=float, default=None,
+                    help="target sigma in mN/m: return the s_ff that gives it (sigma ~ s_ff) "
+                         "and verify it with a second study")
+    st.add_argument("--radii", type=float, nargs="+", default=None, help="R0 values in mm")
+    _common(st)
+    ca = csub.add_parser("contact-angle", help="s_sf for a target static contact angle")
+    ca.add_argument("--target", type=float, required=True, help="contact angle in degrees")
+    ca.add_argument("-o", "--out", default="studies/contact_angle")
+    ca.add_argument("--no-verify", action="store_true", help="skip the verification run")
+    _common(ca)
+
+    s = sub.add_parser("study", help="the paper's studies")
+    ssub = s.add_subparsers(dest="which", required=True)
+    t1 = ssub.add_parser("table1", help="Table I / Fig. 2-3: contact angle against s_sf")
+    t1.add_argument("-o", "--out", default="studies/table1")
+    t1.add_argument("--lattice-spacing", type=float, default=5e-5)
+    t1.add_argument("--strengths", type=float, nargs="+", default=None, help="s_sf values (N)")
+    t1.add_argument("--gaps", type=int, nargs="+", default=None,
+                    help="release gaps in lattice spacings (default 1 2 3 4 5)")
+    _common(t1)
+
+
+def _common(p) -> None:
+    p.add_argument("--workers", type=int, default=1, help="Dask worker processes")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address")
+    p.add_argument("--results", default=None, help="results directory (default: results/)")
+    p.add_argument("--quiet", action="store_true")
+
+
+def main(args) -> int:
+    if args.command == "calibrate" and args.what == "surface-tension":
+        return _surface_tension(args)
+    if args.command == "calibrate" and args.what == "contact-angle":
+        return _contact_angle(args)
+    if args.command == "study" and args.which == "table1":
+        from . import table1
+        kw = {}
+        if args.strengths:
+            kw["strengths"] = tuple(args.strengths)
+        if args.gaps:
+            kw["gaps"] = tuple(args.gaps)
+        result = table1.run_study(args.out, lattice_spacing=args.lattice_spacing,
+                                  workers=args.workers, scheduler=args.scheduler,
+                                  progress=not args.quiet, results_dir=args.results, **kw)
+        print(table1.format_study(result))
+        png = table1.plot_angles(result, Path(args.out) / "fig3_theta_vs_ssf.png")
+        print(f"figure: {png}")
+        return 0
+    raise AssertionError(args)
+
+
+def _surface_tension(args) -> int:
+    from . import surface_tension as st
+    kw = {"radii": tuple(r * 1e-3 for r in args.radii)} if args.radii else {}
+    result = st.run_study(args.out, lattice_spacing=args.lattice_spacing,
+                          fluid_fluid_strength=args.strength, workers=args.workers,
+                          scheduler=args.scheduler, progress=not args.quiet,
+                          results_dir=args.results,
+                          name="surface_tension" if args.target is None else
+                          "surface_tension_before_calibration", **kw)
+    print(st.format_study(result))
+    print(f"figure: {st.plot_study(result, Path(args.out) / 'fig1_pressure_vs_inverse_radius.png')}")
+    if args.target is None:
+        return 0
+    target = args.target * 1e-3
+    strength = result["fluid_fluid_strength"] * target / result["sigma"]
+    print(f"sigma is proportional to s_ff (SPEC.md §4): s_ff = {strength:.4g} N should give "
+          f"{args.target:g} mN/m; verifying")
+    check = st.run_study(Path(args.out) / "verify", lattice_spacing=args.lattice_spacing,
+                         fluid_fluid_strength=strength, workers=args.workers,
+                         scheduler=args.scheduler, progress=not args.quiet,
+                         results_dir=args.results, name="surface_tension_calibrated", **kw)
+    print(st.format_study(check))
+    print(f"calibrated: s_ff = {strength:.4g} N gives sigma = {check['sigma'] * 1e3:.2f} +- "
+          f"{check['sigma_se'] * 1e3:.2f} mN/m (target {args.target:g})")
+    return 0
+
+
+def invert_angle(rows, target):
+    """s_sf giving ``target`` degrees by linear interpolation of the stored Table I
+    curve (theta falls with s_sf; outside the measured range: an error)."""
+    pts = sorted((r["solid_fluid_strength"], r["theta"]) for r in rows if r["theta"] is not None)
+    s = np.array([p[0] for p in pts])
+    th = np.array([p[1] for p in pts])
+    if not th.min() <= target <= th.max():
+        raise ValueError(f"target {target:g} deg lies outside the measured range "
+                         f"{th.min():.1f} - {th.max():.1f} deg (s_sf {s.min():g} - {s.max():g} N)")
+    order = np.argsort(th)
+    return float(np.interp(target, th[order], s[order]))
+
+
+def _contact_angle(args) -> int:
+    from . import table1
+    stored = load_result("table1", args.results)
+    if stored is None:
+        print("pfsph: error: no stored Table I study (results/table1.json); run "
+              "'pfsph study table1' first", file=sys.stderr)
+        return 2
+    try:
+        strength = invert_angle(stored["rows"], args.target)
+    except ValueError as exc:
+        print(f"pfsph: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"s_sf = {strength:.4g} N for theta_0 = {args.target:g} deg (interpolated from the "
+          f"stored Table I study at dx = {stored['lattice_spacing']:g} m)")
+    if args.no_verify:
+        return 0
+    result = table1.run_study(args.out, strengths=(strength,), gaps=(2,),
+                              lattice_spacing=stored["lattice_spacing"], workers=args.workers,
+                              scheduler=args.scheduler, progress=not args.quiet,
+                              results_dir=args.results,
+                              name=f"contact_angle_{args.target:g}deg")
+    theta = result["rows"][0]["theta"]
+    print(f"verification run: theta_0 = {theta:.2f} deg (target {args.target:g} deg, "
+          f"difference {theta - args.target:+.2f} deg)")
+    return 0

@@ -1,0 +1,67 @@
+"""Shared pieces of the studies: stored results (JSON in the repository's ``results/``
+directory, so a long study need not be rerun), the paper's numbers, and fits."""
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..io.atomic import atomic_write_text
+from ..sweep import git_commit
+
+#: where studies store their results (the repository's results/ directory when run
+#: from a checkout; override with the ``results_dir`` argument or --results)
+DEFAULT_RESULTS_DIR = Path("results")
+
+PAPER = {
+    "surface_tension": 73.14e-3,                       # N/m at s_ff = 3.5e-6 (S1)
+    "table1": {0.0: (122.7, 0.5), 1e-6: (100.9, 0.4), 1.3e-6: (84.7, 0.9),
+               1.8e-6: (81.5, 0.4), 2.2e-6: (77.5, 0.5), 2.8e-6: (72.8, 0.8)},
+}
+
+
+def store_result(name: str, payload: dict, results_dir=None) -> Path:
+    """Write ``results/<name>.json`` with the commit, pfsph version and date added."""
+    directory = Path(results_dir) if results_dir is not None else DEFAULT_RESULTS_DIR
+    directory.mkdir(parents=True, exist_ok=True)
+    record = {"study": name, "pfsph_version": __version__, "git_commit": git_commit(),
+              "date": time.strftime("%Y-%m-%dT%H:%M:%S"), **payload}
+    path = directory / f"{name}.json"
+    atomic_write_text(path, json.dumps(record, indent=2, default=_plain) + "\n")
+    return path
+
+
+def load_result(name: str, results_dir=None) -> dict | None:
+    path = (Path(results_dir) if results_dir is not None else DEFAULT_RESULTS_DIR) / f"{name}.json"
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def _plain(value):
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(type(value))
+
+
+def linear_fit(x, y):
+    """Least-squares y = a + b x; returns (a, b, standard error of a, of b)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    n = len(x)
+    design = np.column_stack([np.ones(n), x])
+    coef, *_ = np.linalg.lstsq(design, y, rcond=None)
+    resid = y - design @ coef
+    dof = max(n - 2, 1)
+    s2 = float(resid @ resid) / dof
+    cov = s2 * np.linalg.inv(design.T @ design)
+    return float(coef[0]), float(coef[1]), math.sqrt(cov[0, 0]), math.sqrt(cov[1, 1])
+
+
+def standard_error(values) -> float:
+    """Eq. 21: SE = s / sqrt(n), s the sample standard deviation."""
+    v = np.asarray(values, float)
+    return float(v.std(ddof=1) / math.sqrt(len(v))) if len(v) > 1 else float("nan")

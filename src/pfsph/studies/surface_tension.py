@@ -1,0 +1,152 @@
+"""Surface tension from Young-Laplace (paper §III, Eq. 18-19, Fig. 1).
+
+Free droplets (no gravity, no solid) of radius R0 = 0.5 ... 1 mm start on the
+lattice, settle (a damped phase, then free until the rms speed is small), and the
+virial pressure P_T inside r_v = R_eq - h (Eq. 19) is averaged over the last
+snapshots.  A straight-line fit P_T = a + b / R_eq gives sigma = b / 2 (the intercept
+a, ideally 0, is reported as a check).
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..case import case_from_dict
+from ..measure.snapshot import measure_state
+from .common import PAPER, linear_fit, store_result
+
+RADII = (0.5e-3, 0.6e-3, 0.7e-3, 0.8e-3, 0.9e-3, 1.0e-3)
+
+
+def free_droplet_case(radius, *, lattice_spacing=5e-5, fluid_fluid_strength=None,
+                      settle_time=1e-3, end_time=5e-3, average_window=1.5e-3, **model):
+    """A zero-gravity droplet of ``radius`` settling from the lattice start."""
+    forces = {} if fluid_fluid_strength is None else {"fluid_fluid_strength": fluid_fluid_strength}
+    snapshot_dt = average_window / 6
+    d = {
+        "case": {"name": f"free_R{radius * 1e3:.2f}mm"},
+        "resolution": {"lattice_spacing": lattice_spacing},
+        "forces": forces,
+        "gravity": {"magnitude": 0.0},
+        "bodies": [{"kind": "fluid_sphere", "centre": [0.0, 0.0, 0.0], "radius": radius}],
+        "time": {"time_step": "auto", "safety": 0.8, "end_time": end_time},
+        "relaxation": {"duration": settle_time, "damping_time": 1e-5},
+        # snapshot cadence in steps, from the sound-speed limit of Eq. 17a
+        "output": {"snapshot_every": max(1, int(snapshot_dt / (0.8 * 0.25 * 3.42 * lattice_spacing
+                                                               / (3 * 4.5)))),
+                   "checkpoint_every": 2000, "diagnostics_every": 20},
+    }
+    if model:
+        d["model"] = dict(model)
+    return case_from_dict(d)
+
+
+def measure_free_droplet(run_dir, window=1.5e-3) -> dict:
+    """Mean and spread of P_T and R_eq over the snapshots of the last ``window``
+    seconds of a free-droplet run."""
+    from ..case import load_case
+    from ..io.vtk import read_snapshot
+    from ..run import list_snapshots
+    case = load_case(Path(run_dir) / "case.toml")
+    snaps = [read_snapshot(p) for p in list_snapshots(run_dir)]
+    t_end = snaps[-1].time
+    rows = []
+    for snap in snaps:
+        if snap.time < t_end - window * (1 + 1e-9):
+            continue
+        f = snap.fields
+        m = measure_state(case, snap.positions, f["velocity"], f["density"], np.asarray(f["kind"]))
+        rows.append((snap.time, m["virial_pressure"], m["equivalent_radius"], m["rms_speed"],
+                     m["n_stray"], m["mean_density"]))
+    rows = np.array(rows)
+    return {"times": rows[:, 0].tolist(), "pressure": float(rows[:, 1].mean()),
+            "pressure_std": float(rows[:, 1].std(ddof=1)) if len(rows) > 1 else 0.0,
+            "equivalent_radius": float(rows[:, 2].mean()), "rms_speed": float(rows[-1, 3]),
+            "n_stray": int(rows[-1, 4]), "mean_density": float(rows[:, 5].mean()),
+            "n_fluid": int(np.count_nonzero(np.asarray(snaps[-1].fields["kind"]) == 0))}
+
+
+def fit_surface_tension(points) -> dict:
+    """sigma = slope / 2 of P_T against 1 / R_eq (Eq. 18), with its standard error."""
+    inv_r = [1.0 / p["equivalent_radius"] for p in points]
+    p = [p["pressure"] for p in points]
+    a, b, se_a, se_b = linear_fit(inv_r, p)
+    return {"sigma": b / 2, "sigma_se": se_b / 2, "intercept": a, "intercept_se": se_a}
+
+
+def run_study(out_dir, *, radii=RADII, lattice_spacing=5e-5, fluid_fluid_strength=None,
+              workers=1, scheduler=None, progress=True, results_dir=None, store=True,
+              name="surface_tension", **model) -> dict:
+    """Run the free droplets through the sweep runner, fit sigma, store the result."""
+    from ..sweep import run_sweep, sweep_from_cases
+    cases = {f"R{r * 1e3:.2f}mm": free_droplet_case(r, lattice_spacing=lattice_spacing,
+                                                     fluid_fluid_strength=fluid_fluid_strength,
+                                                     **model)
+             for r in radii}
+    sweep = sweep_from_cases(name, cases)
+    t0 = time.perf_counter()
+    results = run_sweep(sweep, out_dir, scheduler=scheduler, n_workers=workers,
+                        progress=progress, measure=measure_free_droplet)
+    wall = time.perf_counter() - t0
+    failed = [n for n, r in results.items() if r["status"] != "finished"]
+    if failed:
+        raise RuntimeError(f"surface-tension runs failed: {', '.join(failed)}")
+    points = []
+    for (run, r), radius in zip(results.items(), radii):
+        m = r["measure"]
+        points.append({"run": run, "radius": radius, **m, "wall_time": r["wall_time"]})
+    fit = fit_surface_tension(points)
+    case0 = cases[next(iter(cases))]
+    payload = {"lattice_spacing": lattice_spacing,
+               "fluid_fluid_strength": case0.forces.fluid_fluid_strength,
+               "model": {"kernel": case0.model.kernel, "eos_exponent": case0.material.eos_exponent},
+               "points": points, **fit, "paper_sigma": PAPER["surface_tension"],
+               "study_wall_time_s": wall,
+               "run_wall_time_s": float(sum(p["wall_time"] or 0.0 for p in points))}
+    if store:
+        payload["stored_as"] = str(store_result(name, payload, results_dir))
+    return payload
+
+
+def format_study(result: dict) -> str:
+    lines = [f"surface tension at dx = {result['lattice_spacing']:g} m, s_ff = "
+             f"{result['fluid_fluid_strength']:g} N",
+             "  R0 [mm]   R_eq [mm]   P_T [Pa]   (std)   mean rho   strays"]
+    for p in result["points"]:
+        lines.append(f"  {p['radius'] * 1e3:6.2f}   {p['equivalent_radius'] * 1e3:8.4f}   "
+                     f"{p['pressure']:8.2f}   ({p['pressure_std']:.2f})   {p['mean_density']:7.1f}   "
+                     f"{p['n_stray']}")
+    lines.append(f"  sigma = slope / 2 = {result['sigma'] * 1e3:.2f} +- {result['sigma_se'] * 1e3:.2f} "
+                 f"mN/m (paper: {result['paper_sigma'] * 1e3:.2f}); intercept "
+                 f"{result['intercept']:.1f} +- {result['intercept_se']:.1f} Pa")
+    dev = (result["sigma"] / result["paper_sigma"] - 1) * 100
+    lines.append(f"  deviation from the paper: {dev:+.1f} %; study wall time "
+                 f"{result['study_wall_time_s']:.0f} s")
+    return "\n".join(lines)
+
+
+def plot_study(result: dict, png) -> Path:
+    """Fig. 1: P_T against 1 / R_eq with the fitted line."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(5, 4), dpi=110)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    inv_r = np.array([1 / p["equivalent_radius"] for p in result["points"]])
+    p = np.array([p["pressure"] for p in result["points"]])
+    err = np.array([p["pressure_std"] for p in result["points"]])
+    ax.errorbar(inv_r * 1e-3, p, yerr=err, fmt="o", label="pfsph (virial, Eq. 19)")
+    x = np.linspace(0, inv_r.max() * 1.05, 50)
+    ax.plot(x * 1e-3, result["intercept"] + 2 * result["sigma"] * x,
+            label=f"fit: sigma = {result['sigma'] * 1e3:.1f} mN/m")
+    ax.plot(x * 1e-3, 2 * result["paper_sigma"] * x, "--", label="paper: 73.14 mN/m")
+    ax.set_xlabel("1 / R_eq [1/mm]")
+    ax.set_ylabel("P_T [Pa]")
+    ax.legend()
+    fig.tight_layout()
+    png = Path(png)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png)
+    return png

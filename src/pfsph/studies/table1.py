@@ -1,0 +1,152 @@
+"""Static contact angle on a smooth plate (paper §IV, Table I, Fig. 2-3).
+
+A droplet of R0 = 0.8 mm (17 077 particles at dx = 5e-5 m) starts on the lattice a
+small gap above a 4 x 4 x 0.2 mm plate, settles in place during a damped phase
+(1 ms, tau = 10 us: the lattice start's compression wave is removed, the droplet
+hardly moves), then falls onto the plate under gravity ("slowly brought into
+contact": the impact speed is sqrt(2 g gap) = 3-7 cm/s for gaps of 1-5 dx) and runs
+until it is static (``[equilibrium]``: rms speed and angle drift small) or 40 ms.
+The contact angles are averaged over the snapshots of the last millisecond.  The
+five release heights give the standard error of Eq. 21.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..case import case_from_dict
+from ..measure.snapshot import measure_state
+from .common import PAPER, standard_error, store_result
+
+STRENGTHS = (0.0, 1e-6, 1.3e-6, 1.8e-6, 2.2e-6, 2.8e-6)
+GAPS_IN_SPACINGS = (1, 2, 3, 4, 5)
+
+
+def sessile_case(solid_fluid_strength, gap_spacings=2, *, radius=0.8e-3, lattice_spacing=5e-5,
+                 end_time=0.04, min_time=0.012, plate_half_width=2e-3, **model):
+    dx = lattice_spacing
+    snapshot_dt = 5e-4
+    step_guess = 0.8 * 0.25 * 3.42 * dx / (3 * 4.5)
+    d = {
+        "case": {"name": f"sessile_ssf{solid_fluid_strength:g}_gap{gap_spacings}"},
+        "resolution": {"lattice_spacing": dx},
+        "forces": {"solid_fluid_strength": solid_fluid_strength},
+        "bodies": [
+            {"kind": "fluid_sphere", "centre": [0.0, radius + gap_spacings * dx, 0.0],
+             "radius": radius},
+            {"kind": "solid_plate", "x_range": [-plate_half_width, plate_half_width],
+             "z_range": [-plate_half_width, plate_half_width], "top": 0.0, "thickness": 4 * dx},
+        ],
+        "time": {"time_step": "auto", "safety": 0.8, "end_time": end_time},
+        "relaxation": {"duration": 1e-3, "damping_time": 1e-5},
+        "output": {"snapshot_every": max(1, int(snapshot_dt / step_guess)),
+                   "checkpoint_every": 2000, "diagnostics_every": 50},
+        "equilibrium": {"check_every": 1e-3, "max_rms_speed": 5e-3, "max_angle_drift": 0.3,
+                        "min_time": min_time},
+    }
+    if model:
+        d["model"] = dict(model)
+    return case_from_dict(d)
+
+
+def measure_sessile_run(run_dir, window=1e-3) -> dict:
+    """Contact angles averaged over the snapshots of the last ``window`` seconds."""
+    from ..case import load_case
+    from ..io.vtk import read_snapshot
+    from ..run import list_snapshots
+    import json
+    case = load_case(Path(run_dir) / "case.toml")
+    snaps = [read_snapshot(p) for p in list_snapshots(run_dir)]
+    t_end = snaps[-1].time
+    rows = []
+    for snap in snaps:
+        if snap.time < t_end - window * (1 + 1e-9):
+            continue
+        f = snap.fields
+        rows.append(measure_state(case, snap.positions, f["velocity"], f["density"],
+                                  np.asarray(f["kind"])))
+    keys = ("theta_x", "theta_z", "theta", "epsilon", "cap_angle", "height",
+            "footprint_radius", "contact_radius_x", "contact_radius_z", "mean_density")
+    out = {k: float(np.mean([r[k] for r in rows])) for k in keys}
+    out.update(theta_std=float(np.std([r["theta"] for r in rows])), n_snapshots=len(rows),
+               time=float(t_end), n_stray=int(rows[-1]["n_stray"]),
+               rms_speed=float(rows[-1]["rms_speed"]))
+    meta = json.loads((Path(run_dir) / "meta.json").read_text())
+    eq = meta.get("equilibrium", {})
+    out["equilibrium_reached"] = bool(eq.get("reached", False))
+    out["steps"] = int(meta.get("steps", 0))
+    return out
+
+
+def run_study(out_dir, *, strengths=STRENGTHS, gaps=GAPS_IN_SPACINGS, lattice_spacing=5e-5,
+              workers=1, scheduler=None, progress=True, results_dir=None, store=True,
+              name="table1", **model) -> dict:
+    from ..sweep import run_sweep, sweep_from_cases
+    cases = {f"ssf{s:g}_gap{g}": sessile_case(s, g, lattice_spacing=lattice_spacing, **model)
+             for s in strengths for g in gaps}
+    t0 = time.perf_counter()
+    results = run_sweep(sweep_from_cases(name, cases), out_dir, scheduler=scheduler,
+                        n_workers=workers, progress=progress, measure=measure_sessile_run)
+    wall = time.perf_counter() - t0
+    rows = []
+    for s in strengths:
+        runs = [results[f"ssf{s:g}_gap{g}"] for g in gaps]
+        ok = [r for r in runs if r["status"] == "finished"]
+        thetas = [r["measure"]["theta"] for r in ok]
+        eps = [r["measure"]["epsilon"] for r in ok]
+        paper = PAPER["table1"].get(s)
+        rows.append({"solid_fluid_strength": s, "theta": float(np.mean(thetas)) if thetas else None,
+                     "theta_se": standard_error(thetas), "epsilon": float(np.mean(eps)) if eps else None,
+                     "thetas": thetas, "n_runs": len(ok), "n_failed": len(runs) - len(ok),
+                     "equilibrium_reached": [r["measure"]["equilibrium_reached"] for r in ok],
+                     "simulated_times": [r["measure"]["time"] for r in ok],
+                     "cap_angles": [r["measure"]["cap_angle"] for r in ok],
+                     "paper_theta": paper[0] if paper else None,
+                     "paper_epsilon": paper[1] if paper else None,
+                     "wall_times": [r["wall_time"] for r in runs]})
+    payload = {"lattice_spacing": lattice_spacing, "gaps_in_spacings": list(gaps),
+               "model": dict(model) or {"solid_density": "summation", "kernel": "wendland_c2"},
+               "rows": rows, "study_wall_time_s": wall}
+    if store:
+        payload["stored_as"] = str(store_result(name, payload, results_dir))
+    return payload
+
+
+def format_study(result: dict) -> str:
+    lines = [f"Table I: contact angle on a smooth plate, dx = {result['lattice_spacing']:g} m, "
+             f"release gaps {result['gaps_in_spacings']} dx",
+             "  s_sf [N]    theta_0 (SE)        eps    paper theta_0  eps   diff   runs"]
+    for r in result["rows"]:
+        if r["theta"] is None:
+            lines.append(f"  {r['solid_fluid_strength']:8.2g}   (all runs failed)")
+            continue
+        diff = r["theta"] - r["paper_theta"] if r["paper_theta"] is not None else float("nan")
+        lines.append(f"  {r['solid_fluid_strength']:8.2g}   {r['theta']:7.2f} ({r['theta_se']:.2f})   "
+                     f"{r['epsilon']:5.2f}   {r['paper_theta']:7.1f}       {r['paper_epsilon']:.1f}   "
+                     f"{diff:+6.1f}   {r['n_runs']}")
+    lines.append(f"  study wall time {result['study_wall_time_s']:.0f} s")
+    return "\n".join(lines)
+
+
+def plot_angles(result: dict, png) -> Path:
+    """Fig. 3: theta_0 against s_sf, pfsph and the paper."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(5, 4), dpi=110)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    rows = [r for r in result["rows"] if r["theta"] is not None]
+    s = np.array([r["solid_fluid_strength"] for r in rows]) * 1e6
+    ax.errorbar(s, [r["theta"] for r in rows], yerr=[r["theta_se"] for r in rows], fmt="o-",
+                label="pfsph")
+    ax.plot(s, [r["paper_theta"] for r in rows], "s--", label="paper (Table I)")
+    ax.set_xlabel("s_sf [1e-6 N]")
+    ax.set_ylabel("theta_0 [deg]")
+    ax.legend()
+    fig.tight_layout()
+    png = Path(png)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png)
+    return png
