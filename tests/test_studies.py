@@ -76,3 +76,17 @@ def test_equilibrium_rule_stops_a_static_droplet(tmp_path):
     assert full.time == pytest.approx(6e-3)
     assert len(meta["equilibrium"]["checks"]) == 11      # at 0.5, 1.0, ... 5.5 ms
     assert all(c["rms_speed"] >= 0 for c in meta["equilibrium"]["checks"])
+
+
+def test_relaxation_damping_ramp():
+    case = case_from_dict({
+        "bodies": [{"kind": "fluid_sphere", "centre": [0, 0, 0], "radius": 4e-4}],
+        "resolution": {"lattice_spacing": 1e-4},
+        "time": {"time_step": 4e-6, "steps": 1},
+        "relaxation": {"duration": 4e-3, "damping_time": 1e-5, "final_damping_time": 1e-3}})
+    r = case.relaxation
+    assert r.tau(0.0) == pytest.approx(1e-5)
+    assert r.tau(2e-3) == pytest.approx(1e-4)          # geometric: halfway = sqrt(1e-5 1e-3)
+    assert r.tau(4e-3) == pytest.approx(1e-3)
+    plain = case_from_dict({**case.to_dict(), "relaxation": {"duration": 1e-3}})
+    assert plain.relaxation.tau(5e-4) == plain.relaxation.damping_time == 1e-4

@@ -127,11 +127,22 @@ class Guard:
 @dataclass
 class Relaxation:
     """Damped start: for ``duration`` seconds every fluid acceleration gets an extra
-    -v / ``damping_time`` (a numerical device to let the lattice start settle, not
-    part of the paper's model).  duration = 0 switches it off."""
+    -v / tau (a numerical device to let the lattice start settle, not part of the
+    paper's model).  tau grows geometrically from ``damping_time`` to
+    ``final_damping_time`` (default: the same) over the duration: a short tau first
+    removes the lattice start's compression wave, a tau near the capillary time then
+    lets the shape relax without ringing.  duration = 0 switches it off."""
 
     duration: float = 0.0
     damping_time: float = 1e-4
+    final_damping_time: float = 0.0     # 0: = damping_time
+
+    def tau(self, t: float) -> float:
+        """The damping time at time t < duration (s)."""
+        final = self.final_damping_time or self.damping_time
+        if final == self.damping_time or self.duration <= 0:
+            return self.damping_time
+        return self.damping_time * (final / self.damping_time) ** (t / self.duration)
 
 
 @dataclass
@@ -365,6 +376,8 @@ def case_from_dict(data: dict, default_name: str = "case") -> Case:
         duration=r_s.get("duration", float, 0.0, check=NON_NEGATIVE),
         damping_time=r_s.get("damping_time", float, 1e-4, check=POSITIVE),
     )
+    relaxation.final_damping_time = r_s.get("final_damping_time", float, relaxation.damping_time,
+                                            check=POSITIVE)
     r_s.finish()
     e_s = _Section(data.get("equilibrium", {}), "equilibrium")
     equilibrium = Equilibrium(

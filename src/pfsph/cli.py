@@ -159,7 +159,7 @@ def _dispatch(args) -> int:
     if args.command == "sweep":
         from .sweep import cli_main
         return cli_main(args)
-    if args.command in ("calibrate", "study"):
+    if args.command in ("calibrate", "study", "report"):
         from .studies.cli import main as studies_main
         return studies_main(args)
     raise AssertionError(args.command)

@@ -248,7 +248,7 @@ class Simulation:
             self.pair_tables, self.table_consts, self.gravity, self.length, self.inv_length, self._force_buffer, self.fluid_acc)
         relax = self.case.relaxation
         if self.time < relax.duration:
-            integrator.damp(self.fluid_acc, velocity_for_viscosity, 1.0 / relax.damping_time)
+            integrator.damp(self.fluid_acc, velocity_for_viscosity, 1.0 / relax.tau(self.time))
 
     def time_step_limits(self) -> dict:
         """The three limits of Eq. 17 (s) for the current state."""

@@ -86,6 +86,10 @@ def model_differences(case: Case) -> list[str]:
     if case.relaxation.duration > 0:
         notes.append("relaxation: LAMMPS damps with fix viscous on v(t + dt/2), pfsph on "
                      "the extrapolated velocity of Eq. 16b")
+        r = case.relaxation
+        if r.final_damping_time != r.damping_time:
+            notes.append("relaxation: LAMMPS damps with the initial damping_time throughout, "
+                         "pfsph ramps it to final_damping_time")
     return notes
 
 

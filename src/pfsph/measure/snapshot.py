@@ -53,7 +53,9 @@ def measure_state(case, positions, velocities, density, kind) -> dict:
         sim = Simulation(case, ParticleSet(dpos, fvel[members], np.zeros((0, 3))))
         r_v = out["equivalent_radius"] - h
         vp = virial_pressure(sim, np.asarray(out["centre"]), r_v)
+        literal = virial_pressure(sim, np.asarray(out["centre"]), r_v, pairs="both_inside")
         out.update(virial_pressure=vp.pressure, virial_kinetic=vp.kinetic, virial_radius=r_v,
+                   virial_pressure_both_inside=literal.pressure,
                    virial_particles=vp.n_particles,
                    laplace_two_sigma=vp.pressure * out["equivalent_radius"])
     return out

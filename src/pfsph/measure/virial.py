@@ -25,9 +25,10 @@ from ..physics import _any_periodic, _pair_coefficients, _separation
 def _particle_virial(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, solid_inv_rho,
                      solid_q, ff_start, ff_count, ff_nb, fs_start, fs_count, fs_nb, mass, h,
                      kernel, viscosity, ff_strength, ff_ratio, sf_strength, sf_ratio,
-                     pair_tables, table_consts, length, inv_length):
+                     pair_tables, table_consts, length, inv_length, region, both_inside):
     """W_i = 1/2 sum_j r_ij . f_ij for every fluid particle (same pair terms as
-    physics.fluid_acceleration, times the mass)."""
+    physics.fluid_acceleration, times the mass); with ``both_inside`` only pairs whose
+    two particles both lie in ``region`` count."""
     n = fluid_pos.shape[0]
     out = np.zeros(n)
     h2 = h * h
@@ -43,6 +44,8 @@ def _particle_virial(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, so
         visc_i = visc0 * fluid_inv_rho[i]
         for k in range(ff_start[i], ff_start[i] + ff_count[i]):
             j = np.uint64(ff_nb[k])
+            if both_inside and not (region[i] and region[j]):
+                continue
             dx, dy, dz, r2 = _separation(xi, yi, zi, fluid_pos, j, length, inv_length, periodic_any)
             if r2 >= h2 or r2 == 0.0:
                 continue
@@ -55,6 +58,8 @@ def _particle_virial(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, so
             out[i] += 0.5 * w
             out[j] += 0.5 * w
         for k in range(fs_start[i], fs_start[i] + fs_count[i]):
+            if both_inside:
+                break
             j = np.uint64(fs_nb[k])
             dx, dy, dz, r2 = _separation(xi, yi, zi, solid_pos, j, length, inv_length, periodic_any)
             if r2 >= h2 or r2 == 0.0:
@@ -67,7 +72,7 @@ def _particle_virial(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, so
     return out
 
 
-def particle_virial(sim) -> np.ndarray:
+def particle_virial(sim, region=None, both_inside=False) -> np.ndarray:
     """W_i of every fluid particle of a :class:`pfsph.simulation.Simulation` (in its
     internal, cell-sorted order; ``sim.fluid_id`` maps to particle ids), at the
     densities of its last right-hand-side evaluation and its current velocities."""
@@ -76,7 +81,9 @@ def particle_virial(sim) -> np.ndarray:
                             sim.solid_pos, sim.solid_inv_rho, sim.solid_q, ff.start, ff.count,
                             ff.index, fs.start, fs.count, fs.index, sim.mass, sim.h, sim.kernel,
                             sim.mu, *sim.ff_force, *sim.sf_force, sim.pair_tables,
-                            sim.table_consts, sim.length, sim.inv_length)
+                            sim.table_consts, sim.length, sim.inv_length,
+                            np.ones(sim.n_fluid, dtype=np.bool_) if region is None else region,
+                            both_inside)
 
 
 @dataclass
@@ -87,13 +94,20 @@ class VirialPressure:
     n_particles: int         # fluid particles inside r_v
 
 
-def virial_pressure(sim, centre, radius) -> VirialPressure:
-    """P_T of Eq. 19 over the fluid particles of ``sim`` within ``radius`` of ``centre``."""
+def virial_pressure(sim, centre, radius, pairs="shared") -> VirialPressure:
+    """P_T of Eq. 19 over the fluid particles of ``sim`` within ``radius`` of ``centre``.
+
+    ``pairs = "shared"`` (default): every pair of a particle inside counts, half to
+    each particle (the local virial; a uniform liquid gives its EOS pressure).
+    ``"both_inside"``: the paper's literal reading, "the double summation is performed
+    over all particles within r_v": pairs reaching out of the sphere are left out."""
     if not radius > 0:
         raise ValueError(f"virial radius {radius:g} m must be positive (R_eq - h > 0)")
-    w = particle_virial(sim)
+    if pairs not in ("shared", "both_inside"):
+        raise ValueError(f"pairs = {pairs!r}: 'shared' or 'both_inside'")
     d = sim.fluid_pos - np.asarray(centre)
     inside = np.einsum("ij,ij->i", d, d) < radius * radius
+    w = particle_virial(sim, inside, pairs == "both_inside")
     v = sim.fluid_vel[inside]
     kinetic = sim.mass * float(np.einsum("ij,ij->", v, v))
     volume = 4.0 / 3.0 * math.pi * radius**3

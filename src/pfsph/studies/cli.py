@@ -40,6 +40,11 @@ def add_cli(sub) -> None:
     _common(t1)
 
 
+    r = sub.add_parser("report", help="Markdown page of every stored study beside the paper")
+    r.add_argument("-o", "--out", default="report/REPORT.md")
+    r.add_argument("--results", default=None, help="results directory (default: results/)")
+
+
 def _common(p) -> None:
     p.add_argument("--workers", type=int, default=1, help="Dask worker processes")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address")
@@ -48,6 +53,10 @@ def _common(p) -> None:
 
 
 def main(args) -> int:
+    if args.command == "report":
+        from .report import write_report
+        print(write_report(args.out, args.results))
+        return 0
     if args.command == "calibrate" and args.what == "surface-tension":
         return _surface_tension(args)
     if args.command == "calibrate" and args.what == "contact-angle":

@@ -1,9 +1,9 @@
 """Surface tension from Young-Laplace (paper §III, Eq. 18-19, Fig. 1).
 
 Free droplets (no gravity, no solid) of radius R0 = 0.5 ... 1 mm start on the
-lattice, settle (a damped phase, then free until the rms speed is small), and the
-virial pressure P_T inside r_v = R_eq - h (Eq. 19) is averaged over the last
-snapshots.  A straight-line fit P_T = a + b / R_eq gives sigma = b / 2 (the intercept
+lattice, settle (4 ms damped, with the damping time ramped from 10 us to 1 ms, then
+3 ms free), and the virial pressure P_T inside r_v = R_eq - h (Eq. 19) is averaged
+over the 16 snapshots of the last 2 ms.  A straight-line fit P_T = a + b / R_eq gives sigma = b / 2 (the intercept
 a, ideally 0, is reported as a check).
 """
 from __future__ import annotations
@@ -21,10 +21,10 @@ RADII = (0.5e-3, 0.6e-3, 0.7e-3, 0.8e-3, 0.9e-3, 1.0e-3)
 
 
 def free_droplet_case(radius, *, lattice_spacing=5e-5, fluid_fluid_strength=None,
-                      settle_time=1e-3, end_time=5e-3, average_window=1.5e-3, **model):
+                      settle_time=4e-3, end_time=7e-3, average_window=2e-3, **model):
     """A zero-gravity droplet of ``radius`` settling from the lattice start."""
     forces = {} if fluid_fluid_strength is None else {"fluid_fluid_strength": fluid_fluid_strength}
-    snapshot_dt = average_window / 6
+    snapshot_dt = average_window / 16
     d = {
         "case": {"name": f"free_R{radius * 1e3:.2f}mm"},
         "resolution": {"lattice_spacing": lattice_spacing},
@@ -32,7 +32,10 @@ def free_droplet_case(radius, *, lattice_spacing=5e-5, fluid_fluid_strength=None
         "gravity": {"magnitude": 0.0},
         "bodies": [{"kind": "fluid_sphere", "centre": [0.0, 0.0, 0.0], "radius": radius}],
         "time": {"time_step": "auto", "safety": 0.8, "end_time": end_time},
-        "relaxation": {"duration": settle_time, "damping_time": 1e-5},
+        # damping ramps from 10 us (kills the lattice start's compression wave) to 1 ms
+        # (about critical for the capillary modes), then 3 ms free
+        "relaxation": {"duration": settle_time, "damping_time": 1e-5,
+                       "final_damping_time": 1e-3},
         # snapshot cadence in steps, from the sound-speed limit of Eq. 17a
         "output": {"snapshot_every": max(1, int(snapshot_dt / (0.8 * 0.25 * 3.42 * lattice_spacing
                                                                / (3 * 4.5)))),
@@ -43,7 +46,7 @@ def free_droplet_case(radius, *, lattice_spacing=5e-5, fluid_fluid_strength=None
     return case_from_dict(d)
 
 
-def measure_free_droplet(run_dir, window=1.5e-3) -> dict:
+def measure_free_droplet(run_dir, window=2e-3) -> dict:
     """Mean and spread of P_T and R_eq over the snapshots of the last ``window``
     seconds of a free-droplet run."""
     from ..case import load_case
@@ -59,19 +62,21 @@ def measure_free_droplet(run_dir, window=1.5e-3) -> dict:
         f = snap.fields
         m = measure_state(case, snap.positions, f["velocity"], f["density"], np.asarray(f["kind"]))
         rows.append((snap.time, m["virial_pressure"], m["equivalent_radius"], m["rms_speed"],
-                     m["n_stray"], m["mean_density"]))
+                     m["n_stray"], m["mean_density"], m["virial_pressure_both_inside"]))
     rows = np.array(rows)
     return {"times": rows[:, 0].tolist(), "pressure": float(rows[:, 1].mean()),
+            "pressure_both_inside": float(rows[:, 6].mean()),
             "pressure_std": float(rows[:, 1].std(ddof=1)) if len(rows) > 1 else 0.0,
             "equivalent_radius": float(rows[:, 2].mean()), "rms_speed": float(rows[-1, 3]),
             "n_stray": int(rows[-1, 4]), "mean_density": float(rows[:, 5].mean()),
             "n_fluid": int(np.count_nonzero(np.asarray(snaps[-1].fields["kind"]) == 0))}
 
 
-def fit_surface_tension(points) -> dict:
-    """sigma = slope / 2 of P_T against 1 / R_eq (Eq. 18), with its standard error."""
+def fit_surface_tension(points, key="pressure") -> dict:
+    """sigma = slope / 2 of P_T (``points[k][key]``) against 1 / R_eq (Eq. 18), with its
+    standard error."""
     inv_r = [1.0 / p["equivalent_radius"] for p in points]
-    p = [p["pressure"] for p in points]
+    p = [p[key] for p in points]
     a, b, se_a, se_b = linear_fit(inv_r, p)
     return {"sigma": b / 2, "sigma_se": se_b / 2, "intercept": a, "intercept_se": se_a}
 
@@ -89,15 +94,19 @@ def run_study(out_dir, *, radii=RADII, lattice_spacing=5e-5, fluid_fluid_strengt
     t0 = time.perf_counter()
     results = run_sweep(sweep, out_dir, scheduler=scheduler, n_workers=workers,
                         progress=progress, measure=measure_free_droplet)
-    wall = time.perf_counter() - t0
     failed = [n for n, r in results.items() if r["status"] != "finished"]
     if failed:
         raise RuntimeError(f"surface-tension runs failed: {', '.join(failed)}")
     points = []
     for (run, r), radius in zip(results.items(), radii):
-        m = r["measure"]
+        # measured here from the stored runs (not the worker's copy), so that a changed
+        # measurement applies to stored runs too
+        m = measure_free_droplet(Path(out_dir) / "runs" / run)
         points.append({"run": run, "radius": radius, **m, "wall_time": r["wall_time"]})
     fit = fit_surface_tension(points)
+    literal = fit_surface_tension(points, "pressure_both_inside")
+    fit.update({f"{k}_both_inside": v for k, v in literal.items()})
+    wall = time.perf_counter() - t0
     case0 = cases[next(iter(cases))]
     payload = {"lattice_spacing": lattice_spacing,
                "fluid_fluid_strength": case0.forces.fluid_fluid_strength,
@@ -122,8 +131,13 @@ def format_study(result: dict) -> str:
                  f"mN/m (paper: {result['paper_sigma'] * 1e3:.2f}); intercept "
                  f"{result['intercept']:.1f} +- {result['intercept_se']:.1f} Pa")
     dev = (result["sigma"] / result["paper_sigma"] - 1) * 100
-    lines.append(f"  deviation from the paper: {dev:+.1f} %; study wall time "
-                 f"{result['study_wall_time_s']:.0f} s")
+    lines.append(f"  deviation from the paper: {dev:+.1f} %; wall time of the runs "
+                 f"{result['run_wall_time_s']:.0f} s (this call: {result['study_wall_time_s']:.0f} s)")
+    if "sigma_both_inside" in result:
+        lines.append(f"  literal Eq. 19 (only pairs with both particles inside r_v): sigma = "
+                     f"{result['sigma_both_inside'] * 1e3:.2f} +- "
+                     f"{result['sigma_se_both_inside'] * 1e3:.2f} mN/m, intercept "
+                     f"{result['intercept_both_inside']:.1f} Pa")
     return "\n".join(lines)
 
 

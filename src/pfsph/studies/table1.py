@@ -2,8 +2,8 @@
 
 A droplet of R0 = 0.8 mm (17 077 particles at dx = 5e-5 m) starts on the lattice a
 small gap above a 4 x 4 x 0.2 mm plate, settles in place during a damped phase
-(1 ms, tau = 10 us: the lattice start's compression wave is removed, the droplet
-hardly moves), then falls onto the plate under gravity ("slowly brought into
+(2 ms, tau ramped from 10 us to 1 ms: the lattice start's compression wave is removed
+and the shape relaxes, the droplet hardly moves), then falls onto the plate under gravity ("slowly brought into
 contact": the impact speed is sqrt(2 g gap) = 3-7 cm/s for gaps of 1-5 dx) and runs
 until it is static (``[equilibrium]``: rms speed and angle drift small) or 40 ms.
 The contact angles are averaged over the snapshots of the last millisecond.  The
@@ -40,7 +40,7 @@ def sessile_case(solid_fluid_strength, gap_spacings=2, *, radius=0.8e-3, lattice
              "z_range": [-plate_half_width, plate_half_width], "top": 0.0, "thickness": 4 * dx},
         ],
         "time": {"time_step": "auto", "safety": 0.8, "end_time": end_time},
-        "relaxation": {"duration": 1e-3, "damping_time": 1e-5},
+        "relaxation": {"duration": 2e-3, "damping_time": 1e-5, "final_damping_time": 1e-3},
         "output": {"snapshot_every": max(1, int(snapshot_dt / step_guess)),
                    "checkpoint_every": 2000, "diagnostics_every": 50},
         "equilibrium": {"check_every": 1e-3, "max_rms_speed": 5e-3, "max_angle_drift": 0.3,
@@ -126,7 +126,9 @@ def format_study(result: dict) -> str:
         lines.append(f"  {r['solid_fluid_strength']:8.2g}   {r['theta']:7.2f} ({r['theta_se']:.2f})   "
                      f"{r['epsilon']:5.2f}   {r['paper_theta']:7.1f}       {r['paper_epsilon']:.1f}   "
                      f"{diff:+6.1f}   {r['n_runs']}")
-    lines.append(f"  study wall time {result['study_wall_time_s']:.0f} s")
+    total = sum(w or 0.0 for r in result["rows"] for w in r["wall_times"])
+    lines.append(f"  wall time of the runs {total:.0f} s (this call: "
+                 f"{result['study_wall_time_s']:.0f} s)")
     return "\n".join(lines)
 
 
