@@ -90,3 +90,63 @@ def test_relaxation_damping_ramp():
     assert r.tau(4e-3) == pytest.approx(1e-3)
     plain = case_from_dict({**case.to_dict(), "relaxation": {"duration": 1e-3}})
     assert plain.relaxation.tau(5e-4) == plain.relaxation.damping_time == 1e-4
+
+
+@pytest.fixture(scope="module")
+def small_sessile(tmp_path_factory):
+    """R0 = 0.3 mm droplets (925 particles) at the paper's resolution and parameters,
+    released 2 dx above a smooth plate, 9 ms (4 ms after contact; the angle settles
+    within ~2 ms at this size)."""
+    from pfsph.measure.snapshot import measure_snapshot
+    from pfsph.studies.table1 import sessile_case
+    out = {}
+    for ssf in (0.0, 2.8e-6):
+        case = sessile_case(ssf, 2, radius=0.3e-3, end_time=0.009, min_time=0.009,
+                            plate_half_width=0.8e-3)
+        d = tmp_path_factory.mktemp(f"ssf{ssf:g}")
+        assert run_case(case, d, progress=False).status == "finished"
+        out[ssf] = measure_snapshot(d)
+    return out
+
+
+def test_small_sessile_droplet_partial_wetting_band(small_sessile):
+    # stated band for pfsph at the paper's parameters (dx = 5e-5 m, s_ff = 3.5e-6 N,
+    # summed solid density): s_sf = 0 gives partial wetting, 95-125 deg (measured
+    # 107.8 deg at 12 ms); neither hovering (180) nor spreading flat
+    m = small_sessile[0.0]
+    assert 95.0 < m["theta"] < 125.0
+    assert m["epsilon"] < 5.0
+    assert m["n_stray"] == 0
+    # the spherical-cap cross-check agrees with the circle fits
+    assert abs(m["cap_angle"] - m["theta"]) < 6.0
+
+
+def test_solid_fluid_attraction_wets_more(small_sessile):
+    # s_sf = 2.8e-6 N (the paper's most hydrophilic plate) spreads the droplet much
+    # further: pfsph measured 19.6 deg (paper, R0 = 0.8 mm: 72.8 deg; see the
+    # Table I study for why pfsph wets more)
+    assert small_sessile[2.8e-6]["theta"] < small_sessile[0.0]["theta"] - 40.0
+    assert small_sessile[2.8e-6]["footprint_radius"] > small_sessile[0.0]["footprint_radius"]
+
+
+def test_report_shows_stored_studies_beside_the_paper(tmp_path):
+    from pfsph.studies.common import store_result
+    from pfsph.studies.report import write_report
+    points = [{"radius": r, "equivalent_radius": r * 0.95, "pressure": 2 * 0.05 / (r * 0.95),
+               "pressure_std": 1.0, "mean_density": 1170.0} for r in (5e-4, 7e-4, 1e-3)]
+    fit = fit_surface_tension(points)
+    store_result("surface_tension", {"lattice_spacing": 5e-5, "fluid_fluid_strength": 3.5e-6,
+                                     "points": points, **fit, "paper_sigma": 0.07314,
+                                     "study_wall_time_s": 1.0}, tmp_path / "results")
+    path = write_report(tmp_path / "report" / "REPORT.md", tmp_path / "results")
+    text = path.read_text()
+    assert "σ = 50.00" in text and "paper 73.14 mN/m" in text and "-31.6 %" in text
+    assert (tmp_path / "report" / "figures" / "surface_tension.png").stat().st_size > 1000
+
+
+def test_calibrate_contact_angle_needs_a_stored_study(tmp_path, capsys):
+    from pfsph import cli
+    status = cli.main(["calibrate", "contact-angle", "--target", "100", "--results",
+                       str(tmp_path / "none")])
+    assert status == 2
+    assert "pfsph study table1" in capsys.readouterr().err

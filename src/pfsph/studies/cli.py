@@ -74,6 +74,15 @@ def main(args) -> int:
         print(table1.format_study(result))
         png = table1.plot_angles(result, Path(args.out) / "fig3_theta_vs_ssf.png")
         print(f"figure: {png}")
+        from .common import DEFAULT_RESULTS_DIR
+        fig_dir = Path(args.results or DEFAULT_RESULTS_DIR) / "figures"
+        gap = result["gaps_in_spacings"][0]
+        for row in result["rows"]:
+            run_dir = Path(args.out) / "runs" / f"ssf{row['solid_fluid_strength']:g}_gap{gap}"
+            if row["theta"] is not None and (run_dir / "case.toml").exists():
+                png = table1.plot_cross_section(
+                    run_dir, fig_dir / f"fig2_ssf{row['solid_fluid_strength']:g}.png")
+                print(f"figure: {png}")
         return 0
     raise AssertionError(args)
 

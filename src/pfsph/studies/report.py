@@ -27,7 +27,7 @@ def _surface_tension_section(r, fig_dir) -> list[str]:
     return lines
 
 
-def _table1_section(r, fig_dir) -> list[str]:
+def _table1_section(r, fig_dir, results_dir=DEFAULT_RESULTS_DIR) -> list[str]:
     from .table1 import plot_angles
     png = plot_angles(r, fig_dir / f"{r['study']}.png")
     lines = [f"## Contact angle on a smooth plate (Table I, Fig. 3) — `{r['study']}`", "",
@@ -49,6 +49,10 @@ def _table1_section(r, fig_dir) -> list[str]:
                      f"{row['paper_epsilon'] if paper is not None else ''} | {diff} | "
                      f"{row['n_runs']} | {static}/{row['n_runs']} |")
     lines += ["", f"![Fig. 3]({png.relative_to(fig_dir.parent)})", ""]
+    for fig2 in sorted(Path(results_dir, "figures").glob("fig2_ssf*.png")):
+        rel = Path("..") / fig2 if not fig2.is_absolute() else fig2
+        lines += [f"Fig. 2 analogue ({fig2.stem[5:]}): cross-sections with the fitted circles", "",
+                  f"![Fig. 2]({rel})", ""]
     return lines
 
 
@@ -68,11 +72,12 @@ def write_report(path="report/REPORT.md", results_dir=None) -> Path:
     for name, section in SECTIONS:
         r = load_result(name, results_dir)
         if r is not None:
-            lines += section(r, fig_dir)
+            lines += (section(r, fig_dir, results_dir) if section is _table1_section
+                      else section(r, fig_dir))
             found += 1
     for p in sorted(results_dir.glob("contact_angle_*deg.json")):
         r = load_result(p.stem, results_dir)
-        lines += _table1_section(r, fig_dir)
+        lines += _table1_section(r, fig_dir, results_dir)
         found += 1
     if not found:
         lines.append("No stored studies yet: run `pfsph calibrate surface-tension` or "

@@ -152,3 +152,48 @@ def plot_angles(result: dict, png) -> Path:
     png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png)
     return png
+
+
+def plot_cross_section(run_dir, png, step=None) -> Path:
+    """Fig. 2: the particles of the xy and zy slabs through the droplet centre, the
+    outline points used, the fitted circles and the reference plane."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from ..case import load_case
+    from ..measure.droplet import sessile_angle
+    from ..run import load_snapshot
+    case = load_case(Path(run_dir) / "case.toml")
+    snap, _ = load_snapshot(run_dir, step)
+    kind = np.asarray(snap.fields["kind"])
+    fluid, solid = snap.positions[kind == 0], snap.positions[kind == 1]
+    res = case.resolution
+    ca = sessile_angle(fluid, solid, res.support_radius, res.lattice_spacing)
+    fig = Figure(figsize=(10, 4.2), dpi=110)
+    FigureCanvasAgg(fig)
+    for k, (fit, along, across) in enumerate(((ca.fits[0], 0, 2), (ca.fits[1], 2, 0))):
+        ax = fig.add_subplot(1, 2, k + 1)
+        c = ca.centre
+        for pts, colour in ((fluid, "tab:blue"), (solid, "0.6")):
+            sel = pts[np.abs(pts[:, across] - c[across]) < res.lattice_spacing]
+            ax.scatter((sel[:, along] - c[along]) * 1e3, sel[:, 1] * 1e3, s=4, c=colour,
+                       linewidths=0)
+        ax.scatter((fit.points[:, 0] - c[along]) * 1e3, fit.points[:, 1] * 1e3, s=8, c="tab:red", zorder=3,
+                   label="outline used")
+        t = np.linspace(0, 2 * np.pi, 400)
+        xc, yc = fit.centre
+        r = fit.radius
+        keep = yc + r * np.sin(t) >= ca.plane
+        ax.plot((xc - c[along] + r * np.cos(t[keep])) * 1e3, (yc + r * np.sin(t[keep])) * 1e3,
+                "k-", lw=1, label="fitted circle")
+        ax.axhline(ca.plane * 1e3, color="k", ls=":", lw=1, label="reference plane")
+        ax.set_aspect("equal")
+        ax.set_xlabel(f"{'xz'[k]} - centre [mm]")
+        ax.set_ylabel("y [mm]")
+        ax.set_title(f"{fit.plane} plane: theta = {fit.angle:.1f} deg")
+        if k == 0:
+            ax.legend(loc="upper right", fontsize=7)
+    fig.tight_layout()
+    png = Path(png)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png)
+    return png
