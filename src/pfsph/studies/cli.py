@@ -37,6 +37,8 @@ def add_cli(sub) -> None:
     t1.add_argument("--strengths", type=float, nargs="+", default=None, help="s_sf values (N)")
     t1.add_argument("--gaps", type=int, nargs="+", default=None,
                     help="release gaps in lattice spacings (default 1 2 3 4 5)")
+    t1.add_argument("--name", default="table1",
+                    help="name of the stored result (results/NAME.json; default table1)")
     _common(t1)
 
 
@@ -70,7 +72,8 @@ def main(args) -> int:
             kw["gaps"] = tuple(args.gaps)
         result = table1.run_study(args.out, lattice_spacing=args.lattice_spacing,
                                   workers=args.workers, scheduler=args.scheduler,
-                                  progress=not args.quiet, results_dir=args.results, **kw)
+                                  progress=not args.quiet, results_dir=args.results,
+                                  name=args.name, **kw)
         print(table1.format_study(result))
         png = table1.plot_angles(result, Path(args.out) / "fig3_theta_vs_ssf.png")
         print(f"figure: {png}")

@@ -58,7 +58,8 @@ def _table1_section(r, fig_dir, results_dir=DEFAULT_RESULTS_DIR) -> list[str]:
 
 SECTIONS = (("surface_tension", _surface_tension_section),
             ("surface_tension_calibrated", _surface_tension_section),
-            ("table1", _table1_section))
+            ("table1", _table1_section),
+            ("table1_heights", _table1_section))
 
 
 def write_report(path="report/REPORT.md", results_dir=None) -> Path:
