@@ -147,3 +147,14 @@ def test_missing_lammps_is_one_line(tmp_path, monkeypatch, capsys):
     assert status == 3
     assert len(err.splitlines()) == 1 and 'pip install "pfsph[lammps]"' in err
     assert not (tmp_path / "o").exists()
+
+
+def test_export_writes_the_last_step_when_off_the_dump_cadence(tmp_path):
+    def ten_steps(d):
+        d["time"]["steps"] = 10
+        d["output"]["snapshot_every"] = 4
+    export.export_case(tiny_case(ten_steps), tmp_path / "deck")
+    text = (tmp_path / "deck" / "in.pfsph").read_text()
+    assert "write_dump      all custom dumps/dump.10.txt" in text
+    export.export_case(tiny_case(), tmp_path / "deck2")        # 40 steps, every 4
+    assert "write_dump" not in (tmp_path / "deck2" / "in.pfsph").read_text()

@@ -48,7 +48,7 @@ def test_invert_angle_interpolates_and_refuses_extrapolation():
         invert_angle(rows, 60.0)
 
 
-def _free_droplet(tmp_path, **equilibrium):
+def _free_droplet(tmp_path, overwrite=False, **equilibrium):
     case = case_from_dict({
         "resolution": {"lattice_spacing": 1e-4},
         "gravity": {"magnitude": 0.0},
@@ -58,7 +58,7 @@ def _free_droplet(tmp_path, **equilibrium):
         "output": {"snapshot_every": 250},
         "equilibrium": equilibrium,
     })
-    return run_case(case, tmp_path, progress=False)
+    return run_case(case, tmp_path, progress=False, overwrite=overwrite)
 
 
 def test_equilibrium_rule_stops_a_static_droplet(tmp_path):
@@ -150,3 +150,15 @@ def test_calibrate_contact_angle_needs_a_stored_study(tmp_path, capsys):
                        str(tmp_path / "none")])
     assert status == 2
     assert "pfsph study table1" in capsys.readouterr().err
+
+
+def test_rerun_over_an_old_run_starts_fresh_equilibrium_checks(tmp_path):
+    # an overwritten output directory must not inherit the old run's checks (the first
+    # check of the new run would otherwise be skipped or compared with the old angle)
+    _free_droplet(tmp_path, check_every=5e-4, max_rms_speed=1e-12)
+    again = _free_droplet(tmp_path, overwrite=True, check_every=5e-4, max_rms_speed=0.5,
+                          min_time=2e-3)
+    meta = json.loads((tmp_path / "meta.json").read_text())
+    assert meta["equilibrium"]["reached"] is True
+    assert [c["step"] for c in meta["equilibrium"]["checks"]][:2] == [125, 250]
+    assert again.time < 3e-3

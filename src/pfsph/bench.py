@@ -101,6 +101,8 @@ def run_benchmark(steps=200, scaling_steps=40, threads=2, n_procs=2, with_lammps
     and the ratio is that of the medians: on a shared machine the speed of both drifts
     by tens of percent over minutes, and alternating exposes both to the same drift."""
     import statistics
+    if repeats < 1:
+        raise ValueError(f"repeats = {repeats}: must be at least 1")
     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     out = {"threads": numba.get_num_threads(), "steps": steps, "repeats": repeats}
     case = reference_case(steps=steps)

@@ -60,14 +60,7 @@ class Model:
     density_kernel: str = ""         # density sum of Eq. 13; "" = the same as ``kernel``
     pair_force: str = "analytic"     # Eq. 11-12 exactly, or "table": as LAMMPS' table
     table_points: int = 2000         # pair_force = "table": N of ``pair_style table linear N``
-    table_inner_radius: float = 0.0  # m; pair_force = "table": innermost tabulated r
-
-    @property
-    def lammps_compatible(self) -> bool:
-        """True when the model is the one LAMMPS' SPH styles compute (see
-        :mod:`pfsph.lammps.deck`): Lucy forces, quartic density sum, tabulated F."""
-        return (self.kernel == "lucy" and self.density_kernel == "quartic"
-                and self.pair_force == "table")
+    table_inner_radius: float = 0.0  # m; pair_force = "table": innermost tabulated r (0: h / N)
 
 
 @dataclass

@@ -1,5 +1,5 @@
 """Command line: ``pfsph run | resume | info | show | measure | bench | export | parity |
-sweep``."""
+sweep | calibrate | study | report``."""
 from __future__ import annotations
 
 import argparse
@@ -95,6 +95,8 @@ def main(argv=None) -> int:
         return _error(str(exc), 1)
     except LammpsNotAvailable as exc:
         return _error(str(exc), 3)
+    except (RuntimeError, TimeoutError) as exc:   # a LAMMPS run or a study run failed
+        return _error(" ".join(str(exc).split()), 1)
 
 
 def _dispatch(args) -> int:
@@ -133,6 +135,8 @@ def _dispatch(args) -> int:
               f"mpirun -np N lmp -in {deck.input_file}")
         return 0
     if args.command == "parity":
+        if args.n_procs < 1 or args.steps < 1:
+            return _error(f"--np {args.n_procs} --steps {args.steps}: both must be at least 1")
         from .lammps.parity import format_parity, parity_case, run_parity
         print(format_parity(run_parity(parity_case(radius=args.radius, steps=args.steps),
                                        n_procs=args.n_procs)))
@@ -171,7 +175,8 @@ def _report(result) -> int:
               f"{result.wall_time:.1f} s wall; output in {result.out_dir}")
         return 0
     print(f"pfsph: run {result.status}: {result.message}", file=sys.stderr)
-    print(f"last good checkpoint kept in {result.out_dir / 'checkpoints'}", file=sys.stderr)
+    if (result.out_dir / "checkpoints").is_dir():
+        print(f"last good checkpoint kept in {result.out_dir / 'checkpoints'}", file=sys.stderr)
     return 1
 
 
@@ -187,6 +192,8 @@ def _bench(args) -> int:
                             repeats=max(1, args.repeats))
     except LammpsNotAvailable as exc:
         return _error(str(exc), 3)
+    except (RuntimeError, TimeoutError) as exc:   # a LAMMPS run or a study run failed
+        return _error(" ".join(str(exc).split()), 1)
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
     return 0

@@ -5,13 +5,12 @@
   integrate to one; the Wendland C2 polynomial that belongs to that constant is
   (1 - q)^4 (1 + 4 q).
 * Lucy (the kernel of LAMMPS' ``sph/taitwater/morris`` pressure and viscosity):
-  W = 105/(16 pi h^3) (1 + 3 q) (1 - q)^3.  (LAMMPS' ``sph/rhosum`` density sum uses
-  a quartic kernel instead, 3465/(512 pi h^3) (1 - q^2)^4; see pfsph.lammps.deck.)
+  W = 105/(16 pi h^3) (1 + 3 q) (1 - q)^3.
 * Quartic ("quadric" in LAMMPS' source): W = 3465/(512 pi h^3) (1 - q^2)^4, the
   density kernel of LAMMPS' ``sph/rhosum`` (3-d), available as
   ``[model] density_kernel = "quartic"`` for LAMMPS-compatible runs.
 
-Both are normalised, int W dV = 1 (Eq. 6), which the tests check.  Kernels are
+All three are normalised, int W dV = 1 (Eq. 6), which the tests check.  Kernels are
 selected by an integer id so that the compiled loops branch on a loop invariant.
 """
 from __future__ import annotations

@@ -4,9 +4,9 @@ Fluid particles are kept sorted by cell (re-sorted at every list rebuild); solid
 particles are sorted once (they never move).  For every fluid particle the lists
 hold the fluid and the solid particles within ``support_radius + skin``; for every
 solid particle that has fluid within reach, the list of those fluid particles (for
-its density, Eq. 13).  Lists are rebuilt when any fluid particle has moved more
-than half the skin since the last build, so no pair within the support radius is
-ever missed.
+its density, Eq. 13).  Lists are rebuilt when the two largest displacements since
+the last build add up to more than the skin, so no pair within the support radius
+is ever missed.
 
 Any axis may be periodic (x and z for flows along a plate; all three for bulk-liquid
 checks).
@@ -29,7 +29,8 @@ HALF = 2          # same set, each pair once (j > i)
 
 @dataclass(frozen=True)
 class CellGrid:
-    """Uniform grid over the domain box; cells are at least ``cutoff`` wide."""
+    """Uniform grid over the domain box; cells are at least ``cutoff /
+    cells_per_cutoff`` wide (see :func:`make_grid`)."""
 
     lower: np.ndarray        # (3,) m
     cell_size: np.ndarray    # (3,) m
@@ -285,7 +286,7 @@ def _transpose(start, count, index, n_cand):
             a = row[index[k]]
             t_index[t_start[a] + t_count[a]] = i
             t_count[a] += 1
-    return active.astype(np.int64), t_start, t_count, t_index
+    return active, t_start, t_count, t_index
 
 
 def transpose(nl: NeighbourList, n_candidates: int):

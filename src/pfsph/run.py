@@ -157,7 +157,8 @@ def run_case(case: Case | str | os.PathLike, out_dir, *, threads: int | None = N
     _set_threads(threads)
     sim = Simulation.from_case(case)          # CaseError here leaves nothing behind
     out.mkdir(parents=True, exist_ok=True)
-    for stale in list(out.glob("checkpoints/*.npz")) + list_snapshots(out):
+    for stale in (list(out.glob("checkpoints/*.npz")) + list_snapshots(out)
+                  + [p for p in (out / "meta.json", out / "diagnostics.npz") if p.exists()]):
         stale.unlink()
     writer = _Writer(out, case)
     writer.prepare()
@@ -195,7 +196,7 @@ def resume_run(out_dir, *, threads: int | None = None, progress: bool = True) ->
             snap.unlink()
     writer.meta(status="running", resumed_from=int(sim.step_count),
                 threads=numba.get_num_threads())
-    return _loop(sim, writer, progress)
+    return _loop(sim, writer, progress, resumed=True)
 
 
 def _set_threads(threads):
@@ -213,7 +214,8 @@ def _done(sim: Simulation, case: Case) -> bool:
     return sim.step_count >= tc.n_steps
 
 
-def _loop(sim: Simulation, writer: _Writer, show_progress: bool) -> RunResult:
+def _loop(sim: Simulation, writer: _Writer, show_progress: bool,
+          resumed: bool = False) -> RunResult:
     case = writer.case
     oc = case.output
     kill_at = int(os.environ.get("PFSPH_DEBUG_KILL_AT_STEP", "-1"))   # for the resume tests
@@ -221,6 +223,8 @@ def _loop(sim: Simulation, writer: _Writer, show_progress: bool) -> RunResult:
     t0 = time.perf_counter()
     status, message = "finished", ""
     watch = _EquilibriumWatch(case, writer)
+    if resumed:
+        watch.restore(sim)
     try:
         while not _done(sim, case) and not watch.reached:
             remaining = None
@@ -259,12 +263,18 @@ class _EquilibriumWatch:
         self.rule = case.equilibrium
         self.case = case
         self.writer = writer
-        path = writer.out / "meta.json"
-        previous = json.loads(path.read_text()).get("equilibrium") if path.exists() else None
-        self.checks = list(previous["checks"]) if previous else []
-        self.next_time = (self.checks[-1]["time"] + self.rule.check_every if self.checks
-                          else self.rule.check_every)
+        self.checks = []
+        self.next_time = self.rule.check_every
         self.reached = False
+
+    def restore(self, sim: Simulation):
+        """On resume: the checks made up to the checkpoint (later ones are redone)."""
+        path = self.writer.out / "meta.json"
+        previous = json.loads(path.read_text()).get("equilibrium") if path.exists() else None
+        if previous:
+            self.checks = [c for c in previous["checks"] if c["step"] <= sim.step_count]
+        if self.checks:
+            self.next_time = self.checks[-1]["time"] + self.rule.check_every
 
     def check(self, sim: Simulation) -> bool:
         rule = self.rule
@@ -290,7 +300,8 @@ class _EquilibriumWatch:
             except ValueError as exc:          # e.g. no droplet on the plate yet
                 entry["note"] = str(exc)
                 ok = False
-        ok = ok and sim.time >= rule.min_time
+        # never during the damped start, where damping holds the speed down
+        ok = ok and sim.time >= max(rule.min_time, self.case.relaxation.duration)
         self.checks.append(entry)
         self.reached = ok
         self.writer.meta(equilibrium={"reached": ok, "checks": self.checks,

@@ -13,16 +13,16 @@ import numpy as np
 from numba import njit
 
 from . import integrator, neighbours, physics
-from .case import Case
+from .case import Case, CaseError
 from .forces import PairTable
 from .kernels import kernel_id
 from .particles import ParticleSet, build_particles
 
-FLUID_ARRAYS = ("fluid_pos", "fluid_vel", "fluid_vel_extrapolated", "fluid_acc", "fluid_rho",
-                "fluid_pres", "fluid_q", "fluid_inv_rho", "fluid_id")
 # cells of half the list cutoff: each query scans 5 x 5 x 5 half-size cells, 42 % less
 # volume than 3 x 3 x 3 full cells (measured: 17k-droplet ff list 14 -> 8 ms)
 CELLS_PER_CUTOFF = 2
+FLUID_ARRAYS = ("fluid_pos", "fluid_vel", "fluid_vel_extrapolated", "fluid_acc", "fluid_rho",
+                "fluid_pres", "fluid_q", "fluid_inv_rho", "fluid_id")
 SOLID_ARRAYS = ("solid_pos", "solid_rho", "solid_pres", "solid_q", "solid_inv_rho", "solid_id",
                 "solid_part")
 
@@ -35,10 +35,9 @@ def pair_table_arrays(case: Case):
     if model.pair_force != "table":
         return np.zeros((5, 0)), np.zeros(2)
     h = case.resolution.support_radius
-    ff = PairTable(h, frc.fluid_fluid_strength, frc.fluid_fluid_ratio, model.table_points,
-                   model.table_inner_radius)
-    sf = PairTable(h, frc.solid_fluid_strength, frc.solid_fluid_ratio, model.table_points,
-                   model.table_inner_radius)
+    inner = model.table_inner_radius or h / model.table_points
+    ff = PairTable(h, frc.fluid_fluid_strength, frc.fluid_fluid_ratio, model.table_points, inner)
+    sf = PairTable(h, frc.solid_fluid_strength, frc.solid_fluid_ratio, model.table_points, inner)
     rows = np.vstack([ff.rsq, ff.force_over_r, ff.delta_force_over_r, sf.force_over_r,
                       sf.delta_force_over_r])
     return np.ascontiguousarray(rows), np.array([ff.inner_sq, ff.inv_delta])
@@ -356,7 +355,9 @@ class Simulation:
         sim = cls.__new__(cls)
         Simulation.__init__(sim, case, particles, _compute_initial=False)
         if nf and not np.array_equal(sim.fluid_pos, state["fluid_pos"]):
-            raise ValueError("checkpoint fluid order is not cell-sorted; cannot resume bitwise")
+            raise CaseError("checkpoint: its fluid order is not the cell order of this pfsph "
+                            "version (written by an older one?); rerun the case instead of "
+                            "resuming it")
         for name in FLUID_ARRAYS + SOLID_ARRAYS:
             setattr(sim, name, np.ascontiguousarray(state[name]).copy())
         sim.step_count = int(state["step_count"])

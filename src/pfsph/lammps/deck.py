@@ -275,7 +275,7 @@ def write_input_script(path, *, data_file, table_file, n_table_points, support_r
                        n_steps_variable="nsteps", periodic=(False, False, False),
                        neighbor_skin, neighbor_every=1, thermo_every=100,
                        dump_every=None, dump_file=None, dump_digits=10,
-                       stages=None, notes=(),
+                       stages=None, notes=(), final_dump_step=None,
                        table_keywords: PairTableKeywords = PairTableKeywords()) -> Path:
     """Write the LAMMPS input script of a PF-SPH droplet run (mainline styles only).
 
@@ -313,7 +313,11 @@ def write_input_script(path, *, data_file, table_file, n_table_points, support_r
         ``dump_file`` (default ``dump.lammpstrj``; a ``*`` in it gives one file per
         frame).  After a step, LAMMPS' rho is the summed density plus dt/2 drho
         (``fix sph`` integrates drho after the force computation; see
-        :func:`pfsph.lammps.convert.summed_density`).
+        :func:`pfsph.lammps.engine.summed_density`).
+    final_dump_step:
+        With ``dump_file`` containing ``*``: also write the state after the last run
+        (``write_dump``) as that frame, for a run whose length is not a multiple of
+        ``dump_every``.
     stages:
         None: one ``run ${nsteps}``.  Otherwise a list of ``(steps, damping)``: each
         stage is a ``run steps``; a stage with ``damping`` (kg/s) runs with ``fix
@@ -425,6 +429,13 @@ def write_input_script(path, *, data_file, table_file, n_table_points, support_r
             lines.append(f"run             {int(steps)}")
             if damping:
                 lines.append(f"unfix           relax_{k}")
+    if dump_every is not None and final_dump_step is not None:
+        target = (dump_file if dump_file is not None else "dump.lammpstrj").replace(
+            "*", str(int(final_dump_step)))
+        lines += ["# the last step is not a multiple of the dump interval: write it too",
+                  f"write_dump      all custom {_format_path(target)} id type x y z vx vy vz "
+                  "c_particle_props[1] c_particle_props[2] modify sort id format float "
+                  f'"%.{int(dump_digits)}g"']
     lines.append("")
 
     path = Path(path)

@@ -72,8 +72,9 @@ def model_differences(case: Case) -> list[str]:
     if m.kernel != "lucy":
         notes.append(f"pressure/viscosity kernel: case {m.kernel}, LAMMPS Lucy "
                      "(sph/taitwater/morris)")
-    if m.density_kernel != "quartic":
-        notes.append(f"density kernel: case {m.density_kernel}, LAMMPS quartic (sph/rhosum)")
+    density_kernel = m.density_kernel or m.kernel
+    if density_kernel != "quartic":
+        notes.append(f"density kernel: case {density_kernel}, LAMMPS quartic (sph/rhosum)")
     if mat.eos_exponent != 7.0:
         notes.append(f"EOS exponent: case gamma = {mat.eos_exponent:g}, LAMMPS 7 "
                      "(sph/taitwater/morris, B = c0^2 rho0 / 7)")
@@ -90,6 +91,8 @@ def model_differences(case: Case) -> list[str]:
         if r.final_damping_time != r.damping_time:
             notes.append("relaxation: LAMMPS damps with the initial damping_time throughout, "
                          "pfsph ramps it to final_damping_time")
+    if case.equilibrium.check_every > 0:
+        notes.append("[equilibrium]: LAMMPS runs all steps (no early stop when static)")
     return notes
 
 
@@ -146,6 +149,7 @@ def export_case(case: Case, out_dir, *, particles=None, neighbor_every: int = 1)
                        thermo_every=max(1, min(case.output.diagnostics_every, n_steps)),
                        dump_every=case.output.snapshot_every, dump_file=DUMP_PATTERN,
                        dump_digits=DUMP_DIGITS, stages=stages, notes=header,
+                       final_dump_step=(n_steps if n_steps % case.output.snapshot_every else None),
                        table_keywords=keywords)
     (out / "case.toml").write_text(tomli_w.dumps(case.to_dict()))
     deck = ExportedDeck(out, n_steps, dt, case.output.snapshot_every, particles.n_fluid,

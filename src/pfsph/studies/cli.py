@@ -41,7 +41,6 @@ def add_cli(sub) -> None:
                     help="name of the stored result (results/NAME.json; default table1)")
     _common(t1)
 
-
     r = sub.add_parser("report", help="Markdown page of every stored study beside the paper")
     r.add_argument("-o", "--out", default="report/REPORT.md")
     r.add_argument("--results", default=None, help="results directory (default: results/)")
@@ -121,6 +120,8 @@ def invert_angle(rows, target):
     """s_sf giving ``target`` degrees by linear interpolation of the stored Table I
     curve (theta falls with s_sf; outside the measured range: an error)."""
     pts = sorted((r["solid_fluid_strength"], r["theta"]) for r in rows if r["theta"] is not None)
+    if len(pts) < 2:
+        raise ValueError("the stored Table I study has fewer than two finished strengths")
     s = np.array([p[0] for p in pts])
     th = np.array([p[1] for p in pts])
     if not th.min() <= target <= th.max():
@@ -152,6 +153,10 @@ def _contact_angle(args) -> int:
                               results_dir=args.results,
                               name=f"contact_angle_{args.target:g}deg")
     theta = result["rows"][0]["theta"]
+    if theta is None:
+        print("pfsph: error: the verification run failed (see its meta.json in "
+              f"{args.out}/runs)", file=sys.stderr)
+        return 1
     print(f"verification run: theta_0 = {theta:.2f} deg (target {args.target:g} deg, "
           f"difference {theta - args.target:+.2f} deg)")
     return 0

@@ -2,6 +2,7 @@
 numbers, and its figures (drawn from the stored results, nothing is rerun)."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from .common import DEFAULT_RESULTS_DIR, load_result
@@ -49,14 +50,16 @@ def _table1_section(r, fig_dir, results_dir=DEFAULT_RESULTS_DIR) -> list[str]:
                      f"{row['paper_epsilon'] if paper is not None else ''} | {diff} | "
                      f"{row['n_runs']} | {static}/{row['n_runs']} |")
     lines += ["", f"![Fig. 3]({png.relative_to(fig_dir.parent)})", ""]
-    for fig2 in sorted(Path(results_dir, "figures").glob("fig2_ssf*.png")):
-        rel = Path("..") / fig2 if not fig2.is_absolute() else fig2
-        lines += [f"Fig. 2 analogue ({fig2.stem[5:]}): cross-sections with the fitted circles", "",
-                  f"![Fig. 2]({rel})", ""]
+    if r["study"] == "table1":
+        for fig2 in sorted(Path(results_dir, "figures").glob("fig2_ssf*.png")):
+            rel = os.path.relpath(fig2.resolve(), fig_dir.parent.resolve())
+            lines += [f"Fig. 2 analogue (s_sf = {fig2.stem[8:]} N): the centre-plane "
+                      "cross-sections with the fitted circles", "", f"![Fig. 2]({rel})", ""]
     return lines
 
 
 SECTIONS = (("surface_tension", _surface_tension_section),
+            ("surface_tension_before_calibration", _surface_tension_section),
             ("surface_tension_calibrated", _surface_tension_section),
             ("table1", _table1_section),
             ("table1_heights", _table1_section))

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..case import case_from_dict
+from ..integrator import sound_speed_limit
 from ..measure.snapshot import measure_state
 from .common import PAPER, linear_fit, store_result
 
@@ -25,6 +26,7 @@ def free_droplet_case(radius, *, lattice_spacing=5e-5, fluid_fluid_strength=None
     """A zero-gravity droplet of ``radius`` settling from the lattice start."""
     forces = {} if fluid_fluid_strength is None else {"fluid_fluid_strength": fluid_fluid_strength}
     snapshot_dt = average_window / 16
+    step_guess = 0.8 * sound_speed_limit(3.42 * lattice_spacing, 4.5)   # the "auto" step
     d = {
         "case": {"name": f"free_R{radius * 1e3:.2f}mm"},
         "resolution": {"lattice_spacing": lattice_spacing},
@@ -36,9 +38,7 @@ def free_droplet_case(radius, *, lattice_spacing=5e-5, fluid_fluid_strength=None
         # (about critical for the capillary modes), then 3 ms free
         "relaxation": {"duration": settle_time, "damping_time": 1e-5,
                        "final_damping_time": 1e-3},
-        # snapshot cadence in steps, from the sound-speed limit of Eq. 17a
-        "output": {"snapshot_every": max(1, int(snapshot_dt / (0.8 * 0.25 * 3.42 * lattice_spacing
-                                                               / (3 * 4.5)))),
+        "output": {"snapshot_every": max(1, int(snapshot_dt / step_guess)),
                    "checkpoint_every": 2000, "diagnostics_every": 20},
     }
     if model:
@@ -93,7 +93,7 @@ def run_study(out_dir, *, radii=RADII, lattice_spacing=5e-5, fluid_fluid_strengt
     sweep = sweep_from_cases(name, cases)
     t0 = time.perf_counter()
     results = run_sweep(sweep, out_dir, scheduler=scheduler, n_workers=workers,
-                        progress=progress, measure=measure_free_droplet)
+                        progress=progress)        # measured below, from the stored runs
     failed = [n for n, r in results.items() if r["status"] != "finished"]
     if failed:
         raise RuntimeError(f"surface-tension runs failed: {', '.join(failed)}")

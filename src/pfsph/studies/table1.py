@@ -12,11 +12,13 @@ five release heights give the standard error of Eq. 21.
 from __future__ import annotations
 
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
 from ..case import case_from_dict
+from ..integrator import sound_speed_limit
 from ..measure.snapshot import measure_state
 from .common import PAPER, standard_error, store_result
 
@@ -28,7 +30,7 @@ def sessile_case(solid_fluid_strength, gap_spacings=2, *, radius=0.8e-3, lattice
                  end_time=0.04, min_time=0.012, plate_half_width=2e-3, **model):
     dx = lattice_spacing
     snapshot_dt = 5e-4
-    step_guess = 0.8 * 0.25 * 3.42 * dx / (3 * 4.5)
+    step_guess = 0.8 * sound_speed_limit(3.42 * dx, 4.5)   # the "auto" step at the start
     d = {
         "case": {"name": f"sessile_ssf{solid_fluid_strength:g}_gap{gap_spacings}"},
         "resolution": {"lattice_spacing": dx},
@@ -107,7 +109,7 @@ def run_study(out_dir, *, strengths=STRENGTHS, gaps=GAPS_IN_SPACINGS, lattice_sp
                      "paper_epsilon": paper[1] if paper else None,
                      "wall_times": [r["wall_time"] for r in runs]})
     payload = {"lattice_spacing": lattice_spacing, "gaps_in_spacings": list(gaps),
-               "model": dict(model) or {"solid_density": "summation", "kernel": "wendland_c2"},
+               "model": asdict(next(iter(cases.values())).model),
                "rows": rows, "study_wall_time_s": wall}
     if store:
         payload["stored_as"] = str(store_result(name, payload, results_dir))
