@@ -5,9 +5,9 @@ centre 0.9 mm above the top of a 4 x 4 x 0.2 mm plate, gravity on, dt = 1e-6 s. 
 engines start from the identical particle set (the lattice start), run the same
 number of steps on two cores (pfsph: two Numba threads;
 LAMMPS: two MPI ranks) and are timed over their step loops only (LAMMPS' "Loop
-time"; pfsph after one warm-up step).  Both run the LAMMPS variant of the model:
-pfsph with its Lucy kernel and gamma = 7 (LAMMPS' density sum uses a quartic kernel,
-see :mod:`pfsph.lammps.deck`).  With the paper's Wendland C2 and gamma = 3 the
+time"; pfsph after one warm-up step).  Both run LAMMPS' model: pfsph in its
+LAMMPS-compatible mode (Lucy kernel, quartic density sum, tabulated pair force,
+gamma = 7; see :mod:`pfsph.lammps.export`), which agrees with LAMMPS to rounding.  With the paper's Wendland C2 and gamma = 3 the
 undamped lattice start is not a stable stretch: its focusing compression wave takes
 the centre past rho = 2 rho0 near step 145 (the paper's cases start with a settling
 phase, ``[relaxation]``).  The per-step cost of the two pfsph kernels is the same.  The scaling part times pfsph alone on about 4k, 17k and 70k fluid particles.
@@ -37,9 +37,11 @@ def reference_case(radius=0.8e-3, *, steps=200, plate_half_width=None, gap=1e-4,
     half = plate_half_width if plate_half_width is not None else 2.5 * radius
     return case_from_dict({
         "case": {"name": f"bench_R{radius * 1e3:.2f}mm"},
-        # the model LAMMPS runs (Lucy kernel, Tait gamma = 7; see pfsph.lammps.deck), so
-        # that both engines follow nearly the same trajectory from the lattice start
-        "model": {"neighbour_skin": skin, "kernel": "lucy"},
+        # the model LAMMPS runs (pfsph's LAMMPS-compatible mode: Lucy kernel, quartic
+        # density sum, tabulated pair force, Tait gamma = 7), so that both engines
+        # compute the same thing and follow the same trajectory from the lattice start
+        "model": {"neighbour_skin": skin, "kernel": "lucy", "density_kernel": "quartic",
+                  "pair_force": "table"},
         "material": {"eos_exponent": 7.0},
         "bodies": [
             {"kind": "fluid_sphere", "centre": [0.0, radius + gap, 0.0], "radius": radius},
