@@ -15,7 +15,8 @@ def _surface_tension_section(r, fig_dir) -> list[str]:
     lines = [f"## Surface tension (Fig. 1) — `{r['study']}`", "",
              f"dx = {r['lattice_spacing']:g} m, s_ff = {r['fluid_fluid_strength']:g} N, "
              f"commit `{(r.get('git_commit') or 'unknown')[:10]}`, {r['date']}, "
-             f"wall time {r['study_wall_time_s']:.0f} s.", "",
+             f"wall time of the runs {r.get('run_wall_time_s', r['study_wall_time_s']):.0f} s "
+             "(2 cores).", "",
              "| R0 (mm) | R_eq (mm) | P_T (Pa) | std (Pa) | mean ρ (kg/m³) |",
              "|---|---|---|---|---|"]
     for p in r["points"]:
@@ -34,7 +35,8 @@ def _table1_section(r, fig_dir, results_dir=DEFAULT_RESULTS_DIR) -> list[str]:
     lines = [f"## Contact angle on a smooth plate (Table I, Fig. 3) — `{r['study']}`", "",
              f"dx = {r['lattice_spacing']:g} m, release gaps {r['gaps_in_spacings']} × dx, "
              f"commit `{(r.get('git_commit') or 'unknown')[:10]}`, {r['date']}, "
-             f"wall time {r['study_wall_time_s']:.0f} s.", "",
+             f"wall time of the runs "
+             f"{sum(w or 0.0 for row in r['rows'] for w in row['wall_times']):.0f} s (2 cores).", "",
              "| s_sf (N) | θ0 pfsph (°) | SE | ε pfsph | θ0 paper | ε paper | Δθ | runs | static |",
              "|---|---|---|---|---|---|---|---|---|"]
     for row in r["rows"]:
