@@ -11,6 +11,7 @@ import numpy as np
 
 from .. import __version__
 from ..io.atomic import atomic_write_text
+from ..run import _jsonable
 from ..sweep import git_commit
 
 #: where studies store their results (the repository's results/ directory when run
@@ -31,7 +32,7 @@ def store_result(name: str, payload: dict, results_dir=None) -> Path:
     record = {"study": name, "pfsph_version": __version__, "git_commit": git_commit(),
               "date": time.strftime("%Y-%m-%dT%H:%M:%S"), **payload}
     path = directory / f"{name}.json"
-    atomic_write_text(path, json.dumps(record, indent=2, default=_plain) + "\n")
+    atomic_write_text(path, json.dumps(record, indent=2, default=_jsonable) + "\n")
     return path
 
 
@@ -40,12 +41,21 @@ def load_result(name: str, results_dir=None) -> dict | None:
     return json.loads(path.read_text()) if path.exists() else None
 
 
-def _plain(value):
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(type(value))
+def new_figure(width=5.0, height=4.0):
+    """A matplotlib figure on the Agg canvas (no display, no pyplot state)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(width, height), dpi=110)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save_figure(fig, png) -> Path:
+    fig.tight_layout()
+    png = Path(png)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png)
+    return png
 
 
 def linear_fit(x, y):

@@ -16,7 +16,7 @@ import numpy as np
 from ..case import case_from_dict
 from ..integrator import sound_speed_limit
 from ..measure.snapshot import measure_state
-from .common import PAPER, linear_fit, store_result
+from .common import PAPER, linear_fit, new_figure, save_figure, store_result
 
 RADII = (0.5e-3, 0.6e-3, 0.7e-3, 0.8e-3, 0.9e-3, 1.0e-3)
 
@@ -143,10 +143,7 @@ def format_study(result: dict) -> str:
 
 def plot_study(result: dict, png) -> Path:
     """Fig. 1: P_T against 1 / R_eq with the fitted line."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=(5, 4), dpi=110)
-    FigureCanvasAgg(fig)
+    fig = new_figure()
     ax = fig.add_subplot()
     inv_r = np.array([1 / p["equivalent_radius"] for p in result["points"]])
     p = np.array([p["pressure"] for p in result["points"]])
@@ -159,8 +156,4 @@ def plot_study(result: dict, png) -> Path:
     ax.set_xlabel("1 / R_eq [1/mm]")
     ax.set_ylabel("P_T [Pa]")
     ax.legend()
-    fig.tight_layout()
-    png = Path(png)
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png)
-    return png
+    return save_figure(fig, png)

@@ -20,7 +20,7 @@ import numpy as np
 from ..case import case_from_dict
 from ..integrator import sound_speed_limit
 from ..measure.snapshot import measure_state
-from .common import PAPER, standard_error, store_result
+from .common import PAPER, new_figure, save_figure, standard_error, store_result
 
 STRENGTHS = (0.0, 1e-6, 1.3e-6, 1.8e-6, 2.2e-6, 2.8e-6)
 GAPS_IN_SPACINGS = (1, 2, 3, 4, 5)
@@ -136,10 +136,7 @@ def format_study(result: dict) -> str:
 
 def plot_angles(result: dict, png) -> Path:
     """Fig. 3: theta_0 against s_sf, pfsph and the paper."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=(5, 4), dpi=110)
-    FigureCanvasAgg(fig)
+    fig = new_figure()
     ax = fig.add_subplot()
     rows = [r for r in result["rows"] if r["theta"] is not None]
     s = np.array([r["solid_fluid_strength"] for r in rows]) * 1e6
@@ -149,18 +146,12 @@ def plot_angles(result: dict, png) -> Path:
     ax.set_xlabel("s_sf [1e-6 N]")
     ax.set_ylabel("theta_0 [deg]")
     ax.legend()
-    fig.tight_layout()
-    png = Path(png)
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png)
-    return png
+    return save_figure(fig, png)
 
 
 def plot_cross_section(run_dir, png, step=None) -> Path:
     """Fig. 2: the particles of the xy and zy slabs through the droplet centre, the
     outline points used, the fitted circles and the reference plane."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
     from ..case import load_case
     from ..measure.droplet import sessile_angle
     from ..run import load_snapshot
@@ -170,8 +161,7 @@ def plot_cross_section(run_dir, png, step=None) -> Path:
     fluid, solid = snap.positions[kind == 0], snap.positions[kind == 1]
     res = case.resolution
     ca = sessile_angle(fluid, solid, res.support_radius, res.lattice_spacing)
-    fig = Figure(figsize=(10, 4.2), dpi=110)
-    FigureCanvasAgg(fig)
+    fig = new_figure(10, 4.2)
     for k, (fit, along, across) in enumerate(((ca.fits[0], 0, 2), (ca.fits[1], 2, 0))):
         ax = fig.add_subplot(1, 2, k + 1)
         c = ca.centre
@@ -194,8 +184,4 @@ def plot_cross_section(run_dir, png, step=None) -> Path:
         ax.set_title(f"{fit.plane} plane: theta = {fit.angle:.1f} deg")
         if k == 0:
             ax.legend(loc="upper right", fontsize=7)
-    fig.tight_layout()
-    png = Path(png)
-    png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png)
-    return png
+    return save_figure(fig, png)
