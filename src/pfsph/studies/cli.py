@@ -109,7 +109,8 @@ def _surface_tension(args) -> int:
     check = st.run_study(Path(args.out) / "verify", lattice_spacing=args.lattice_spacing,
                          fluid_fluid_strength=strength, workers=args.workers,
                          scheduler=args.scheduler, progress=not args.quiet,
-                         results_dir=args.results, name="surface_tension_calibrated", **kw)
+                         results_dir=args.results, name="surface_tension_calibrated",
+                         max_compression=1.0, **kw)
     print(st.format_study(check))
     print(f"calibrated: s_ff = {strength:.4g} N gives sigma = {check['sigma'] * 1e3:.2f} +- "
           f"{check['sigma_se'] * 1e3:.2f} mN/m (target {args.target:g})")

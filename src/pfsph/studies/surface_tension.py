@@ -22,8 +22,11 @@ RADII = (0.5e-3, 0.6e-3, 0.7e-3, 0.8e-3, 0.9e-3, 1.0e-3)
 
 
 def free_droplet_case(radius, *, lattice_spacing=5e-5, fluid_fluid_strength=None,
-                      settle_time=4e-3, end_time=7e-3, average_window=2e-3, **model):
-    """A zero-gravity droplet of ``radius`` settling from the lattice start."""
+                      settle_time=4e-3, end_time=7e-3, average_window=2e-3, max_compression=0.5,
+                      **model):
+    """A zero-gravity droplet of ``radius`` settling from the lattice start.  A stronger
+    s_ff compresses the lattice start's focus past the default guard (rho/rho0 - 1 =
+    0.5) for a few steps; the calibration passes a looser ``max_compression``."""
     forces = {} if fluid_fluid_strength is None else {"fluid_fluid_strength": fluid_fluid_strength}
     snapshot_dt = average_window / 16
     step_guess = 0.8 * sound_speed_limit(3.42 * lattice_spacing, 4.5)   # the "auto" step
@@ -40,6 +43,7 @@ def free_droplet_case(radius, *, lattice_spacing=5e-5, fluid_fluid_strength=None
                        "final_damping_time": 1e-3},
         "output": {"snapshot_every": max(1, int(snapshot_dt / step_guess)),
                    "checkpoint_every": 2000, "diagnostics_every": 20},
+        "guard": {"max_compression": max_compression},
     }
     if model:
         d["model"] = dict(model)
@@ -83,12 +87,12 @@ def fit_surface_tension(points, key="pressure") -> dict:
 
 def run_study(out_dir, *, radii=RADII, lattice_spacing=5e-5, fluid_fluid_strength=None,
               workers=1, scheduler=None, progress=True, results_dir=None, store=True,
-              name="surface_tension", **model) -> dict:
+              name="surface_tension", max_compression=0.5, **model) -> dict:
     """Run the free droplets through the sweep runner, fit sigma, store the result."""
     from ..sweep import run_sweep, sweep_from_cases
     cases = {f"R{r * 1e3:.2f}mm": free_droplet_case(r, lattice_spacing=lattice_spacing,
                                                      fluid_fluid_strength=fluid_fluid_strength,
-                                                     **model)
+                                                     max_compression=max_compression, **model)
              for r in radii}
     sweep = sweep_from_cases(name, cases)
     t0 = time.perf_counter()
