@@ -19,8 +19,11 @@ def add_cli(sub) -> None:
     st.add_argument("--strength", type=float, default=None,
                     help="s_ff in N (default: 3.5e-6 x dx / 5e-5)")
     st.add_argument("--target", type=float, default=None,
-                    help="target sigma in mN/m: return the s_ff that gives it (sigma ~ s_ff) "
-                         "and verify it with a second study")
+                    help="target sigma in mN/m: find the s_ff that gives it (first guess "
+                         "sigma ~ s_ff, then secant steps, each a full study)")
+    st.add_argument("--iterations", type=int, default=3, help="studies at most (with --target)")
+    st.add_argument("--tolerance", type=float, default=0.05,
+                    help="relative tolerance on sigma (with --target; default 5 %%)")
     st.add_argument("--radii", type=float, nargs="+", default=None, help="R0 values in mm")
     _common(st)
     ca = csub.add_parser("contact-angle", help="s_sf for a target static contact angle")
@@ -103,18 +106,30 @@ def _surface_tension(args) -> int:
     if args.target is None:
         return 0
     target = args.target * 1e-3
-    strength = result["fluid_fluid_strength"] * target / result["sigma"]
-    print(f"sigma is proportional to s_ff (SPEC.md §4): s_ff = {strength:.4g} N should give "
-          f"{args.target:g} mN/m; verifying")
-    check = st.run_study(Path(args.out) / "verify", lattice_spacing=args.lattice_spacing,
-                         fluid_fluid_strength=strength, workers=args.workers,
-                         scheduler=args.scheduler, progress=not args.quiet,
-                         results_dir=args.results, name="surface_tension_calibrated",
-                         max_compression=1.0, **kw)
-    print(st.format_study(check))
-    print(f"calibrated: s_ff = {strength:.4g} N gives sigma = {check['sigma'] * 1e3:.2f} +- "
-          f"{check['sigma_se'] * 1e3:.2f} mN/m (target {args.target:g})")
-    return 0
+    history = [(result["fluid_fluid_strength"], result["sigma"])]
+    # first guess sigma ~ s_ff (SPEC.md §4), then secant steps on the measured pairs
+    strength = history[0][0] * target / history[0][1]
+    check = None
+    for it in range(1, args.iterations + 1):
+        print(f"iteration {it}: s_ff = {strength:.4g} N")
+        check = st.run_study(Path(args.out) / f"verify_{it}", lattice_spacing=args.lattice_spacing,
+                             fluid_fluid_strength=strength, workers=args.workers,
+                             scheduler=args.scheduler, progress=not args.quiet,
+                             results_dir=args.results, name=f"surface_tension_calibration_{it}",
+                             max_compression=1.0, **kw)
+        print(st.format_study(check))
+        history.append((strength, check["sigma"]))
+        if abs(check["sigma"] - target) <= max(args.tolerance * target, check["sigma_se"]):
+            break
+        (s0, g0), (s1, g1) = history[-2], history[-1]
+        strength = s1 + (target - g1) * (s1 - s0) / (g1 - g0)
+    final_strength, final_sigma = history[-1]
+    print("calibration: " + ", ".join(f"s_ff = {s:.4g} N -> {g * 1e3:.2f} mN/m" for s, g in history))
+    ok = abs(final_sigma - target) <= max(args.tolerance * target, check["sigma_se"])
+    print(f"{'calibrated' if ok else 'not converged'}: s_ff = {final_strength:.4g} N gives sigma = "
+          f"{final_sigma * 1e3:.2f} +- {check['sigma_se'] * 1e3:.2f} mN/m (target {args.target:g}"
+          f"{'' if ok else f'; next secant guess {strength:.4g} N'})")
+    return 0 if ok else 1
 
 
 def invert_angle(rows, target):

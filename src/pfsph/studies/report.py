@@ -62,7 +62,6 @@ def _table1_section(r, fig_dir, results_dir=DEFAULT_RESULTS_DIR) -> list[str]:
 
 SECTIONS = (("surface_tension", _surface_tension_section),
             ("surface_tension_before_calibration", _surface_tension_section),
-            ("surface_tension_calibrated", _surface_tension_section),
             ("table1", _table1_section),
             ("table1_heights", _table1_section))
 
@@ -81,6 +80,9 @@ def write_report(path="report/REPORT.md", results_dir=None) -> Path:
             lines += (section(r, fig_dir, results_dir) if section is _table1_section
                       else section(r, fig_dir))
             found += 1
+    for p in sorted(results_dir.glob("surface_tension_calibration_*.json")):
+        lines += _surface_tension_section(load_result(p.stem, results_dir), fig_dir)
+        found += 1
     for p in sorted(results_dir.glob("contact_angle_*deg.json")):
         r = load_result(p.stem, results_dir)
         lines += _table1_section(r, fig_dir, results_dir)
