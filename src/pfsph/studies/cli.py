@@ -30,6 +30,9 @@ def add_cli(sub) -> None:
     ca.add_argument("--target", type=float, required=True, help="contact angle in degrees")
     ca.add_argument("-o", "--out", default="studies/contact_angle")
     ca.add_argument("--no-verify", action="store_true", help="skip the verification run")
+    ca.add_argument("--from", dest="source", default="table1",
+                    help="stored Table I study to interpolate (results/NAME.json; default "
+                         "table1); its s_ff and dx are used for the verification run")
     _common(ca)
 
     s = sub.add_parser("study", help="the paper's studies")
@@ -40,6 +43,8 @@ def add_cli(sub) -> None:
     t1.add_argument("--strengths", type=float, nargs="+", default=None, help="s_sf values (N)")
     t1.add_argument("--gaps", type=int, nargs="+", default=None,
                     help="release gaps in lattice spacings (default 1 2 3 4 5)")
+    t1.add_argument("--fluid-fluid-strength", type=float, default=None,
+                    help="s_ff in N (default: the paper's 3.5e-6 x dx / 5e-5)")
     t1.add_argument("--name", default="table1",
                     help="name of the stored result (results/NAME.json; default table1)")
     _common(t1)
@@ -75,7 +80,8 @@ def main(args) -> int:
         result = table1.run_study(args.out, lattice_spacing=args.lattice_spacing,
                                   workers=args.workers, scheduler=args.scheduler,
                                   progress=not args.quiet, results_dir=args.results,
-                                  name=args.name, **kw)
+                                  name=args.name,
+                                  fluid_fluid_strength=args.fluid_fluid_strength, **kw)
         print(table1.format_study(result))
         png = table1.plot_angles(result, Path(args.out) / "fig3_theta_vs_ssf.png")
         print(f"figure: {png}")
@@ -149,25 +155,28 @@ def invert_angle(rows, target):
 
 def _contact_angle(args) -> int:
     from . import table1
-    stored = load_result("table1", args.results)
+    stored = load_result(args.source, args.results)
     if stored is None:
-        print("pfsph: error: no stored Table I study (results/table1.json); run "
-              "'pfsph study table1' first", file=sys.stderr)
+        print(f"pfsph: error: no stored Table I study (results/{args.source}.json); run "
+              f"'pfsph study table1 --name {args.source}' first", file=sys.stderr)
         return 2
     try:
         strength = invert_angle(stored["rows"], args.target)
     except ValueError as exc:
         print(f"pfsph: error: {exc}", file=sys.stderr)
         return 2
+    sff = stored.get("fluid_fluid_strength")
     print(f"s_sf = {strength:.4g} N for theta_0 = {args.target:g} deg (interpolated from the "
-          f"stored Table I study at dx = {stored['lattice_spacing']:g} m)")
+          f"stored Table I study '{args.source}' at dx = {stored['lattice_spacing']:g} m"
+          + (f", s_ff = {sff:.4g} N)" if sff is not None else ")"))
     if args.no_verify:
         return 0
     result = table1.run_study(args.out, strengths=(strength,), gaps=(2,),
                               lattice_spacing=stored["lattice_spacing"], workers=args.workers,
                               scheduler=args.scheduler, progress=not args.quiet,
-                              results_dir=args.results,
-                              name=f"contact_angle_{args.target:g}deg")
+                              results_dir=args.results, fluid_fluid_strength=sff,
+                              name=f"contact_angle_{args.target:g}deg"
+                              + ("" if args.source == "table1" else f"_{args.source}"))
     theta = result["rows"][0]["theta"]
     if theta is None:
         print("pfsph: error: the verification run failed (see its meta.json in "

@@ -27,7 +27,8 @@ GAPS_IN_SPACINGS = (1, 2, 3, 4, 5)
 
 
 def sessile_case(solid_fluid_strength, gap_spacings=2, *, radius=0.8e-3, lattice_spacing=5e-5,
-                 end_time=0.04, min_time=0.012, plate_half_width=2e-3, **model):
+                 end_time=0.04, min_time=0.012, plate_half_width=2e-3,
+                 fluid_fluid_strength=None, **model):
     dx = lattice_spacing
     snapshot_dt = 5e-4
     step_guess = 0.8 * sound_speed_limit(3.42 * dx, 4.5)   # the "auto" step at the start
@@ -48,6 +49,8 @@ def sessile_case(solid_fluid_strength, gap_spacings=2, *, radius=0.8e-3, lattice
         "equilibrium": {"check_every": 1e-3, "max_rms_speed": 5e-3, "max_angle_drift": 0.3,
                         "min_time": min_time},
     }
+    if fluid_fluid_strength is not None:
+        d["forces"]["fluid_fluid_strength"] = fluid_fluid_strength
     if model:
         d["model"] = dict(model)
     return case_from_dict(d)
@@ -84,9 +87,10 @@ def measure_sessile_run(run_dir, window=1e-3) -> dict:
 
 def run_study(out_dir, *, strengths=STRENGTHS, gaps=GAPS_IN_SPACINGS, lattice_spacing=5e-5,
               workers=1, scheduler=None, progress=True, results_dir=None, store=True,
-              name="table1", **model) -> dict:
+              name="table1", fluid_fluid_strength=None, **model) -> dict:
     from ..sweep import run_sweep, sweep_from_cases
-    cases = {f"ssf{s:g}_gap{g}": sessile_case(s, g, lattice_spacing=lattice_spacing, **model)
+    cases = {f"ssf{s:g}_gap{g}": sessile_case(s, g, lattice_spacing=lattice_spacing,
+                                              fluid_fluid_strength=fluid_fluid_strength, **model)
              for s in strengths for g in gaps}
     t0 = time.perf_counter()
     results = run_sweep(sweep_from_cases(name, cases), out_dir, scheduler=scheduler,
@@ -109,6 +113,7 @@ def run_study(out_dir, *, strengths=STRENGTHS, gaps=GAPS_IN_SPACINGS, lattice_sp
                      "paper_epsilon": paper[1] if paper else None,
                      "wall_times": [r["wall_time"] for r in runs]})
     payload = {"lattice_spacing": lattice_spacing, "gaps_in_spacings": list(gaps),
+               "fluid_fluid_strength": next(iter(cases.values())).forces.fluid_fluid_strength,
                "model": asdict(next(iter(cases.values())).model),
                "rows": rows, "study_wall_time_s": wall}
     if store:
@@ -117,8 +122,10 @@ def run_study(out_dir, *, strengths=STRENGTHS, gaps=GAPS_IN_SPACINGS, lattice_sp
 
 
 def format_study(result: dict) -> str:
+    sff = result.get("fluid_fluid_strength")
     lines = [f"Table I: contact angle on a smooth plate, dx = {result['lattice_spacing']:g} m, "
-             f"release gaps {result['gaps_in_spacings']} dx",
+             + (f"s_ff = {sff:.4g} N, " if sff is not None else "")
+             + f"release gaps {result['gaps_in_spacings']} dx",
              "  s_sf [N]    theta_0 (SE)        eps    paper theta_0  eps   diff   runs"]
     for r in result["rows"]:
         if r["theta"] is None:
