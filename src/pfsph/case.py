@@ -75,6 +75,19 @@ class Body:
     z_range: tuple | None = None
     top: float | None = None
     thickness: float | None = None
+    # rough_surface (pfsph.rough): pattern, H or A, l, d, T, (x, z) of a block / crest
+    pattern: str | None = None
+    height: float | None = None
+    width: float | None = None
+    gap: float | None = None
+    period: float | None = None
+    block_centre: tuple | None = None
+
+    def rough_surface(self):
+        """The :class:`pfsph.rough.RoughSurface` of a ``rough_surface`` body."""
+        from .rough import RoughSurface
+        return RoughSurface(self.pattern, self.height, self.width, self.gap, self.period,
+                            tuple(self.block_centre), self.top)
 
     @property
     def is_fluid(self) -> bool:
@@ -404,14 +417,15 @@ def _parse_gravity(s: _Section) -> tuple:
 def _parse_bodies(raw, h) -> list[Body]:
     if not isinstance(raw, list) or not raw:
         raise CaseError("bodies: at least one [[bodies]] table is required "
-                        "(kind = 'fluid_sphere', 'fluid_box' or 'solid_plate')")
+                        "(kind = 'fluid_sphere', 'fluid_box', 'solid_plate' or 'rough_surface')")
     bodies = []
     for n, entry in enumerate(raw):
         s = _Section(entry, f"bodies[{n}]")
-        kind = s.get("kind", str, None, allowed=("fluid_sphere", "fluid_box", "solid_plate"))
+        kind = s.get("kind", str, None,
+                     allowed=("fluid_sphere", "fluid_box", "solid_plate", "rough_surface"))
         if kind is None:
             raise CaseError(f"bodies[{n}].kind: missing; allowed: 'fluid_sphere', 'fluid_box', "
-                            "'solid_plate'")
+                            "'solid_plate', 'rough_surface'")
         b = Body(kind)
         if kind == "fluid_sphere":
             b.centre = _required(s, "centre", VEC3)
@@ -429,7 +443,11 @@ def _parse_bodies(raw, h) -> list[Body]:
             b.thickness = _required(s, "thickness", float, POSITIVE)
             if b.thickness < h * (1 - 1e-9):
                 raise CaseError(f"bodies[{n}].thickness = {b.thickness:g}: must be >= support_radius "
-                                f"= {h:g} so that wall particles fill the kernel support")
+                                f"= {h:g} so that wall particles fill the kernel support"
+                                + (" (rough_surface: thickness below the lowest point)"
+                                   if kind == "rough_surface" else ""))
+            if kind == "rough_surface":
+                _parse_rough(s, b, n)
             for key, rng in (("x_range", b.x_range), ("z_range", b.z_range)):
                 if rng[1] <= rng[0]:
                     raise CaseError(f"bodies[{n}].{key} = {_show(rng)}: must be [min, max] with max > min")
@@ -440,6 +458,21 @@ def _parse_bodies(raw, h) -> list[Body]:
     if not any(b.is_fluid for b in bodies):
         raise CaseError("bodies: no fluid body (kind = 'fluid_sphere' or 'fluid_box')")
     return bodies
+
+
+def _parse_rough(s: _Section, b: Body, n: int) -> None:
+    from .rough import PATTERNS
+    b.pattern = s.get("pattern", str, None, allowed=PATTERNS)
+    if b.pattern is None:
+        raise CaseError(f"bodies[{n}].pattern: missing; allowed: "
+                        + ", ".join(repr(p) for p in PATTERNS))
+    b.height = _required(s, "height", float, POSITIVE)
+    if b.pattern.endswith("rectangular"):
+        b.width = _required(s, "width", float, POSITIVE)
+        b.gap = _required(s, "gap", float, POSITIVE)
+    else:
+        b.period = _required(s, "period", float, POSITIVE)
+    b.block_centre = s.get("block_centre", VEC2, (0.0, 0.0))
 
 
 def _required(s: _Section, key, kind, check=None):
@@ -456,7 +489,8 @@ def body_bounds(b: Body):
         return c - b.radius, c + b.radius
     if b.kind == "fluid_box":
         return np.asarray(b.lower), np.asarray(b.upper)
-    return (np.array([b.x_range[0], b.top - b.thickness, b.z_range[0]]),
+    depth = b.rough_surface().depth if b.kind == "rough_surface" else 0.0
+    return (np.array([b.x_range[0], b.top - depth - b.thickness, b.z_range[0]]),
             np.array([b.x_range[1], b.top, b.z_range[1]]))
 
 

@@ -36,8 +36,10 @@ def _parser() -> argparse.ArgumentParser:
     i.add_argument("case")
     i.add_argument("--threads", type=int, default=None)
 
-    w = sub.add_parser("show", help="PNG of a snapshot: side view and cross-section")
-    w.add_argument("out", help="output directory of a run")
+    w = sub.add_parser("show", help="PNG of a snapshot (or of a case file's geometry): "
+                       "side view and cross-section")
+    w.add_argument("out", help="output directory of a run, or a case file (.toml): its "
+                   "initial particles")
     w.add_argument("--step", type=int, default=None, help="snapshot step (default: last)")
     w.add_argument("--png", default=None, help="PNG path (default: OUT/show_step_N.png)")
 
@@ -149,6 +151,12 @@ def _dispatch(args) -> int:
         from .run import _set_threads
         _set_threads(args.threads)
         print(format_info(case_info(load_case(args.case))))
+        return 0
+    if args.command == "show" and str(args.out).endswith(".toml"):
+        from .show import render_case_png
+        png = Path(args.png) if args.png else Path(args.out).with_suffix(".png")
+        render_case_png(args.out, png)
+        print(png)
         return 0
     if args.command == "show":
         from .run import load_snapshot

@@ -8,6 +8,7 @@ from scipy.spatial import cKDTree
 
 from . import geometry
 from .case import Case, CaseError, body_bounds
+from .rough import inside_solid, rough_surface_points
 
 
 @dataclass
@@ -32,6 +33,9 @@ def _body_points(body, dx):
         return geometry.fluid_sphere(body.centre, body.radius, dx)
     if body.kind == "fluid_box":
         return geometry.fluid_box(body.lower, body.upper, dx)
+    if body.kind == "rough_surface":
+        return rough_surface_points(body.rough_surface(), body.x_range, body.z_range,
+                                    body.thickness, dx)
     return geometry.solid_plate(body.x_range, body.z_range, body.top, body.thickness, dx)
 
 
@@ -79,7 +83,10 @@ def build_particles(case: Case) -> ParticleSet:
         d, _ = stree.query(fq, k=1)
         inside = d < tol
         for body in case.bodies:
-            if not body.is_fluid:
+            if body.kind == "rough_surface":
+                inside |= inside_solid(body.rough_surface(), fluid_pos, body.x_range,
+                                       body.z_range, body.thickness)
+            elif not body.is_fluid:
                 lo, hi = body_bounds(body)
                 inside |= np.all((fluid_pos >= lo - tol) & (fluid_pos <= hi + tol), axis=1)
         if inside.any():

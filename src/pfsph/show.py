@@ -30,7 +30,7 @@ from matplotlib.figure import Figure
 from scipy.spatial import cKDTree
 
 from pfsph.io.atomic import atomic_write_bytes
-from pfsph.io.vtk import read_snapshot
+from pfsph.io.vtk import Snapshot, read_snapshot
 
 __all__ = ["render_snapshot_png", "median_neighbour_spacing"]
 
@@ -168,7 +168,7 @@ def render_snapshot_png(
         [points^2], ``time`` [s], ``step`` and the counts ``n_particles``, ``n_fluid``,
         ``n_solid``, ``n_section``, ``n_section_fluid``, ``n_section_solid``.
     """
-    snapshot = read_snapshot(snapshot_path)
+    snapshot = snapshot_path if isinstance(snapshot_path, Snapshot) else read_snapshot(snapshot_path)
     positions = snapshot.positions
     particle_count = positions.shape[0]
     kind = snapshot.fields.get("kind")
@@ -263,3 +263,16 @@ def render_snapshot_png(
         "n_section_fluid": section_fluid_count,
         "n_section_solid": section_count - section_fluid_count,
     }
+
+
+def render_case_png(case_path: str | os.PathLike, png_path: str | os.PathLike) -> dict:
+    """Draw a case's initial particles (its geometry: droplet, plate or roughness) the
+    same way as a snapshot; nothing is run."""
+    from .case import load_case
+    from .particles import build_particles
+    case = load_case(case_path)
+    ps = build_particles(case)
+    positions = np.concatenate([ps.fluid_positions, ps.solid_positions])
+    kind = np.concatenate([np.zeros(ps.n_fluid, np.int32), np.ones(ps.n_solid, np.int32)])
+    snap = Snapshot(positions, {"kind": kind}, 0.0, 0)
+    return render_snapshot_png(snap, png_path, title=f"case {case.name} (initial particles)")

@@ -47,6 +47,15 @@ def measure_state(case, positions, velocities, density, kind) -> dict:
                    contact_radius_x=fx.contact_radius, contact_radius_z=fz.contact_radius,
                    footprint_radius=ca.footprint_radius, cap_angle=ca.cap_angle,
                    fit_rms_x=fx.rms_residual, fit_rms_z=fz.rms_residual)
+        rough = [b for b in case.bodies if b.kind == "rough_surface"]
+        if rough:
+            from .wetting import classify_wetting
+            ws = classify_wetting(dpos, spos, dx)
+            out.update(wetting_state=ws.state, wet_fraction=ws.wet_fraction,
+                       depression_sites=ws.depression_sites, contact_columns=ws.contact_columns)
+            spheres = [b for b in case.bodies if b.kind == "fluid_sphere"]
+            if len(spheres) == 1:
+                out["roughness_ratio"] = rough[0].rough_surface().roughness_ratio(spheres[0].radius)
     else:
         out["height"] = float(dpos[:, 1].max() - dpos[:, 1].min()) + dx
         from ..simulation import Simulation
@@ -89,6 +98,10 @@ def format_measurement(m: dict) -> str:
                   f"rms residual {m['fit_rms_x'] * mm:.4f} / {m['fit_rms_z'] * mm:.4f} mm",
                   f"  spherical cap    height {m['height'] * mm:.4f} mm, footprint radius "
                   f"{m['footprint_radius'] * mm:.4f} mm -> {m['cap_angle']:.2f} deg"]
+        if "wetting_state" in m:
+            lines.append(f"  wetting state    {m['wetting_state']}: liquid in {m['wet_fraction']:.1%} of "
+                         f"the {m['depression_sites']} depression sites under the contact area"
+                         + (f"; lambda = {m['roughness_ratio']:.4f}" if "roughness_ratio" in m else ""))
     else:
         lines += [f"  virial pressure  P_T = {m['virial_pressure']:.2f} Pa over r_v = "
                   f"{m['virial_radius'] * mm:.4f} mm ({m['virial_particles']} particles; kinetic "

@@ -1,0 +1,89 @@
+"""Cassie / Wenzel / Cassie-Wenzel classification from particle data (paper §V, Fig. 6).
+
+The paper judges the state by eye; here it is measured.  Everything is derived from
+the particles alone (works on pfsph and LAMMPS output and on any roughness):
+
+1. The solid is cut into lattice columns (x, z); each column's top solid particle
+   gives the local surface, the highest one the top of the roughness.
+2. The *contact area* is the convex hull, in (x, z), of the droplet particles no more
+   than 1.5 dx above the top of the roughness (its lowest layer, resting on the tops,
+   plus any liquid in the depressions).
+3. The *depressions under the contact area* are the empty lattice sites between each
+   column's top solid particle and the top of the roughness, for the columns inside
+   the contact area.
+4. A site holds liquid when a droplet particle lies within ``wet_distance`` (default
+   0.8 dx: a liquid compressed to 1300 kg/m^3 has spacing 0.92 dx, so every site
+   inside it has a particle closer than that, while a site one spacing below a
+   liquid layer does not).
+5. The wet fraction phi = wet sites / sites gives the state: Cassie for
+   phi < ``cassie_below`` (0.25), Wenzel for phi >= ``wenzel_above`` (0.75),
+   Cassie-Wenzel in between (the depressions partly filled).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import Delaunay, cKDTree
+
+CASSIE, WENZEL, CASSIE_WENZEL, NO_DEPRESSION, NO_CONTACT = (
+    "Cassie", "Wenzel", "Cassie-Wenzel", "no depression under the droplet", "no contact")
+
+
+@dataclass
+class WettingState:
+    state: str
+    wet_fraction: float          # phi: wet / all depression sites under the contact area
+    depression_sites: int        # lattice sites in the depressions under the contact area
+    wet_sites: int
+    contact_columns: int         # lattice columns inside the contact area
+    roughness_top: float         # y of the highest solid particle layer (m)
+
+
+def solid_columns(solid_positions: np.ndarray, lattice_spacing: float):
+    """(ix, iz) lattice column indices and the top solid y of every column."""
+    dx = lattice_spacing
+    ij = np.round(solid_positions[:, [0, 2]] / dx).astype(np.int64)
+    keys, inverse = np.unique(ij, axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    tops = np.full(len(keys), -np.inf)
+    np.maximum.at(tops, inverse, solid_positions[:, 1])
+    return keys, tops
+
+
+def classify_wetting(droplet_positions: np.ndarray, solid_positions: np.ndarray,
+                     lattice_spacing: float, *, wet_distance: float | None = None,
+                     cassie_below: float = 0.25, wenzel_above: float = 0.75) -> WettingState:
+    """State of a droplet (its particles' positions) on a rough solid (see module doc)."""
+    if not 0 <= cassie_below <= wenzel_above <= 1:
+        raise ValueError("need 0 <= cassie_below <= wenzel_above <= 1")
+    dx = lattice_spacing
+    wet_distance = 0.8 * dx if wet_distance is None else wet_distance
+    keys, tops = solid_columns(solid_positions, dx)
+    top = float(tops.max())
+    drop = np.asarray(droplet_positions, float)
+    band = drop[drop[:, 1] <= top + 1.5 * dx]
+    if len(band) < 3:
+        return WettingState(NO_CONTACT, 0.0, 0, 0, 0, top)
+    xz = band[:, [0, 2]]
+    try:
+        hull = Delaunay(xz)
+        in_area = hull.find_simplex(keys * dx) >= 0
+    except Exception:                 # degenerate (collinear) band: no area
+        return WettingState(NO_CONTACT, 0.0, 0, 0, 0, top)
+    cols, col_tops = keys[in_area], tops[in_area]
+    n_sites = np.rint((top - col_tops) / dx).astype(np.int64)
+    total = int(n_sites.sum())
+    if total == 0:
+        return WettingState(NO_DEPRESSION, 0.0, 0, 0, int(in_area.sum()), top)
+    col_index = np.repeat(np.arange(len(cols)), n_sites)
+    # layer k = 1..n above the column's top particle
+    first = np.repeat(np.cumsum(n_sites) - n_sites, n_sites)
+    k = np.arange(total) - first + 1
+    sites = np.column_stack([cols[col_index, 0] * dx, col_tops[col_index] + k * dx,
+                             cols[col_index, 1] * dx])
+    d, _ = cKDTree(drop).query(sites, k=1, distance_upper_bound=wet_distance)
+    wet = int(np.count_nonzero(d < wet_distance))
+    phi = wet / total
+    state = CASSIE if phi < cassie_below else WENZEL if phi >= wenzel_above else CASSIE_WENZEL
+    return WettingState(state, phi, total, wet, int(in_area.sum()), top)
