@@ -49,6 +49,32 @@ def add_cli(sub) -> None:
                     help="name of the stored result (results/NAME.json; default table1)")
     _common(t1)
 
+    for which, helptext in (("table2", "Table II / Fig. 12-13: 12 rough surfaces, hydrophobic "
+                                       "and hydrophilic (24 droplets)"),
+                            ("table3", "Table III / Fig. 17-18: Cassie-Wenzel transition against "
+                                       "droplet size (30 droplets)"),
+                            ("table4", "Table IV: placed or dropped, over a pit or a block (8)"),
+                            ("resolution", "Fig. 14: fine dual-rectangular droplet at dx and dx/2")):
+        q = ssub.add_parser(which, help=helptext)
+        q.add_argument("-o", "--out", default=f"studies/{which}")
+        q.add_argument("--name", default=which, help=f"stored result name (default {which})")
+        q.add_argument("--calibration", default="table1_calibrated_sff",
+                       help="stored Table I study at the calibrated s_ff whose interpolated / "
+                            "verified s_sf for 122.7 and 84.7 deg are used")
+        if which == "table2":
+            q.add_argument("--surfaces", nargs="+", default=None,
+                           help="subset of the 12 surfaces, e.g. dual_rectangular_fine")
+            q.add_argument("--wettability", nargs="+", default=None,
+                           choices=("hydrophobic", "hydrophilic"))
+        if which == "table3":
+            q.add_argument("--grades", nargs="+", default=None, choices=("fine", "medium", "coarse"))
+            q.add_argument("--radii", type=float, nargs="+", default=None, help="R0 in mm")
+        if which == "table4":
+            q.add_argument("--radii", type=float, nargs="+", default=None, help="R0 in mm")
+        if which == "resolution":
+            q.add_argument("--spacings", type=float, nargs="+", default=None)
+        _common(q)
+
     r = sub.add_parser("report", help="Markdown page of every stored study beside the paper")
     r.add_argument("-o", "--out", default="report/REPORT.md")
     r.add_argument("--results", default=None, help="results directory (default: results/)")
@@ -70,6 +96,8 @@ def main(args) -> int:
         return _surface_tension(args)
     if args.command == "calibrate" and args.what == "contact-angle":
         return _contact_angle(args)
+    if args.command == "study" and args.which in ("table2", "table3", "table4", "resolution"):
+        return _rough(args)
     if args.command == "study" and args.which == "table1":
         from . import table1
         kw = {}
@@ -184,4 +212,59 @@ def _contact_angle(args) -> int:
         return 1
     print(f"verification run: theta_0 = {theta:.2f} deg (target {args.target:g} deg, "
           f"difference {theta - args.target:+.2f} deg)")
+    return 0
+
+
+def _rough(args) -> int:
+    from . import rough, rough_figures
+    from .common import DEFAULT_RESULTS_DIR
+    try:
+        params = rough.calibrated_parameters(args.results, args.calibration)
+    except FileNotFoundError as exc:
+        print(f"pfsph: error: {exc}", file=sys.stderr)
+        return 2
+    print("parameters: s_ff = {:.4g} N, sigma = {}, hydrophobic s_sf = {:.4g} N ({:.1f} deg{}), "
+          "hydrophilic s_sf = {:.4g} N ({:.1f} deg{})".format(
+              params["fluid_fluid_strength"],
+              "?" if params["surface_tension"] is None else f"{params['surface_tension'] * 1e3:.1f} mN/m",
+              params["hydrophobic"]["solid_fluid_strength"], params["hydrophobic"]["theta"],
+              "" if params["hydrophobic"]["verified"] else ", interpolated",
+              params["hydrophilic"]["solid_fluid_strength"], params["hydrophilic"]["theta"],
+              "" if params["hydrophilic"]["verified"] else ", interpolated"))
+    common = dict(params=params, workers=args.workers, scheduler=args.scheduler,
+                  progress=not args.quiet, results_dir=args.results, name=args.name)
+    fig_dir = Path(args.results or DEFAULT_RESULTS_DIR) / "figures"
+    if args.which == "table2":
+        kw = {}
+        if args.surfaces:
+            bad = [s for s in args.surfaces if s not in rough.SURFACES]
+            if bad:
+                print(f"pfsph: error: --surfaces {bad[0]}: allowed {', '.join(rough.SURFACES)}",
+                      file=sys.stderr)
+                return 2
+            kw["surfaces"] = tuple(args.surfaces)
+        if args.wettability:
+            kw["wettabilities"] = tuple(args.wettability)
+        result = rough.run_table2(args.out, **common, **kw)
+        print(rough.format_table2(result))
+        for png in (rough_figures.plot_fig12(result, fig_dir / f"fig12_{args.name}.png"),
+                    rough_figures.plot_fig13(result, fig_dir / f"fig13_{args.name}.png")):
+            print(f"figure: {png}")
+    elif args.which == "table3":
+        kw = {}
+        if args.grades:
+            kw["grades"] = tuple(args.grades)
+        if args.radii:
+            kw["radii_mm"] = tuple(args.radii)
+        result = rough.run_table3(args.out, **common, **kw)
+        print(rough.format_table3(result))
+        print(f"figure: {rough_figures.plot_transition(result, fig_dir / f'fig17_18_{args.name}.png')}")
+    elif args.which == "table4":
+        kw = {"radii_mm": tuple(args.radii)} if args.radii else {}
+        result = rough.run_table4(args.out, **common, **kw)
+        print(rough.format_table4(result))
+    else:
+        kw = {"spacings": tuple(args.spacings)} if args.spacings else {}
+        result = rough.run_resolution(args.out, **common, **kw)
+        print(rough.format_resolution(result))
     return 0

@@ -1,0 +1,397 @@
+"""Droplets on rough surfaces (paper §V-IX): Table II (12 surfaces x hydrophobic /
+hydrophilic), Table III (Cassie-Wenzel transition against droplet size), Table IV
+(placement: brought into contact or dropped, over a pit or over a block) and the
+resolution check of Fig. 14.
+
+Every droplet is set up like the smooth-plate droplets of Table I
+(:mod:`pfsph.studies.table1`): a damped 2 ms relaxation on the lattice, then gravity
+brings it into contact from a gap of 2 dx above the top of the roughness (or, when
+``dropped``, from a centre height of 1.75 mm), and the run continues until the
+``[equilibrium]`` rule says it is static.  The effective angles are measured relative to
+the top of the roughness (the nominal surface), the state from the liquid fraction of
+the depressions under the contact area (:mod:`pfsph.measure.wetting`).
+
+The strengths come from the stored calibrations (:func:`calibrated_parameters`): the
+s_ff that gives water's sigma and the s_sf that give the paper's theta_0 = 122.7 deg
+(hydrophobic) and 84.7 deg (hydrophilic) in pfsph, which differ from the paper's
+s_ff = 3.5e-6, s_sf = 0 and 1.3e-6 (see results/ and report/REPORT.md).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+
+from ..case import case_from_dict
+from ..integrator import sound_speed_limit
+from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, laplace_pressure
+from .common import load_result, store_result
+
+GRADES = ("fine", "medium", "coarse")
+KINDS = ("rectangular", "dual_rectangular", "sinusoidal", "dual_sinusoidal")
+SURFACES = tuple(f"{k}_{g}" for k in KINDS for g in GRADES)
+C, W, CW = "Cassie", "Wenzel", "Cassie-Wenzel"
+
+#: Table II: (theta_x, theta_z, state) hydrophobic, then hydrophilic.  States from the
+#: text of §V-VI; "droplets on the coarse sinusoidal and dual-sinusoidal surfaces are
+#: ... Wenzel" is read as: every dual-sinusoidal surface is Wenzel.
+PAPER_TABLE2 = {
+    "rectangular_fine": ((152.9, 123.3, C), (103.7, 80.9, W)),
+    "rectangular_medium": ((142.7, 124.6, C), (129.2, 81.1, W)),
+    "rectangular_coarse": ((130.3, 125.5, C), (122.2, 84.7, W)),
+    "dual_rectangular_fine": ((151.5, 150.6, C), (98.1, 95.7, W)),
+    "dual_rectangular_medium": ((135.5, 136.6, W), (94.5, 94.5, W)),
+    "dual_rectangular_coarse": ((125.9, 128.1, W), (96.5, 100.6, W)),
+    "sinusoidal_fine": ((144.6, 106.7, C), (99.8, 74.6, W)),
+    "sinusoidal_medium": ((128.3, 110.5, CW), (117.6, 72.9, W)),
+    "sinusoidal_coarse": ((145.3, 118.4, W), (123.2, 79.7, W)),
+    "dual_sinusoidal_fine": ((111.8, 110.5, W), (105.4, 103.0, W)),
+    "dual_sinusoidal_medium": ((121.2, 122.9, W), (113.7, 114.5, W)),
+    "dual_sinusoidal_coarse": ((135.7, 135.7, W), (95.7, 96.5, W)),
+}
+#: Table III: R0 (mm) -> R_eq (mm), Delta P (Pa); theta_x, theta_z per grade
+PAPER_TABLE3 = {
+    "radii_mm": (0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.4, 1.6),
+    "req_mm": (0.44, 0.54, 0.64, 0.73, 0.83, 0.92, 1.02, 1.11, 1.3, 1.5),
+    "delta_p": (330.68, 269.33, 227.34, 199.32, 175.3, 158.15, 142.65, 131.08, 111.92, 97.00),
+    "p_c": {"fine": 235.81, "medium": 193.49, "coarse": 209.61},
+    "theta_x": {"fine": (122.8, 135.7, 123.7, 151.5, 133.6, 139.3, 142.1, 129.8, 136.2, 126.1),
+                "medium": (123.4, 135.2, 142.7, 135.5, 139.5, 129.5, 129.1, 137.4, 135.6, 132.8),
+                "coarse": (120.6, 125.6, 136.6, 125.9, 130.8, 140.7, 146.4, 135.2, 128.9, 135.8)},
+    "theta_z": {"fine": (124.1, 137.9, 122.7, 150.6, 135.2, 140.7, 143.4, 136.8, 136.7, 126.2),
+                "medium": (124.1, 124.3, 138.4, 136.6, 131.7, 129.4, 131.2, 126.6, 137.7, 137.2),
+                "coarse": (135.3, 125.0, 139.0, 128.1, 133.5, 126.7, 141.1, 130.4, 141.7, 126.6)},
+}
+#: Table IV: (R0 mm, placement, over) -> (theta_x, theta_z, state); R_eq 0.64 / 1.3 mm
+#: are the Table III droplets of R0 = 0.7 / 1.4 mm
+PAPER_TABLE4 = {
+    (0.7, "contact", "pit"): (121.7, 122.1, W), (0.7, "contact", "block"): (138.4, 137.9, W),
+    (0.7, "dropped", "pit"): (118.7, 119.1, W), (0.7, "dropped", "block"): (113.3, 113.5, W),
+    (1.4, "contact", "pit"): (137.9, 138.2, C), (1.4, "contact", "block"): (129.5, 130.4, C),
+    (1.4, "dropped", "pit"): (118.8, 118.4, W), (1.4, "dropped", "block"): (113.3, 113.8, W),
+}
+PAPER_RESOLUTION = {5e-5: (151.52, 150.84), 2.5e-5: (149.36, 150.28)}
+DROP_HEIGHT = 1.75e-3
+TARGET_PHOBIC, TARGET_PHILIC = 122.7, 84.7
+
+
+# ------------------------------------------------------------------ parameters
+def calibrated_parameters(results_dir=None, source="table1_calibrated_sff") -> dict:
+    """s_ff, sigma and the hydrophobic / hydrophilic s_sf with their theta_0, from the
+    stored studies: the Table I study ``source`` (run at the calibrated s_ff), its
+    interpolated s_sf for 122.7 and 84.7 deg, and the verification runs of
+    ``pfsph calibrate contact-angle --from SOURCE`` where they exist."""
+    from .cli import invert_angle
+    t1 = load_result(source, results_dir)
+    if t1 is None:
+        raise FileNotFoundError(f"no stored Table I study results/{source}.json: run "
+                                f"'pfsph study table1 --fluid-fluid-strength S --name {source}'")
+    sff = t1.get("fluid_fluid_strength")
+    sigma = None
+    for n in range(1, 10):
+        st = load_result(f"surface_tension_calibration_{n}", results_dir)
+        if st and sff and math.isclose(st["fluid_fluid_strength"], sff, rel_tol=1e-3):
+            sigma = st["sigma"]
+    out = {"fluid_fluid_strength": sff, "surface_tension": sigma, "source": source,
+           "lattice_spacing": t1["lattice_spacing"]}
+    for label, target in (("hydrophobic", TARGET_PHOBIC), ("hydrophilic", TARGET_PHILIC)):
+        ver = load_result(f"contact_angle_{target:g}deg_{source}", results_dir)
+        if ver is not None:
+            row = ver["rows"][0]
+            out[label] = {"solid_fluid_strength": row["solid_fluid_strength"],
+                          "theta": row["theta"], "verified": True}
+        else:
+            try:
+                s = invert_angle(t1["rows"], target)
+            except ValueError:       # target outside the curve: the nearest end
+                rows = [r for r in t1["rows"] if r["theta"] is not None]
+                s = min(rows, key=lambda r: abs(r["theta"] - target))["solid_fluid_strength"]
+            out[label] = {"solid_fluid_strength": s, "theta": target, "verified": False}
+    return out
+
+
+# ------------------------------------------------------------------ cases
+def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e-3,
+               lattice_spacing=5e-5, fluid_fluid_strength=None, placement="contact",
+               over="block", drop_height=DROP_HEIGHT, gap_spacings=2, plate_half_width=None,
+               name=None, end_time=None):
+    """A droplet of radius ``radius`` above a rough surface (top of the roughness at
+    y = 0), centred ``over`` a block (crest) or a pit (trough), brought into contact
+    (``placement="contact"``: released 2 dx above the tops) or ``"dropped"`` (centre at
+    ``drop_height``)."""
+    dx = lattice_spacing
+    geo = RoughSurface(**PAPER_SURFACES[surface]) if isinstance(surface, str) else surface
+    if over not in ("block", "pit"):
+        raise ValueError(f"over = {over!r}: 'block' or 'pit'")
+    if placement not in ("contact", "dropped"):
+        raise ValueError(f"placement = {placement!r}: 'contact' or 'dropped'")
+    cx, cz = (0.0, 0.0) if over == "block" else geo.pit_centre_offset()
+    cy = radius + gap_spacings * dx if placement == "contact" else drop_height
+    if cy - radius < gap_spacings * dx * (1 - 1e-9):
+        raise ValueError(f"drop_height = {drop_height:g} m: the droplet (R0 = {radius:g} m) "
+                         "would start in the roughness")
+    half = plate_half_width or max(2e-3, 1.6 * radius)
+    # the lattice start's capillary time grows as R^1.5; the fall takes sqrt(2 h / g)
+    scale = max(1.0, (radius / 0.8e-3) ** 1.5)
+    fall = math.sqrt(2 * max(cy - radius, 0.0) / 9.81)
+    step_guess = 0.8 * sound_speed_limit(3.42 * dx, 4.5)
+    kind = isinstance(surface, str) and surface or geo.pattern
+    d = {
+        "case": {"name": name or f"{kind}_ssf{solid_fluid_strength:.4g}_R{radius * 1e3:g}mm"},
+        "resolution": {"lattice_spacing": dx},
+        "forces": {"solid_fluid_strength": solid_fluid_strength},
+        "bodies": [
+            {"kind": "fluid_sphere", "centre": [cx, cy, cz], "radius": radius},
+            {"kind": "rough_surface", "pattern": geo.pattern, "x_range": [-half, half],
+             "z_range": [-half, half], "top": 0.0, "thickness": 4 * dx, "height": geo.height,
+             "block_centre": [0.0, 0.0],
+             **({"width": geo.width, "gap": geo.gap} if geo.is_rectangular else
+                {"period": geo.period})},
+        ],
+        "time": {"time_step": "auto", "safety": 0.8,
+                 "end_time": fall + 0.04 * scale if end_time is None else end_time},
+        "relaxation": {"duration": 2e-3, "damping_time": 1e-5, "final_damping_time": 1e-3},
+        "output": {"snapshot_every": max(1, int(5e-4 / step_guess)), "checkpoint_every": 2000,
+                   "diagnostics_every": 50},
+        "equilibrium": {"check_every": 1e-3, "max_rms_speed": 5e-3, "max_angle_drift": 0.3,
+                        "min_time": min(fall + 0.012 * scale, end_time or 1.0)},
+    }
+    if fluid_fluid_strength is not None:
+        d["forces"]["fluid_fluid_strength"] = fluid_fluid_strength
+    return case_from_dict(d)
+
+
+def _run(name, cases, out_dir, workers, scheduler, progress):
+    from ..sweep import run_sweep, sweep_from_cases
+    from .table1 import measure_sessile_run
+    t0 = time.perf_counter()
+    results = run_sweep(sweep_from_cases(name, cases), out_dir, scheduler=scheduler,
+                        n_workers=workers, progress=progress, measure=measure_sessile_run)
+    return results, time.perf_counter() - t0
+
+
+def _row(result):
+    """The numbers of one finished run (None values for a failed one)."""
+    if result["status"] != "finished":
+        return {"status": result["status"], "theta_x": None, "theta_z": None, "state": None,
+                "wall_time": result.get("wall_time")}
+    m = result["measure"]
+    return {"status": "finished", "theta_x": m["theta_x"], "theta_z": m["theta_z"],
+            "epsilon": m["epsilon"], "state": m.get("wetting_state"),
+            "wet_fraction": m.get("wet_fraction"), "equivalent_radius": m.get("equivalent_radius"),
+            "height": m["height"], "time": m["time"], "equilibrium_reached": m["equilibrium_reached"],
+            "n_stray": m["n_stray"], "wall_time": result.get("wall_time")}
+
+
+# ------------------------------------------------------------------ Table II
+def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hydrophilic"),
+               params=None, lattice_spacing=5e-5, workers=1, scheduler=None, progress=True,
+               results_dir=None, name="table2", **case_options) -> dict:
+    """Table II: R0 = 0.8 mm on the 12 surfaces, hydrophobic and hydrophilic."""
+    params = params or calibrated_parameters(results_dir)
+    cases = {}
+    for w in wettabilities:
+        s = params[w]["solid_fluid_strength"]
+        for surf in surfaces:
+            cases[f"{w}_{surf}"] = rough_case(surf, s, lattice_spacing=lattice_spacing,
+                                              fluid_fluid_strength=params["fluid_fluid_strength"],
+                                              **case_options)
+    results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
+    rows = []
+    for w in wettabilities:
+        for surf in surfaces:
+            paper = PAPER_TABLE2[surf][0 if w == "hydrophobic" else 1]
+            geo = RoughSurface(**PAPER_SURFACES[surf])
+            rows.append({"surface": surf, "wettability": w, "roughness_ratio": geo.roughness_ratio(0.8e-3),
+                         "solid_fluid_strength": params[w]["solid_fluid_strength"],
+                         "paper_theta_x": paper[0], "paper_theta_z": paper[1], "paper_state": paper[2],
+                         **_row(results[f"{w}_{surf}"])})
+    payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
+               "study_wall_time_s": wall, "summary": table2_summary(rows)}
+    payload["stored_as"] = str(store_result(name, payload, results_dir))
+    return payload
+
+
+def table2_summary(rows) -> dict:
+    done = [r for r in rows if r["theta_x"] is not None]
+    within = [abs(r[f"theta_{a}"] - r[f"paper_theta_{a}"]) <= 5.0 for r in done for a in "xz"]
+    both = [abs(r["theta_x"] - r["paper_theta_x"]) <= 5 and abs(r["theta_z"] - r["paper_theta_z"]) <= 5
+            for r in done]
+    return {"droplets": len(rows), "finished": len(done),
+            "state_matches": sum(r["state"] == r["paper_state"] for r in done),
+            "angles_within_5deg": int(sum(within)), "angles": len(within),
+            "droplets_both_within_5deg": int(sum(both))}
+
+
+def format_table2(result) -> str:
+    p = result["parameters"]
+    lines = [f"Table II: effective contact angles on rough surfaces, R0 = 0.8 mm, dx = "
+             f"{result['lattice_spacing']:g} m, s_ff = {p['fluid_fluid_strength']:.4g} N",
+             "  surface                  lambda   wett.   theta_x  paper  theta_z  paper   "
+             "state (wet fraction)       paper"]
+    for r in result["rows"]:
+        if r["theta_x"] is None:
+            lines.append(f"  {r['surface']:24s} {r['roughness_ratio']:.4f}  {r['wettability'][:6]}  "
+                         f"run {r['status']}")
+            continue
+        lines.append(f"  {r['surface']:24s} {r['roughness_ratio']:.4f}  {r['wettability'][:6]}  "
+                     f"{r['theta_x']:7.1f} {r['paper_theta_x']:6.1f}  {r['theta_z']:7.1f} "
+                     f"{r['paper_theta_z']:6.1f}   {r['state'] or '-':14s} ({r['wet_fraction'] or 0:.2f})"
+                     f"   {r['paper_state']}")
+    s = result["summary"]
+    lines.append(f"  states matching the paper: {s['state_matches']} of {s['finished']}; angles within "
+                 f"5 deg: {s['angles_within_5deg']} of {s['angles']} ({s['droplets_both_within_5deg']} "
+                 f"droplets with both)")
+    lines.append(f"  wall time of the runs {sum(r['wall_time'] or 0 for r in result['rows']):.0f} s")
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------ Table III / IV
+def _transition_rows(results, keys, params, grade_of):
+    sigma = params["surface_tension"]
+    theta0 = params["hydrophobic"]["theta"]
+    rows = []
+    for key, meta in keys.items():
+        row = {**meta, **_row(results[key])}
+        geo = RoughSurface(**PAPER_SURFACES[f"dual_rectangular_{grade_of(meta)}"])
+        row["critical_pressure"] = critical_pressure(sigma, theta0, geo.width, geo.gap)
+        if row.get("equivalent_radius"):
+            row["laplace_pressure"] = laplace_pressure(sigma, row["equivalent_radius"])
+        rows.append(row)
+    return rows
+
+
+def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], params=None,
+               lattice_spacing=5e-5, workers=1, scheduler=None, progress=True, results_dir=None,
+               name="table3", **case_options) -> dict:
+    """Table III / Fig. 17-18: hydrophobic dual-rectangular surfaces, R0 = 0.5-1.6 mm."""
+    params = params or calibrated_parameters(results_dir)
+    s = params["hydrophobic"]["solid_fluid_strength"]
+    cases, keys = {}, {}
+    for g in grades:
+        for r in radii_mm:
+            key = f"{g}_R{r:g}mm"
+            cases[key] = rough_case(f"dual_rectangular_{g}", s, radius=r * 1e-3,
+                                    lattice_spacing=lattice_spacing,
+                                    fluid_fluid_strength=params["fluid_fluid_strength"],
+                                    **case_options)
+            i = PAPER_TABLE3["radii_mm"].index(r) if r in PAPER_TABLE3["radii_mm"] else None
+            keys[key] = {"grade": g, "radius": r * 1e-3,
+                         "paper_theta_x": None if i is None else PAPER_TABLE3["theta_x"][g][i],
+                         "paper_theta_z": None if i is None else PAPER_TABLE3["theta_z"][g][i],
+                         "paper_equivalent_radius": None if i is None else PAPER_TABLE3["req_mm"][i] * 1e-3}
+    results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
+    rows = _transition_rows(results, keys, params, lambda m: m["grade"])
+    payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
+               "study_wall_time_s": wall, "summary": transition_summary(rows)}
+    payload["stored_as"] = str(store_result(name, payload, results_dir))
+    return payload
+
+
+def transition_summary(rows, band=30.0) -> dict:
+    """The Table III targets: Wenzel above p_c + band, Cassie below p_c - band."""
+    high = [r for r in rows if r.get("laplace_pressure") and r["laplace_pressure"] > r["critical_pressure"] + band]
+    low = [r for r in rows if r.get("laplace_pressure") and r["laplace_pressure"] < r["critical_pressure"] - band]
+    return {"above_band": len(high), "above_band_wenzel": sum(r["state"] == W for r in high),
+            "below_band": len(low), "below_band_cassie": sum(r["state"] == C for r in low)}
+
+
+def format_table3(result) -> str:
+    p = result["parameters"]
+    lines = [f"Table III: hydrophobic dual-rectangular surfaces, s_sf = "
+             f"{p['hydrophobic']['solid_fluid_strength']:.4g} N (theta_0 = {p['hydrophobic']['theta']:.1f} deg), "
+             f"sigma = {p['surface_tension'] * 1e3:.1f} mN/m",
+             "  grade   R0[mm] R_eq[mm] (paper)  dP[Pa]  p_c[Pa]  theta_x paper  theta_z paper  state (wet)"]
+    for r in result["rows"]:
+        if r["theta_x"] is None:
+            lines.append(f"  {r['grade']:7s} {r['radius'] * 1e3:5.2f}  run {r['status']}")
+            continue
+        pr = r["paper_equivalent_radius"]
+        lines.append(f"  {r['grade']:7s} {r['radius'] * 1e3:5.2f}  {r['equivalent_radius'] * 1e3:6.3f} "
+                     f"({pr * 1e3 if pr else float('nan'):4.2f})  {r['laplace_pressure']:6.1f}  "
+                     f"{r['critical_pressure']:6.1f}   {r['theta_x']:6.1f} {r['paper_theta_x'] or float('nan'):6.1f}"
+                     f"   {r['theta_z']:6.1f} {r['paper_theta_z'] or float('nan'):6.1f}   {r['state']} "
+                     f"({r['wet_fraction']:.2f})")
+    s = result["summary"]
+    lines.append(f"  Delta P > p_c + 30 Pa: {s['above_band_wenzel']} of {s['above_band']} Wenzel; "
+                 f"Delta P < p_c - 30 Pa: {s['below_band_cassie']} of {s['below_band']} Cassie")
+    return "\n".join(lines)
+
+
+def run_table4(out_dir, *, radii_mm=(0.7, 1.4), params=None, lattice_spacing=5e-5, workers=1,
+               scheduler=None, progress=True, results_dir=None, name="table4",
+               **case_options) -> dict:
+    """Table IV: the R_eq = 0.64 and 1.3 mm droplets (R0 = 0.7, 1.4 mm) on the fine
+    dual-rectangular hydrophobic surface, placed or dropped, over a pit or a block."""
+    params = params or calibrated_parameters(results_dir)
+    s = params["hydrophobic"]["solid_fluid_strength"]
+    cases, keys = {}, {}
+    for r in radii_mm:
+        for placement in ("contact", "dropped"):
+            for over in ("pit", "block"):
+                key = f"R{r:g}mm_{placement}_{over}"
+                cases[key] = rough_case("dual_rectangular_fine", s, radius=r * 1e-3,
+                                        lattice_spacing=lattice_spacing, placement=placement,
+                                        over=over, fluid_fluid_strength=params["fluid_fluid_strength"],
+                                        **case_options)
+                paper = PAPER_TABLE4.get((r, placement, over))
+                keys[key] = {"radius": r * 1e-3, "placement": placement, "over": over,
+                             "paper_theta_x": paper and paper[0], "paper_theta_z": paper and paper[1],
+                             "paper_state": paper and paper[2]}
+    results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
+    rows = _transition_rows(results, keys, params, lambda m: "fine")
+    payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
+               "study_wall_time_s": wall,
+               "summary": {"state_matches": sum(r["state"] == r["paper_state"] for r in rows),
+                           "runs": len(rows)}}
+    payload["stored_as"] = str(store_result(name, payload, results_dir))
+    return payload
+
+
+def format_table4(result) -> str:
+    lines = ["Table IV: fine dual-rectangular hydrophobic surface, placement and position",
+             "  R0[mm]  placement  over    theta_x paper  theta_z paper  state (wet)        paper"]
+    for r in result["rows"]:
+        if r["theta_x"] is None:
+            lines.append(f"  {r['radius'] * 1e3:5.2f}   {r['placement']:9s}  {r['over']:5s}  run {r['status']}")
+            continue
+        lines.append(f"  {r['radius'] * 1e3:5.2f}   {r['placement']:9s}  {r['over']:5s}  {r['theta_x']:6.1f} "
+                     f"{r['paper_theta_x']:6.1f}   {r['theta_z']:6.1f} {r['paper_theta_z']:6.1f}   "
+                     f"{r['state']:13s} ({r['wet_fraction']:.2f})  {r['paper_state']}")
+    s = result["summary"]
+    lines.append(f"  states matching the paper: {s['state_matches']} of {s['runs']}")
+    return "\n".join(lines)
+
+
+# ------------------------------------------------------------------ resolution
+def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, scheduler=None,
+                   progress=True, results_dir=None, name="resolution") -> dict:
+    """Fig. 14: the fine dual-rectangular hydrophobic droplet at two resolutions.  The
+    strengths scale with dx (sigma ~ s n^2 h^5 at fixed h/dx, SPEC.md §4; the paper's
+    2.5e-5 m run used s_ff = 1.9e-6 N, i.e. 0.54 x 3.5e-6)."""
+    params = params or calibrated_parameters(results_dir)
+    dx0 = params["lattice_spacing"]
+    cases = {f"dx{dx:g}": rough_case("dual_rectangular_fine",
+                                     params["hydrophobic"]["solid_fluid_strength"] * dx / dx0,
+                                     lattice_spacing=dx,
+                                     fluid_fluid_strength=params["fluid_fluid_strength"] * dx / dx0)
+             for dx in spacings}
+    results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
+    rows = [{"lattice_spacing": dx, "paper": PAPER_RESOLUTION.get(dx), **_row(results[f"dx{dx:g}"])}
+            for dx in spacings]
+    payload = {"parameters": params, "rows": rows, "study_wall_time_s": wall}
+    payload["stored_as"] = str(store_result(name, payload, results_dir))
+    return payload
+
+
+def format_resolution(result) -> str:
+    lines = ["Fig. 14: fine dual-rectangular hydrophobic droplet at two resolutions",
+             "  dx [m]    theta_x  theta_z  state    paper theta_x / theta_z"]
+    for r in result["rows"]:
+        paper = r["paper"] or (float("nan"), float("nan"))
+        if r["theta_x"] is None:
+            lines.append(f"  {r['lattice_spacing']:.3g}  run {r['status']}")
+            continue
+        lines.append(f"  {r['lattice_spacing']:.3g}   {r['theta_x']:7.2f}  {r['theta_z']:7.2f}  "
+                     f"{r['state']:8s} {paper[0]:.2f} / {paper[1]:.2f}")
+    return "\n".join(lines)

@@ -1,0 +1,85 @@
+"""Figures of the rough-surface studies: Fig. 12 (theta_eff against lambda), Fig. 13
+(epsilon_eff against lambda), Fig. 17-18 (Delta P against R_eq with p_c).  Marker
+fill follows the paper: filled Cassie, open Wenzel, plus / cross Cassie-Wenzel."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .common import new_figure, save_figure
+
+def _marker(ax, x, y, state, colour, shape, label=None):
+    if state == "Cassie-Wenzel":
+        ax.plot([x], [y], "+" if shape == "o" else "x", color=colour, ms=9, mew=2, label=label)
+    else:
+        ax.plot([x], [y], shape, color=colour, ms=7, label=label,
+                mfc="none" if state != "Cassie" else colour)
+
+
+def plot_fig12(result, png) -> Path:
+    """Fig. 12: theta_eff^x (x direction) and theta_eff^z against lambda, four panels:
+    hydrophobic / hydrophilic x rectangular kinds / sinusoidal kinds; pfsph in colour,
+    the paper in grey."""
+    fig = new_figure(11, 8)
+    panels = [("hydrophobic", "rectangular"), ("hydrophilic", "rectangular"),
+              ("hydrophobic", "sinusoidal"), ("hydrophilic", "sinusoidal")]
+    for k, (wett, family) in enumerate(panels):
+        ax = fig.add_subplot(2, 2, k + 1)
+        for r in result["rows"]:
+            if r["wettability"] != wett or family not in r["surface"]:
+                continue
+            dual = r["surface"].startswith("dual")
+            for axis, colour in (("x", "tab:blue"), ("z", "tab:red")):
+                shape = "s" if dual else "o"
+                if r[f"theta_{axis}"] is not None:
+                    _marker(ax, r["roughness_ratio"], r[f"theta_{axis}"], r["state"], colour, shape)
+                _marker(ax, r["roughness_ratio"], r[f"paper_theta_{axis}"], r["paper_state"], "0.6", shape)
+        ax.set_title(f"{wett}, {family} (squares dual); blue x, red z, grey paper", fontsize=9)
+        ax.set_xlabel("lambda")
+        ax.set_ylabel("theta_eff [deg]")
+    return save_figure(fig, png)
+
+
+def plot_fig13(result, png) -> Path:
+    """Fig. 13: epsilon_eff = |theta_x - theta_z| against lambda (red hydrophilic, blue
+    hydrophobic, squares rectangular, circles sinusoidal, filled dual)."""
+    fig = new_figure(6, 4.5)
+    ax = fig.add_subplot()
+    for r in result["rows"]:
+        colour = "tab:red" if r["wettability"] == "hydrophilic" else "tab:blue"
+        shape = "s" if "rectangular" in r["surface"] else "o"
+        fill = colour if r["surface"].startswith("dual") else "none"
+        if r["theta_x"] is not None:
+            ax.plot([r["roughness_ratio"]], [abs(r["theta_x"] - r["theta_z"])], shape, color=colour,
+                    mfc=fill, ms=7)
+        ax.plot([r["roughness_ratio"]], [abs(r["paper_theta_x"] - r["paper_theta_z"])], shape,
+                color="0.6", mfc="0.6" if fill != "none" else "none", ms=5)
+    ax.set_xlabel("lambda")
+    ax.set_ylabel("epsilon_eff [deg]")
+    ax.set_title("pfsph in colour, paper in grey", fontsize=9)
+    return save_figure(fig, png)
+
+
+def plot_transition(result, png) -> Path:
+    """Fig. 17-18: Delta P = 2 sigma / R_eq of every droplet against R_eq, the critical
+    pressure p_c of each grade (lines) and its +-30 Pa band; filled Cassie, open Wenzel."""
+    fig = new_figure(7, 4.8)
+    ax = fig.add_subplot()
+    colours = {"fine": "tab:blue", "medium": "tab:orange", "coarse": "tab:green"}
+    for grade, colour in colours.items():
+        rows = [r for r in result["rows"] if r.get("grade", "fine") == grade and r.get("laplace_pressure")]
+        if not rows:
+            continue
+        pc = rows[0]["critical_pressure"]
+        ax.axhline(pc, color=colour, lw=1, label=f"p_c {grade} = {pc:.0f} Pa")
+        ax.axhspan(pc - 30, pc + 30, color=colour, alpha=0.08)
+        for r in rows:
+            _marker(ax, r["equivalent_radius"] * 1e3, r["laplace_pressure"], r["state"], colour, "o")
+    r_eq = np.linspace(0.4, 1.6, 100)
+    ax.set_xlabel("R_eq [mm]")
+    ax.set_ylabel("Delta P = 2 sigma / R_eq [Pa]")
+    ax.set_xlim(r_eq[0], r_eq[-1])
+    ax.legend(fontsize=8)
+    ax.set_title("filled: Cassie, open: Wenzel, +: Cassie-Wenzel", fontsize=9)
+    return save_figure(fig, png)

@@ -1,0 +1,96 @@
+"""The rough-surface studies (pfsph.studies.rough): case set-up (placement over a pit
+or a block, contact or dropped), the parameters read from stored calibrations, and
+the pipeline case -> sweep -> measurement -> stored result -> figures on a tiny run."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pfsph.measure.wetting import NO_CONTACT
+from pfsph.particles import build_particles
+from pfsph.rough import PAPER_SURFACES, RoughSurface
+from pfsph.studies import rough, rough_figures
+
+DX = 5e-5
+
+
+@pytest.mark.parametrize("over", ["block", "pit"])
+def test_droplet_is_centred_over_a_block_or_a_pit_and_released_two_spacings_above(over):
+    case = rough.rough_case("dual_rectangular_fine", 0.0, radius=0.3e-3,
+                            over=over, plate_half_width=6e-4)
+    ps = build_particles(case)
+    geo = case.bodies[1].rough_surface()
+    centre = ps.fluid_positions.mean(axis=0)
+    below = geo.surface(centre[0], centre[2])
+    assert np.isclose(below, 0.0 if over == "block" else -2e-4)
+    # the droplet's lowest particles are 2 dx above the top of the roughness (a pit
+    # centre lies between lattice columns: no particle right under it, up to 3 dx)
+    gap = ps.fluid_positions[:, 1].min() - ps.solid_positions[:, 1].max()
+    assert np.isclose(gap, 2 * DX) if over == "block" else 2 * DX - 1e-12 <= gap <= 3 * DX + 1e-12
+    assert case.bodies[1].pattern == "dual_rectangular"
+
+
+def test_dropped_droplet_starts_at_the_drop_height_and_runs_longer():
+    placed = rough.rough_case("dual_rectangular_fine", 0.0, radius=0.7e-3)
+    dropped = rough.rough_case("dual_rectangular_fine", 0.0, radius=0.7e-3, placement="dropped")
+    assert dropped.bodies[0].centre[1] == pytest.approx(rough.DROP_HEIGHT)
+    fall = np.sqrt(2 * (rough.DROP_HEIGHT - 0.7e-3) / 9.81) - np.sqrt(2 * 2 * DX / 9.81)
+    assert dropped.equilibrium.min_time == pytest.approx(placed.equilibrium.min_time + fall)
+    assert dropped.time.end_time == pytest.approx(placed.time.end_time + fall)
+    with pytest.raises(ValueError, match="drop_height"):
+        rough.rough_case("dual_rectangular_fine", 0.0, radius=1.72e-3, placement="dropped")
+    with pytest.raises(ValueError, match="over"):
+        rough.rough_case("dual_rectangular_fine", 0.0, over="edge")
+
+
+def test_every_paper_surface_has_table_ii_values():
+    assert set(rough.PAPER_TABLE2) == set(PAPER_SURFACES) == set(rough.SURFACES)
+    assert all(len(rough.PAPER_TABLE3["theta_x"][g]) == len(rough.PAPER_TABLE3["radii_mm"])
+               for g in rough.GRADES)
+
+
+def _store(tmp_path, name, payload):
+    (tmp_path / f"{name}.json").write_text(json.dumps(payload))
+
+
+def test_calibrated_parameters_interpolate_or_take_the_verified_runs(tmp_path):
+    rows = [{"solid_fluid_strength": s, "theta": t} for s, t in
+            ((0.0, 131.0), (1e-6, 110.0), (2e-6, 80.0))]
+    _store(tmp_path, "t1", {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows})
+    _store(tmp_path, "surface_tension_calibration_1", {"fluid_fluid_strength": 5.3e-6, "sigma": 0.075})
+    p = rough.calibrated_parameters(tmp_path, "t1")
+    assert p["surface_tension"] == 0.075
+    # 122.7 deg lies between 131 (0) and 110 (1e-6): linear interpolation
+    assert p["hydrophobic"]["solid_fluid_strength"] == pytest.approx((131 - 122.7) / 21 * 1e-6)
+    assert p["hydrophilic"]["solid_fluid_strength"] == pytest.approx(1e-6 + (110 - 84.7) / 30 * 1e-6)
+    assert not p["hydrophobic"]["verified"]
+    _store(tmp_path, "contact_angle_84.7deg_t1",
+           {"rows": [{"solid_fluid_strength": 1.9e-6, "theta": 85.3}]})
+    p = rough.calibrated_parameters(tmp_path, "t1")
+    assert p["hydrophilic"] == {"solid_fluid_strength": 1.9e-6, "theta": 85.3, "verified": True}
+    with pytest.raises(FileNotFoundError, match="study table1"):
+        rough.calibrated_parameters(tmp_path, "missing")
+
+
+def test_table2_pipeline_on_a_tiny_run(tmp_path):
+    params = {"fluid_fluid_strength": 7e-6, "surface_tension": 0.072, "lattice_spacing": 1e-4,
+              "hydrophobic": {"solid_fluid_strength": 0.0, "theta": 122.7, "verified": False},
+              "hydrophilic": {"solid_fluid_strength": 2e-6, "theta": 84.7, "verified": False}}
+    result = rough.run_table2(tmp_path / "runs", surfaces=("rectangular_coarse",),
+                              wettabilities=("hydrophobic",), params=params, lattice_spacing=1e-4,
+                              progress=False, results_dir=tmp_path, end_time=2e-5,
+                              plate_half_width=1.2e-3)
+    (row,) = result["rows"]
+    assert row["status"] == "finished"
+    # 2e-5 s after release the droplet still hangs 2 dx above the bars
+    assert row["state"] == NO_CONTACT
+    assert row["roughness_ratio"] == pytest.approx(RoughSurface(**PAPER_SURFACES["rectangular_coarse"])
+                                                   .roughness_ratio(0.8e-3))
+    stored = json.loads((tmp_path / "table2.json").read_text())
+    assert stored["summary"]["finished"] == 1 and stored["rows"][0]["paper_theta_x"] == 130.3
+    text = rough.format_table2(result)
+    assert "rectangular_coarse" in text and "130.3" in text
+    assert rough_figures.plot_fig12(result, tmp_path / "f12.png").stat().st_size > 10_000
+    assert rough_figures.plot_fig13(result, tmp_path / "f13.png").stat().st_size > 5_000
