@@ -246,3 +246,40 @@ def test_round_trip_through_load_case_file(tmp_path):
     assert loaded.to_dict() == case.to_dict()
     assert loaded.name == "tiny"          # the [case] name, not the file stem
     assert loaded.source == str(path)
+
+
+def test_initial_snapshot_starts_from_its_particles(tmp_path):
+    """[initial] snapshot: particles (and fluid velocities) come from the snapshot, the
+    changed parameters from the case; relative paths follow the case file; the stored
+    case.toml reloads; bad paths and particles outside the domain are one-line errors."""
+    import numpy as np
+    from pfsph.io.vtk import read_snapshot
+    from pfsph.run import list_snapshots, run_case
+    d = tiny()
+    d["time"] = {"time_step": 2e-6, "steps": 20}
+    d["output"] = {"snapshot_every": 10}
+    run_case(case_from_dict(d), tmp_path / "a", progress=False)
+    last = list_snapshots(tmp_path / "a")[-1]
+    snap = read_snapshot(last)
+    e = copy.deepcopy(d)
+    e["forces"] = {"solid_fluid_strength": 2e-6}
+    e["initial"] = {"snapshot": str(last.relative_to(tmp_path))}
+    case_file = tmp_path / "b.toml"
+    case_file.write_text(tomli_w.dumps(e))
+    case = load_case(case_file)
+    assert case.initial_snapshot == str(last.resolve())
+    ps = build_particles(case)
+    kind = np.asarray(snap.fields["kind"])
+    assert np.array_equal(ps.fluid_positions, snap.positions[kind == 0])
+    assert np.array_equal(ps.fluid_velocities, snap.fields["velocity"][kind == 0])
+    assert np.array_equal(ps.solid_positions, snap.positions[kind == 1])
+    assert np.abs(ps.fluid_velocities).max() > 0          # a moving state, not the lattice
+    assert case_from_dict(tomllib.loads(tomli_w.dumps(case.to_dict()))) == case
+    e["initial"] = {"snapshot": "nowhere.vtu"}
+    with pytest.raises(CaseError, match=r"initial.snapshot = 'nowhere.vtu'"):
+        case_from_dict(e, base_dir=tmp_path)
+    e["initial"] = {"snapshot": str(last)}
+    e["domain"] = {"lower": [-1e-3, -1e-3, -1e-3], "upper": [1e-3, 8e-4, 1e-3]}
+    e["bodies"][0].update(centre=[0.0, 6e-4, 0.0], radius=1e-4)   # fits; the snapshot does not
+    with pytest.raises(CaseError, match="outside the domain box"):
+        build_particles(case_from_dict(e))

@@ -181,12 +181,18 @@ class Case:
     relaxation: Relaxation = field(default_factory=Relaxation)
     seed: int = 0
     equilibrium: Equilibrium = field(default_factory=Equilibrium)
+    #: ``[initial] snapshot``: start from the particles of a snapshot (.vtu) instead of
+    #: the bodies' lattice (the bodies still define the domain); an absolute path
+    initial_snapshot: str | None = None
     source: str = field(default="", compare=False)
 
     def to_dict(self) -> dict:
         """Fully resolved case (all defaults filled in) as TOML-ready data."""
         d = asdict(self)
         d.pop("source")
+        snap = d.pop("initial_snapshot")
+        if snap is not None:
+            d["initial"] = {"snapshot": snap}
         # the TOML layout case_from_dict reads: [case] name/seed, [gravity] vector
         d["case"] = {"name": d.pop("name"), "seed": d.pop("seed")}
         d["gravity"] = {"vector": d["gravity"]}
@@ -280,7 +286,7 @@ NON_NEGATIVE = (lambda v: v >= 0, "must be >= 0")
 VEC3 = ("vector", 3)
 VEC2 = ("vector", 2)
 _SECTIONS = ("case", "resolution", "material", "forces", "model", "gravity", "domain",
-             "equilibrium",
+             "equilibrium", "initial",
              "bodies", "time", "output", "guard", "relaxation")
 
 
@@ -295,13 +301,15 @@ def load_case(path) -> Case:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise CaseError(f"{path}: not valid TOML ({exc})") from None
-    case = case_from_dict(data, default_name=path.stem)
+    case = case_from_dict(data, default_name=path.stem, base_dir=path.parent)
     case.source = str(path)
     return case
 
 
-def case_from_dict(data: dict, default_name: str = "case") -> Case:
-    """Validate a case given as nested dicts (the TOML structure)."""
+def case_from_dict(data: dict, default_name: str = "case", base_dir=None) -> Case:
+    """Validate a case given as nested dicts (the TOML structure).  A relative
+    ``[initial] snapshot`` path is taken relative to ``base_dir`` (the case file's
+    folder; default: the working directory) and stored absolute."""
     top = _Section(data, "")
     for key in data:
         if key not in _SECTIONS:
@@ -393,9 +401,20 @@ def case_from_dict(data: dict, default_name: str = "case") -> Case:
         min_time=e_s.get("min_time", float, 0.0, check=NON_NEGATIVE),
     )
     e_s.finish()
+    i_s = _Section(data.get("initial", {}), "initial")
+    snapshot = i_s.get("snapshot", str, None)
+    i_s.finish()
+    if snapshot is not None:
+        snap_path = Path(snapshot)
+        if not snap_path.is_absolute():
+            snap_path = Path(base_dir or ".") / snap_path
+        snap_path = snap_path.resolve()
+        if not snap_path.is_file() or snap_path.suffix != ".vtu":
+            raise CaseError(f"initial.snapshot = {snapshot!r}: no such snapshot file (.vtu)")
+        snapshot = str(snap_path)
     top.used.update(data.keys())
     return Case(name, resolution, material, forces, model, gravity, domain, bodies, time,
-                output, guard, relaxation, seed, equilibrium)
+                output, guard, relaxation, seed, equilibrium, snapshot)
 
 
 def _parse_gravity(s: _Section) -> tuple:

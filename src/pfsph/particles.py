@@ -53,8 +53,37 @@ def _kdtree(points, dom):
     return cKDTree(wrapped, boxsize=boxsize), wrapped
 
 
+def snapshot_particles(case: Case) -> ParticleSet:
+    """The fluid (positions, velocities) and solid particles of ``case.initial_snapshot``;
+    they must lie inside the case's domain box on its non-periodic axes."""
+    from .io.vtk import read_snapshot
+    snap = read_snapshot(case.initial_snapshot)
+    kind = snap.fields.get("kind")
+    vel = snap.fields.get("velocity")
+    if kind is None or vel is None:
+        raise CaseError(f"initial.snapshot = {case.initial_snapshot!r}: needs the fields "
+                        "'kind' and 'velocity' (a pfsph snapshot)")
+    kind = np.asarray(kind)
+    fluid = kind == 0
+    if not fluid.any():
+        raise CaseError(f"initial.snapshot = {case.initial_snapshot!r}: holds no fluid particle")
+    pos = snap.positions
+    dom = case.domain
+    lo, hi = np.asarray(dom.lower), np.asarray(dom.upper)
+    out = ~np.asarray(dom.periodic) & ((pos < lo) | (pos > hi))
+    if out.any():
+        k = int(np.flatnonzero(out.any(axis=1))[0])
+        raise CaseError(f"initial.snapshot: particle {k} at {pos[k].round(9).tolist()} m lies "
+                        f"outside the domain box {list(lo)} - {list(hi)}; widen [domain]")
+    return ParticleSet(np.ascontiguousarray(pos[fluid]), np.ascontiguousarray(vel[fluid], float),
+                       np.ascontiguousarray(pos[~fluid]))
+
+
 def build_particles(case: Case) -> ParticleSet:
-    """Place every body on the lattice; reject overlapping bodies with a clear error."""
+    """Place every body on the lattice (or take the particles of ``[initial] snapshot``);
+    reject overlapping bodies with a clear error."""
+    if case.initial_snapshot is not None:
+        return snapshot_particles(case)
     dx = case.resolution.lattice_spacing
     dom = case.domain
     periodic = dom.periodic
