@@ -94,3 +94,36 @@ def test_table2_pipeline_on_a_tiny_run(tmp_path):
     assert "rectangular_coarse" in text and "130.3" in text
     assert rough_figures.plot_fig12(result, tmp_path / "f12.png").stat().st_size > 10_000
     assert rough_figures.plot_fig13(result, tmp_path / "f13.png").stat().st_size > 5_000
+
+
+def test_tanner_fit_recovers_a_known_exponent():
+    from pfsph.studies.tanner import fit_tanner
+    t = np.linspace(0, 0.04, 161)
+    h = 1e-3 * np.maximum(t, 1e-4) ** (-2 * 0.3 / 3) * 0.02 ** (2 * 0.3 / 3)
+    h[t > 0.03] = h[np.argmax(t > 0.03)]          # the droplet stops spreading
+    fit = fit_tanner(t, h, window=(1e-3, 0.03))
+    assert fit["n"] == pytest.approx(0.3, abs=1e-9)
+    noisy = h * (1 + 0.002 * np.random.default_rng(1).standard_normal(len(h)))
+    assert fit_tanner(t, noisy)["n"] == pytest.approx(0.3, abs=0.02)
+    with pytest.raises(ValueError, match="did not spread"):
+        fit_tanner(t, np.ones_like(t))
+
+
+def test_tanner_two_stage_pipeline_on_a_tiny_droplet(tmp_path):
+    """Stage 2 starts from stage 1's last snapshot, with the new s_sf; the heights
+    are measured on every stage-2 snapshot."""
+    from pfsph.case import load_case
+    from pfsph.studies import tanner
+    params = {"fluid_fluid_strength": 7e-6, "surface_tension": 0.072, "lattice_spacing": 1e-4,
+              "hydrophobic": {"solid_fluid_strength": 0.0, "theta": 122.7, "verified": False},
+              "hydrophilic": {"solid_fluid_strength": 2e-6, "theta": 84.7, "verified": False}}
+    with pytest.raises(ValueError, match="fit window|did not spread"):   # 0.2 ms: too short to fit
+        tanner.run_study(tmp_path / "t", params=params, radius=0.4e-3, lattice_spacing=1e-4,
+                         duration=2e-4, progress=False, results_dir=tmp_path,
+                         stage1_options={"end_time": 3e-4, "min_time": 0.0})
+    stage2 = load_case(tmp_path / "t" / "stage2" / "runs" / "spread" / "case.toml")
+    assert stage2.forces.solid_fluid_strength == pytest.approx(6e-6)     # 3e-6 x 7 / 3.5
+    assert stage2.initial_snapshot.startswith(str((tmp_path / "t" / "stage1").resolve()))
+    hist = tanner.height_history(tmp_path / "t" / "stage2" / "runs" / "spread")
+    assert len(hist["time"]) >= 2 and hist["time"][0] == 0.0
+    assert all(0.5e-3 < h < 1.0e-3 for h in hist["height"])     # ~2 R0, not yet spread

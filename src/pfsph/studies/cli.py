@@ -75,6 +75,19 @@ def add_cli(sub) -> None:
             q.add_argument("--spacings", type=float, nargs="+", default=None)
         _common(q)
 
+    tn = ssub.add_parser("tanner", help="Fig. 4: Tanner spreading after raising s_sf")
+    tn.add_argument("-o", "--out", default="studies/tanner")
+    tn.add_argument("--name", default="tanner")
+    tn.add_argument("--calibration", default="table1_calibrated_sff",
+                    help="stored Table I study at the calibrated s_ff (gives s_ff and the "
+                         "hydrophobic s_sf of the equilibration)")
+    tn.add_argument("--radius", type=float, default=1.2, help="R0 in mm (default 1.2)")
+    tn.add_argument("--spreading-strength", type=float, default=None,
+                    help="s_sf after the switch (default: the paper's 3e-6 N scaled by "
+                         "s_ff / 3.5e-6 N)")
+    tn.add_argument("--duration", type=float, default=0.04, help="spreading time in s")
+    _common(tn)
+
     r = sub.add_parser("report", help="Markdown page of every stored study beside the paper")
     r.add_argument("-o", "--out", default="report/REPORT.md")
     r.add_argument("--results", default=None, help="results directory (default: results/)")
@@ -96,6 +109,24 @@ def main(args) -> int:
         return _surface_tension(args)
     if args.command == "calibrate" and args.what == "contact-angle":
         return _contact_angle(args)
+    if args.command == "study" and args.which == "tanner":
+        from . import rough, tanner
+        try:
+            params = rough.calibrated_parameters(args.results, args.calibration)
+        except FileNotFoundError as exc:
+            print(f"pfsph: error: {exc}", file=sys.stderr)
+            return 2
+        result = tanner.run_study(args.out, params=params, radius=args.radius * 1e-3,
+                                  spreading_strength=args.spreading_strength,
+                                  duration=args.duration, workers=args.workers,
+                                  scheduler=args.scheduler, progress=not args.quiet,
+                                  results_dir=args.results, name=args.name)
+        print(tanner.format_study(result))
+        from .common import DEFAULT_RESULTS_DIR
+        png = tanner.plot_study(result, Path(args.results or DEFAULT_RESULTS_DIR) / "figures"
+                                / f"fig4_{args.name}.png")
+        print(f"figure: {png}")
+        return 0
     if args.command == "study" and args.which in ("table2", "table3", "table4", "resolution"):
         return _rough(args)
     if args.command == "study" and args.which == "table1":
