@@ -127,3 +127,20 @@ def test_tanner_two_stage_pipeline_on_a_tiny_droplet(tmp_path):
     hist = tanner.height_history(tmp_path / "t" / "stage2" / "runs" / "spread")
     assert len(hist["time"]) >= 2 and hist["time"][0] == 0.0
     assert all(0.5e-3 < h < 1.0e-3 for h in hist["height"])     # ~2 R0, not yet spread
+
+
+def test_report_renders_a_stored_rough_study(tmp_path):
+    from pfsph.studies.report import write_report
+    rows = [{"surface": "dual_rectangular_fine", "wettability": "hydrophobic", "roughness_ratio": 0.0469,
+             "solid_fluid_strength": 1e-7, "paper_theta_x": 151.5, "paper_theta_z": 150.6,
+             "paper_state": "Cassie", "status": "finished", "theta_x": 149.0, "theta_z": 147.5,
+             "epsilon": 1.5, "state": "Cassie", "wet_fraction": 0.05, "wall_time": 600.0}]
+    params = {"fluid_fluid_strength": 5.3e-6, "surface_tension": 0.075,
+              "hydrophobic": {"solid_fluid_strength": 1e-7, "theta": 122.7, "verified": True}}
+    _store(tmp_path, "table2_part1", {"study": "table2_part1", "date": "2026-12-15", "git_commit": "abc",
+                                      "lattice_spacing": DX, "parameters": params, "rows": rows,
+                                      "summary": rough.table2_summary(rows)})
+    text = write_report(tmp_path / "rep" / "REPORT.md", tmp_path).read_text()
+    assert "Rough surfaces (Table II, Fig. 12-13) — `table2_part1`" in text
+    assert "states matching the paper: 1 of 1; angles within 5 deg: 2 of 2" in text
+    assert (tmp_path / "rep" / "figures" / "fig12_table2_part1.png").stat().st_size > 10_000

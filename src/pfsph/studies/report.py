@@ -32,8 +32,11 @@ def _surface_tension_section(r, fig_dir) -> list[str]:
 def _table1_section(r, fig_dir, results_dir=DEFAULT_RESULTS_DIR) -> list[str]:
     from .table1 import plot_angles
     png = plot_angles(r, fig_dir / f"{r['study']}.png")
+    sff = r.get("fluid_fluid_strength")
     lines = [f"## Contact angle on a smooth plate (Table I, Fig. 3) — `{r['study']}`", "",
-             f"dx = {r['lattice_spacing']:g} m, release gaps {r['gaps_in_spacings']} × dx, "
+             f"dx = {r['lattice_spacing']:g} m, "
+             + (f"s_ff = {sff:.4g} N, " if sff is not None else "s_ff = 3.5e-6 N (the paper's), ")
+             + f"release gaps {r['gaps_in_spacings']} × dx, "
              f"commit `{(r.get('git_commit') or 'unknown')[:10]}`, {r['date']}, "
              f"wall time of the runs "
              f"{sum(w or 0.0 for row in r['rows'] for w in row['wall_times']):.0f} s (2 cores).", "",
@@ -60,10 +63,49 @@ def _table1_section(r, fig_dir, results_dir=DEFAULT_RESULTS_DIR) -> list[str]:
     return lines
 
 
+def _text_section(title, text, figures, fig_dir) -> list[str]:
+    lines = [f"## {title}", "", "```", text, "```", ""]
+    for caption, png in figures:
+        lines += [f"![{caption}]({os.path.relpath(Path(png).resolve(), fig_dir.parent.resolve())})", ""]
+    return lines
+
+
+def _rough_section(r, fig_dir) -> list[str]:
+    from . import rough, rough_figures
+    name = r["study"]
+    head = (f"commit `{(r.get('git_commit') or 'unknown')[:10]}`, {r['date']}, wall time of "
+            f"the runs {sum((row.get('wall_time') or 0) for row in r['rows']):.0f} s (2 cores)")
+    if name.startswith("table2"):
+        figs = [("Fig. 12", rough_figures.plot_fig12(r, fig_dir / f"fig12_{name}.png")),
+                ("Fig. 13", rough_figures.plot_fig13(r, fig_dir / f"fig13_{name}.png"))]
+        return _text_section(f"Rough surfaces (Table II, Fig. 12-13) — `{name}`",
+                             rough.format_table2(r) + "\n" + head, figs, fig_dir)
+    if name.startswith("table3"):
+        figs = [("Fig. 17-18", rough_figures.plot_transition(r, fig_dir / f"fig17_18_{name}.png"))]
+        return _text_section(f"Cassie-Wenzel transition (Table III, Fig. 17-18) — `{name}`",
+                             rough.format_table3(r) + "\n" + head, figs, fig_dir)
+    if name.startswith("table4"):
+        return _text_section(f"Initial conditions (Table IV) — `{name}`",
+                             rough.format_table4(r) + "\n" + head, [], fig_dir)
+    return _text_section(f"Resolution (Fig. 14) — `{name}`", rough.format_resolution(r) + "\n" + head,
+                         [], fig_dir)
+
+
+def _tanner_section(r, fig_dir) -> list[str]:
+    from . import tanner
+    png = tanner.plot_study(r, fig_dir / f"fig4_{r['study']}.png")
+    return _text_section(f"Tanner spreading (Fig. 4) — `{r['study']}`",
+                         tanner.format_study(r) + f"\ncommit `{(r.get('git_commit') or 'unknown')[:10]}`, "
+                         f"{r['date']}", [("Fig. 4", png)], fig_dir)
+
+
 SECTIONS = (("surface_tension", _surface_tension_section),
             ("surface_tension_before_calibration", _surface_tension_section),
             ("table1", _table1_section),
-            ("table1_heights", _table1_section))
+            ("table1_heights", _table1_section),
+            ("table1_calibrated_sff", _table1_section))
+LATER = (("table2*", _rough_section), ("table3*", _rough_section), ("table4*", _rough_section),
+         ("resolution*", _rough_section), ("tanner*", _tanner_section))
 
 
 def write_report(path="report/REPORT.md", results_dir=None) -> Path:
@@ -83,10 +125,14 @@ def write_report(path="report/REPORT.md", results_dir=None) -> Path:
     for p in sorted(results_dir.glob("surface_tension_calibration_*.json")):
         lines += _surface_tension_section(load_result(p.stem, results_dir), fig_dir)
         found += 1
-    for p in sorted(results_dir.glob("contact_angle_*deg.json")):
+    for p in sorted(results_dir.glob("contact_angle_*deg*.json")):
         r = load_result(p.stem, results_dir)
         lines += _table1_section(r, fig_dir, results_dir)
         found += 1
+    for pattern, section in LATER:
+        for p in sorted(results_dir.glob(f"{pattern}.json")):
+            lines += section(load_result(p.stem, results_dir), fig_dir)
+            found += 1
     if not found:
         lines.append("No stored studies yet: run `pfsph calibrate surface-tension` or "
                      "`pfsph study table1`.")
