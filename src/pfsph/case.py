@@ -197,7 +197,8 @@ class Case:
         d["case"] = {"name": d.pop("name"), "seed": d.pop("seed")}
         d["gravity"] = {"vector": d["gravity"]}
         d["bodies"] = [{k: v for k, v in b.items()
-                        if v is not None and (k != "velocity" or b["kind"].startswith("fluid"))}
+                        if v is not None and (k != "velocity" or b["kind"].startswith("fluid")
+                                              or any(b["velocity"]))}
                        for b in d["bodies"]]
         for sec in ("time", "guard"):
             d[sec] = {k: v for k, v in d[sec].items() if v is not None}
@@ -433,6 +434,9 @@ def _parse_gravity(s: _Section) -> tuple:
     return g
 
 
+BODY_KINDS = ("fluid_sphere", "fluid_box", "solid_plate", "solid_box", "rough_surface")
+
+
 def _parse_bodies(raw, h) -> list[Body]:
     if not isinstance(raw, list) or not raw:
         raise CaseError("bodies: at least one [[bodies]] table is required "
@@ -440,21 +444,24 @@ def _parse_bodies(raw, h) -> list[Body]:
     bodies = []
     for n, entry in enumerate(raw):
         s = _Section(entry, f"bodies[{n}]")
-        kind = s.get("kind", str, None,
-                     allowed=("fluid_sphere", "fluid_box", "solid_plate", "rough_surface"))
+        kind = s.get("kind", str, None, allowed=BODY_KINDS)
         if kind is None:
-            raise CaseError(f"bodies[{n}].kind: missing; allowed: 'fluid_sphere', 'fluid_box', "
-                            "'solid_plate', 'rough_surface'")
+            raise CaseError(f"bodies[{n}].kind: missing; allowed: "
+                            + ", ".join(repr(k) for k in BODY_KINDS))
         b = Body(kind)
         if kind == "fluid_sphere":
             b.centre = _required(s, "centre", VEC3)
             b.radius = _required(s, "radius", float, POSITIVE)
-        elif kind == "fluid_box":
+        elif kind in ("fluid_box", "solid_box"):
             b.lower = _required(s, "lower", VEC3)
             b.upper = _required(s, "upper", VEC3)
             if any(u <= lo for lo, u in zip(b.lower, b.upper)):
                 raise CaseError(f"bodies[{n}].upper = {_show(b.upper)}: must exceed lower = "
                                 f"{_show(b.lower)} on every axis")
+            thin = min(u - lo for lo, u in zip(b.lower, b.upper))
+            if kind == "solid_box" and thin < h * (1 - 1e-9):
+                raise CaseError(f"bodies[{n}]: a solid_box {thin:g} m thin is thinner than "
+                                f"support_radius = {h:g}; wall particles must fill the kernel support")
         else:
             b.x_range = _required(s, "x_range", VEC2)
             b.z_range = _required(s, "z_range", VEC2)
@@ -470,8 +477,8 @@ def _parse_bodies(raw, h) -> list[Body]:
             for key, rng in (("x_range", b.x_range), ("z_range", b.z_range)):
                 if rng[1] <= rng[0]:
                     raise CaseError(f"bodies[{n}].{key} = {_show(rng)}: must be [min, max] with max > min")
-        if b.is_fluid:
-            b.velocity = s.get("velocity", VEC3, (0.0, 0.0, 0.0))
+        # fluid: initial velocity; solid: a rigid translation at constant velocity
+        b.velocity = s.get("velocity", VEC3, (0.0, 0.0, 0.0))
         s.finish()
         bodies.append(b)
     if not any(b.is_fluid for b in bodies):
@@ -506,7 +513,7 @@ def body_bounds(b: Body):
     if b.kind == "fluid_sphere":
         c = np.asarray(b.centre)
         return c - b.radius, c + b.radius
-    if b.kind == "fluid_box":
+    if b.kind in ("fluid_box", "solid_box"):
         return np.asarray(b.lower), np.asarray(b.upper)
     depth = b.rough_surface().depth if b.kind == "rough_surface" else 0.0
     return (np.array([b.x_range[0], b.top - depth - b.thickness, b.z_range[0]]),

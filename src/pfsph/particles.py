@@ -18,6 +18,11 @@ class ParticleSet:
     fluid_positions: np.ndarray    # (nf, 3) m
     fluid_velocities: np.ndarray   # (nf, 3) m/s
     solid_positions: np.ndarray    # (ns, 3) m
+    solid_velocities: np.ndarray | None = None   # (ns, 3) m/s, rigid translation; None: 0
+
+    def __post_init__(self):
+        if self.solid_velocities is None:
+            self.solid_velocities = np.zeros_like(self.solid_positions)
 
     @property
     def n_fluid(self) -> int:
@@ -31,8 +36,8 @@ class ParticleSet:
 def _body_points(body, dx):
     if body.kind == "fluid_sphere":
         return geometry.fluid_sphere(body.centre, body.radius, dx)
-    if body.kind == "fluid_box":
-        return geometry.fluid_box(body.lower, body.upper, dx)
+    if body.kind in ("fluid_box", "solid_box"):
+        return geometry.lattice_points(body.lower, body.upper, dx)
     if body.kind == "rough_surface":
         return rough_surface_points(body.rough_surface(), body.x_range, body.z_range,
                                     body.thickness, dx)
@@ -76,7 +81,7 @@ def snapshot_particles(case: Case) -> ParticleSet:
         raise CaseError(f"initial.snapshot: particle {k} at {pos[k].round(9).tolist()} m lies "
                         f"outside the domain box {list(lo)} - {list(hi)}; widen [domain]")
     return ParticleSet(np.ascontiguousarray(pos[fluid]), np.ascontiguousarray(vel[fluid], float),
-                       np.ascontiguousarray(pos[~fluid]))
+                       np.ascontiguousarray(pos[~fluid]), np.ascontiguousarray(vel[~fluid], float))
 
 
 def build_particles(case: Case) -> ParticleSet:
@@ -87,7 +92,7 @@ def build_particles(case: Case) -> ParticleSet:
     dx = case.resolution.lattice_spacing
     dom = case.domain
     periodic = dom.periodic
-    fluid, vel, solid = [], [], []
+    fluid, vel, solid, solid_vel = [], [], [], []
     for n, body in enumerate(case.bodies):
         pts = geometry.wrap_periodic(_body_points(body, dx), dom.lower, dom.upper, periodic, dx)
         if len(pts) == 0:
@@ -98,9 +103,11 @@ def build_particles(case: Case) -> ParticleSet:
             vel.append(np.broadcast_to(np.asarray(body.velocity, float), pts.shape))
         else:
             solid.append(pts)
+            solid_vel.append(np.broadcast_to(np.asarray(body.velocity, float), pts.shape))
     fluid_pos = np.concatenate(fluid)
     fluid_vel = np.ascontiguousarray(np.concatenate(vel))
     solid_pos = np.concatenate(solid) if solid else np.zeros((0, 3))
+    solid_v = np.ascontiguousarray(np.concatenate(solid_vel)) if solid else np.zeros((0, 3))
     tol = 0.5 * dx
     ftree, fq = _kdtree(fluid_pos, dom)
     dup = ftree.query_pairs(tol, output_type="ndarray")
@@ -123,4 +130,24 @@ def build_particles(case: Case) -> ParticleSet:
             raise CaseError(f"bodies: the fluid overlaps the solid ({int(inside.sum())} fluid particles "
                             f"inside or on a solid body, e.g. at {fluid_pos[k].round(9).tolist()} m); "
                             "move the fluid body away from the solid")
-    return ParticleSet(np.ascontiguousarray(fluid_pos), fluid_vel, np.ascontiguousarray(solid_pos))
+    if len(solid_pos) and np.any(solid_v):
+        _check_moving_solids(solid_pos, solid_v, case.resolution.support_radius, dom)
+    return ParticleSet(np.ascontiguousarray(fluid_pos), fluid_vel, np.ascontiguousarray(solid_pos),
+                       solid_v)
+
+
+def _check_moving_solids(solid_pos, solid_vel, support_radius, dom):
+    """Solid bodies translate rigidly; their constant solid-solid density part (see
+    :mod:`pfsph.physics`) stays exact only if bodies with different velocities never
+    interact: they must start more than a support radius apart (and the case must not
+    drive them together)."""
+    tree, _ = _kdtree(solid_pos, dom)
+    pairs = tree.query_pairs(support_radius, output_type="ndarray")
+    if len(pairs):
+        differ = np.any(solid_vel[pairs[:, 0]] != solid_vel[pairs[:, 1]], axis=1)
+        if differ.any():
+            a, b = pairs[np.flatnonzero(differ)[0]]
+            raise CaseError(f"bodies: solid bodies with different velocities lie within the "
+                            f"support radius {support_radius:g} m of each other (e.g. at "
+                            f"{solid_pos[a].round(9).tolist()} and {solid_pos[b].round(9).tolist()} m); "
+                            "keep a moving solid more than h away from other solids")

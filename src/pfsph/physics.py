@@ -5,7 +5,8 @@ both particles through per-chunk buffers (see N_CHUNKS): no atomics, no write
 conflicts, and a result that does not depend on the number of threads.  Fluid-solid
 terms are gathered by the fluid particle; solid densities by the solid particle.
 
-Solid particles are static.  Their density is chosen by ``solid_density_mode``:
+Solid particles are static or translate rigidly at a constant velocity (``velocity`` of
+a solid body, no-slip in the viscous term).  Their density is chosen by ``solid_density_mode``:
 
 * ``SUMMATION`` (default, as LAMMPS' ``sph/rhosum`` does): rho_s = sum over fluid
   and solid neighbours of m W (Eq. 13 applied to the solid too).  The solid-solid
@@ -176,8 +177,8 @@ def _pair_force_over_r(q, inv_r, strength, ratio):
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, solid_inv_rho,
-                       solid_q, ff_start, ff_count, ff_nb, fs_start, fs_count, fs_nb, mass, h,
+def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, solid_vel,
+                       solid_inv_rho, solid_q, ff_start, ff_count, ff_nb, fs_start, fs_count, fs_nb, mass, h,
                        kernel, viscosity, ff_strength, ff_ratio, sf_strength, sf_ratio,
                        pair_tables, table_consts, gravity, length, inv_length, buffer, acc_out):
     """Eq. 9 for every fluid particle i (j over fluid and solid neighbours):
@@ -186,7 +187,8 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
               + 2 mu sum_j m v_ij / (rho_i rho_j r_ij) dW/dr
               + g + (1/m) sum_j F_ij(r_ij) e_ij          (F_ij of Eq. 11-12)
 
-    ``fluid_vel`` is the extrapolated velocity of Eq. 16b; solid velocity is 0.
+    ``fluid_vel`` is the extrapolated velocity of Eq. 16b; ``solid_vel`` that of the
+    solid particles (0 for walls at rest, no slip for moving ones).
     ``*_q`` hold P/rho^2 and ``*_inv_rho`` 1/rho.  With e_ij = d/r and
     (dW/dr)/r = G g(q), every pair term is a multiple of d or of v_ij.  All masses
     are equal, so each fluid-fluid term is antisymmetric: visited once (half list),
@@ -243,9 +245,9 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
                                                   sf_strength, sf_ratio, inv_mass,
                                                   visc_i * solid_inv_rho[j], pair_tables, 3,
                                                   table_consts)
-                ax += radial * dx + visc * vxi
-                ay += radial * dy + visc * vyi
-                az += radial * dz + visc * vzi
+                ax += radial * dx + visc * (vxi - solid_vel[j, 0])
+                ay += radial * dy + visc * (vyi - solid_vel[j, 1])
+                az += radial * dz + visc * (vzi - solid_vel[j, 2])
             acc[i, 0] += ax
             acc[i, 1] += ay
             acc[i, 2] += az

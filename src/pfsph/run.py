@@ -58,7 +58,7 @@ def snapshot_fields(sim: Simulation):
     ns = sim.n_solid
     positions = np.concatenate([sim.fluid_pos[fo], sim.solid_pos[so]])
     fields = {
-        "velocity": np.concatenate([sim.fluid_vel[fo], np.zeros((ns, 3))]),
+        "velocity": np.concatenate([sim.fluid_vel[fo], sim.solid_vel[so]]),
         "density": np.concatenate([sim.fluid_rho[fo], sim.solid_rho[so]]),
         "pressure": np.concatenate([sim.fluid_pres[fo], sim.solid_pres[so]]),
         "kind": np.concatenate([np.zeros(sim.n_fluid, np.uint8), np.ones(ns, np.uint8)]),

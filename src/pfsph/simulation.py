@@ -23,8 +23,8 @@ from .particles import ParticleSet, build_particles
 CELLS_PER_CUTOFF = 2
 FLUID_ARRAYS = ("fluid_pos", "fluid_vel", "fluid_vel_extrapolated", "fluid_acc", "fluid_rho",
                 "fluid_pres", "fluid_q", "fluid_inv_rho", "fluid_id")
-SOLID_ARRAYS = ("solid_pos", "solid_rho", "solid_pres", "solid_q", "solid_inv_rho", "solid_id",
-                "solid_part")
+SOLID_ARRAYS = ("solid_pos", "solid_vel", "solid_rho", "solid_pres", "solid_q", "solid_inv_rho",
+                "solid_id", "solid_part")
 
 
 def pair_table_arrays(case: Case):
@@ -167,7 +167,12 @@ class Simulation:
         spos = np.ascontiguousarray(particles.solid_positions, dtype=np.float64)
         order, self.solid_start = neighbours.sort_by_cell(spos, self.grid)
         self.solid_pos = spos[order].copy()
+        self.solid_vel = np.ascontiguousarray(particles.solid_velocities, dtype=np.float64)[order].copy()
         self.solid_id = (nf + order).astype(np.int64)
+        # moving solid bodies: positions advance every step, re-sorted at every rebuild
+        self.moving_solid = bool(ns and np.any(self.solid_vel))
+        self.solid_speed = float(np.sqrt((self.solid_vel ** 2).sum(axis=1).max())) if ns else 0.0
+        self._solid_shift = 0.0
         if ns and self.solid_mode == physics.SUMMATION:
             ss = neighbours.verlet_list(self.solid_pos, self.solid_start, self.solid_pos,
                                         self.solid_start, self.grid, self.h, same_set=True)
@@ -206,6 +211,11 @@ class Simulation:
         order, self.fluid_start = neighbours.sort_by_cell(self.fluid_pos, self.grid)
         for name in FLUID_ARRAYS:
             setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
+        if self.moving_solid:
+            order, self.solid_start = neighbours.sort_by_cell(self.solid_pos, self.grid)
+            for name in SOLID_ARRAYS:
+                setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
+            self._solid_shift = 0.0
         cutoff = self.h + self.skin
         cap = getattr(self, "_capacity", {})
         old = getattr(self, "_lists", {})
@@ -242,7 +252,7 @@ class Simulation:
                                    self.solid_pres, self.solid_q, self.solid_inv_rho)
         physics.fluid_acceleration(
             self.fluid_pos, velocity_for_viscosity, self.fluid_inv_rho, self.fluid_q, self.solid_pos,
-            self.solid_inv_rho, self.solid_q, ff.start, ff.count, ff.index, fs.start, fs.count, fs.index,
+            self.solid_vel, self.solid_inv_rho, self.solid_q, ff.start, ff.count, ff.index, fs.start, fs.count, fs.index,
             self.mass, self.h, self.kernel, self.mu, *self.ff_force, *self.sf_force,
             self.pair_tables, self.table_consts, self.gravity, self.length, self.inv_length, self._force_buffer, self.fluid_acc)
         relax = self.case.relaxation
@@ -278,6 +288,9 @@ class Simulation:
         closing = integrator.kick_drift(self.fluid_pos, self.fluid_vel, self.fluid_acc, dt,
                                       self.ref_pos, self.lower, self.length, self.inv_length,
                                       self.fluid_vel_extrapolated, self._disp2)
+        if self.moving_solid:
+            self._move_solid(dt)
+            closing += self._solid_shift
         if closing > self.skin:
             self.rebuild()
         self.compute_rhs(self.fluid_vel_extrapolated)
@@ -287,6 +300,22 @@ class Simulation:
         self.last_dt = dt
         self.report = self._check(dt)
         return self.report
+
+    def _move_solid(self, dt):
+        """Rigid translation of the moving solid bodies (wrapped on periodic axes); a
+        solid particle leaving the domain box stops the run."""
+        pos = self.solid_pos
+        pos += dt * self.solid_vel
+        for a in range(3):
+            if self.periodic[a]:
+                pos[:, a] -= self.length[a] * np.floor((pos[:, a] - self.lower[a]) / self.length[a])
+            elif pos[:, a].min() < self.lower[a] or pos[:, a].max() > self.upper[a]:
+                k = int(np.flatnonzero((pos[:, a] < self.lower[a]) | (pos[:, a] > self.upper[a]))[0])
+                raise SimulationError(
+                    f"step {self.step_count} (t = {self.time:.6g} s): moving solid particle "
+                    f"{int(self.solid_id[k])} left the domain box on axis {'xyz'[a]}; enlarge "
+                    "[domain] or shorten the run", self.step_count, int(self.solid_id[k]))
+        self._solid_shift += self.solid_speed * dt
 
     def _check(self, dt) -> StepReport:
         vmax2, iv, amax2, ia, dmax, cmax, ic, outside, bad = _extremes(
@@ -350,8 +379,10 @@ class Simulation:
         """Rebuild a simulation from :meth:`state_arrays` taken right after a rebuild
         (as checkpoints are): the re-sort is then the identity and the lists identical."""
         nf = state["fluid_pos"].shape[0]
+        if "solid_vel" not in state:        # checkpoints of pfsph before moving solids
+            state = dict(state, solid_vel=np.zeros_like(state["solid_pos"]))
         particles = ParticleSet(state["fluid_pos"], state["fluid_vel"],
-                                state["solid_pos"])
+                                state["solid_pos"], state["solid_vel"])
         sim = cls.__new__(cls)
         Simulation.__init__(sim, case, particles, _compute_initial=False)
         if nf and not np.array_equal(sim.fluid_pos, state["fluid_pos"]):

@@ -111,6 +111,11 @@ def _fixed_time_step(case: Case) -> float:
 
 def export_case(case: Case, out_dir, *, particles=None, neighbor_every: int = 1) -> ExportedDeck:
     """Write the LAMMPS deck of ``case`` into ``out_dir`` (created; files replaced)."""
+    moving = [n for n, b in enumerate(case.bodies) if not b.is_fluid and any(b.velocity)]
+    if moving:
+        raise CaseError(f"bodies[{moving[0]}].velocity: moving solid bodies are not exported "
+                        "to LAMMPS yet (they would need 'fix move linear'); run this case "
+                        "with the pfsph engine")
     dt = _fixed_time_step(case)
     n_steps = case.time.n_steps
     if particles is None:
