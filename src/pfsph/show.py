@@ -191,6 +191,10 @@ def render_snapshot_png(
         z_centre = float(np.mean(positions[:, 2]))
     else:
         z_centre = 0.0
+    if particle_count:
+        # centre the slab on the particle layer nearest the centre of mass (a centre
+        # half-way between two lattice layers would leave the slab empty)
+        z_centre = float(positions[np.argmin(np.abs(positions[:, 2] - z_centre)), 2])
     in_section = np.abs(positions[:, 2] - z_centre) < 0.5 * slab_width
 
     velocity = snapshot.fields.get("velocity")

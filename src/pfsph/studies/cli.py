@@ -88,6 +88,15 @@ def add_cli(sub) -> None:
     tn.add_argument("--duration", type=float, default=0.04, help="spreading time in s")
     _common(tn)
 
+    cv = ssub.add_parser("cox-voinov", help="Fig. 5: receding angle of a plate pulled from a pool")
+    cv.add_argument("-o", "--out", default="studies/cox_voinov")
+    cv.add_argument("--name", default="cox_voinov")
+    cv.add_argument("--calibration", default="table1_calibrated_sff")
+    cv.add_argument("--capillary-numbers", type=float, nargs="+", default=None,
+                    help="Ca values (0: the plate at rest, gives theta_0)")
+    cv.add_argument("--wettability", default="hydrophilic", choices=("hydrophobic", "hydrophilic"))
+    _common(cv)
+
     r = sub.add_parser("report", help="Markdown page of every stored study beside the paper")
     r.add_argument("-o", "--out", default="report/REPORT.md")
     r.add_argument("--results", default=None, help="results directory (default: results/)")
@@ -109,6 +118,24 @@ def main(args) -> int:
         return _surface_tension(args)
     if args.command == "calibrate" and args.what == "contact-angle":
         return _contact_angle(args)
+    if args.command == "study" and args.which == "cox-voinov":
+        from . import cox_voinov, rough
+        from .common import DEFAULT_RESULTS_DIR
+        try:
+            params = rough.calibrated_parameters(args.results, args.calibration)
+        except FileNotFoundError as exc:
+            print(f"pfsph: error: {exc}", file=sys.stderr)
+            return 2
+        kw = {"capillary_numbers": tuple(args.capillary_numbers)} if args.capillary_numbers else {}
+        result = cox_voinov.run_study(args.out, params=params, wettability=args.wettability,
+                                      workers=args.workers, scheduler=args.scheduler,
+                                      progress=not args.quiet, results_dir=args.results,
+                                      name=args.name, **kw)
+        print(cox_voinov.format_study(result))
+        png = cox_voinov.plot_study(result, Path(args.results or DEFAULT_RESULTS_DIR) / "figures"
+                                    / f"fig5_{args.name}.png")
+        print(f"figure: {png}")
+        return 0
     if args.command == "study" and args.which == "tanner":
         from . import rough, tanner
         try:

@@ -99,13 +99,22 @@ def _tanner_section(r, fig_dir) -> list[str]:
                          f"{r['date']}", [("Fig. 4", png)], fig_dir)
 
 
+def _cox_voinov_section(r, fig_dir) -> list[str]:
+    from . import cox_voinov
+    png = cox_voinov.plot_study(r, fig_dir / f"fig5_{r['study']}.png")
+    return _text_section(f"Cox-Voinov plate withdrawal (Fig. 5) — `{r['study']}`",
+                         cox_voinov.format_study(r) + f"\ncommit `{(r.get('git_commit') or 'unknown')[:10]}`, "
+                         f"{r['date']}", [("Fig. 5", png)], fig_dir)
+
+
 SECTIONS = (("surface_tension", _surface_tension_section),
             ("surface_tension_before_calibration", _surface_tension_section),
             ("table1", _table1_section),
             ("table1_heights", _table1_section),
             ("table1_calibrated_sff", _table1_section))
 LATER = (("table2*", _rough_section), ("table3*", _rough_section), ("table4*", _rough_section),
-         ("resolution*", _rough_section), ("tanner*", _tanner_section))
+         ("resolution*", _rough_section), ("tanner*", _tanner_section),
+         ("cox_voinov*", _cox_voinov_section))
 
 
 def write_report(path="report/REPORT.md", results_dir=None) -> Path:

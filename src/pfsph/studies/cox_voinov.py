@@ -1,0 +1,226 @@
+"""Cox-Voinov plate withdrawal (paper §III C, Eq. 23-24, Fig. 5): a vertical plate is
+pulled out of a liquid pool at speed v; the receding contact angle theta_r follows
+theta_0^3 - theta_r^3 ~ Ca^alpha with Ca = mu v / sigma and alpha = 1 in theory
+(the paper: 0.9469).
+
+Set-up (a slab of the paper's 25 x 10 mm pool, quasi-2-D): periodic in x (the plate
+splits an endless pool) and in z (``depth_z``, a few support radii); a floor; a plate
+``plate_thickness`` thick moving up at v from t = 0 (a moving solid body), its lower
+edge well above the floor.  The liquid starts on the lattice with a short damped
+phase.  theta_0 is the angle of the same set-up with the plate at rest.
+
+Angle (per snapshot, on both faces of the plate): for strips one spacing wide in x
+next to the face, the top of the liquid is the median over z-layers of the topmost
+particle; a parabola fitted to the strips within ``fit_width`` of the face gives the
+slope y' of the interface at the face, and theta = 90 deg + atan(y') (measured
+through the liquid; y' taken along the outward normal of the face).  The local
+parabola plays the role of the paper's fitted circle.  theta_r is the mean over the
+snapshots of the last ``average_fraction`` of the run.
+"""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..case import case_from_dict
+from ..integrator import sound_speed_limit
+from .common import linear_fit, new_figure, save_figure, store_result
+
+PAPER_ALPHA = 0.9469
+CAPILLARY_NUMBERS = (0.0, 0.001, 0.002, 0.004, 0.008)
+
+
+def withdrawal_case(speed, solid_fluid_strength, *, fluid_fluid_strength=None, lattice_spacing=5e-5,
+                    pool_length=2.4e-3, pool_depth=2.5e-3, depth_z=6e-4, plate_thickness=2e-4,
+                    plate_clearance=3e-4, duration=None, name=None):
+    """The plate-withdrawal case at plate speed ``speed`` (m/s, upward).  Default
+    duration: 6 ms or 1.2 mm of travel, whichever is longer, but at most the travel
+    that keeps the plate's lower edge 0.6 mm under the pool surface."""
+    dx = lattice_spacing
+    if duration is None:
+        if speed > 0:
+            duration = min(max(6e-3, 1.2e-3 / speed), (pool_depth - plate_clearance - 6e-4) / speed)
+        else:
+            duration = 6e-3
+    wall = 4 * dx
+    x0 = 0.5 * pool_length - 0.5 * plate_thickness
+    x1 = x0 + plate_thickness
+    plate_top = pool_depth + 1e-3 + speed * duration
+    bottom = plate_clearance
+    lz = depth_z
+    step_guess = 0.8 * sound_speed_limit(3.42 * dx, 4.5)
+    d = {
+        "case": {"name": name or f"withdrawal_v{speed:g}"},
+        "resolution": {"lattice_spacing": dx},
+        "forces": {"solid_fluid_strength": solid_fluid_strength},
+        "domain": {"lower": [0.0, -wall - 4 * dx, 0.0],
+                   "upper": [pool_length, plate_top + speed * duration + 8 * dx, lz],
+                   "periodic_x": True, "periodic_z": True},
+        "bodies": [
+            {"kind": "solid_box", "lower": [0.0, -wall, 0.0], "upper": [pool_length, 0.0, lz]},
+            {"kind": "solid_box", "lower": [x0, bottom, 0.0], "upper": [x1, plate_top, lz],
+             "velocity": [0.0, speed, 0.0]},
+            {"kind": "fluid_box", "lower": [0.0, dx, 0.0], "upper": [x0 - dx, pool_depth, lz]},
+            {"kind": "fluid_box", "lower": [x1 + dx, dx, 0.0],
+             "upper": [pool_length - 0.5 * dx, pool_depth, lz]},   # x = L is x = 0
+            {"kind": "fluid_box", "lower": [x0, dx, 0.0], "upper": [x1, bottom - dx, lz]},
+        ],
+        "time": {"time_step": "auto", "safety": 0.8, "end_time": duration},
+        "relaxation": {"duration": 1e-3, "damping_time": 1e-5, "final_damping_time": 5e-4},
+        "output": {"snapshot_every": max(1, int(2.5e-4 / step_guess)), "checkpoint_every": 2000,
+                   "diagnostics_every": 50},
+    }
+    if fluid_fluid_strength is not None:
+        d["forces"]["fluid_fluid_strength"] = fluid_fluid_strength
+    return case_from_dict(d)
+
+
+def face_angles(fluid_positions, plate_positions, lattice_spacing, fit_width=None) -> tuple:
+    """(theta on the face at smaller x, theta on the face at larger x) in degrees, and
+    the contact-line heights (see the module doc)."""
+    dx = lattice_spacing
+    fit_width = 12 * dx if fit_width is None else fit_width
+    faces = (plate_positions[:, 0].min() - 0.5 * dx, plate_positions[:, 0].max() + 0.5 * dx)
+    plate_bottom = plate_positions[:, 1].min()
+    out = []
+    for side, face in ((-1, faces[0]), (1, faces[1])):
+        dist = side * (fluid_positions[:, 0] - face)        # outward from the face
+        near = (dist > 0) & (dist < fit_width + dx) & (fluid_positions[:, 1] > plate_bottom)
+        pts = fluid_positions[near]
+        s = side * (pts[:, 0] - face)
+        strip = np.floor(s / dx).astype(int)
+        layer = np.round(pts[:, 2] / dx).astype(int)
+        xs, ys = [], []
+        for k in np.unique(strip):
+            sel = strip == k
+            tops = [pts[sel & (layer == m), 1].max() for m in np.unique(layer[sel])]
+            xs.append((k + 0.5) * dx)
+            ys.append(float(np.median(tops)) + 0.5 * dx)
+        xs, ys = np.asarray(xs), np.asarray(ys)
+        if len(xs) < 4:
+            out.append((float("nan"), float("nan")))
+            continue
+        c2, c1, c0 = np.polyfit(xs, ys, 2)
+        out.append((90.0 + math.degrees(math.atan(c1)), float(c0)))
+    return out[0][0], out[1][0], out[0][1], out[1][1]
+
+
+def measure_withdrawal(run_dir, average_fraction=0.4) -> dict:
+    """Face angles of every snapshot and their mean over the end of the run."""
+    from ..case import load_case
+    from ..io.vtk import read_snapshot
+    from ..run import list_snapshots
+    case = load_case(Path(run_dir) / "case.toml")
+    dx = case.resolution.lattice_spacing
+    t, left, right, heights = [], [], [], []
+    for p in list_snapshots(run_dir):
+        snap = read_snapshot(p)
+        kind = np.asarray(snap.fields["kind"])
+        plate = (kind == 1) & (snap.positions[:, 1] > dx)      # the floor's top is y = 0
+        a, b, ha, hb = face_angles(snap.positions[kind == 0], snap.positions[plate], dx)
+        t.append(snap.time)
+        left.append(a)
+        right.append(b)
+        heights.append(0.5 * (ha + hb))
+    t = np.asarray(t)
+    late = t >= t[-1] * (1 - average_fraction)
+    both = np.concatenate([np.asarray(left)[late], np.asarray(right)[late]])
+    both = both[np.isfinite(both)]
+    return {"time": t.tolist(), "theta_left": left, "theta_right": right, "contact_line_height": heights,
+            "theta": float(both.mean()) if len(both) else None,
+            "theta_std": float(both.std()) if len(both) else None, "n_samples": int(len(both))}
+
+
+def fit_cox_voinov(capillary_numbers, theta_r, theta_0) -> dict:
+    """alpha and prefactor of theta_0^3 - theta_r^3 = k Ca^alpha (radians), log-log fit."""
+    ca = np.asarray(capillary_numbers, float)
+    d3 = math.radians(theta_0) ** 3 - np.radians(np.asarray(theta_r, float)) ** 3
+    ok = (ca > 0) & (d3 > 0)
+    if ok.sum() < 2:
+        raise ValueError("need at least two moving runs with theta_r < theta_0")
+    a, b, _, sb = linear_fit(np.log(ca[ok]), np.log(d3[ok]))
+    return {"alpha": b, "alpha_se": sb, "prefactor": math.exp(a), "points": int(ok.sum())}
+
+
+def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wettability="hydrophilic",
+              lattice_spacing=5e-5, workers=1, scheduler=None, progress=True, results_dir=None,
+              name="cox_voinov", **case_options) -> dict:
+    from ..sweep import run_sweep, sweep_from_cases
+    from .rough import calibrated_parameters
+    params = params or calibrated_parameters(results_dir)
+    sigma = params["surface_tension"]
+    ssf = params[wettability]["solid_fluid_strength"]
+    probe = withdrawal_case(0.0, ssf, lattice_spacing=lattice_spacing, **case_options)
+    mu = probe.material.viscosity
+    cases = {}
+    for ca in capillary_numbers:
+        v = ca * sigma / mu
+        cases[f"Ca{ca:g}"] = withdrawal_case(v, ssf, lattice_spacing=lattice_spacing,
+                                             fluid_fluid_strength=params["fluid_fluid_strength"],
+                                             **case_options)
+    t0 = time.perf_counter()
+    results = run_sweep(sweep_from_cases(name, cases), out_dir, scheduler=scheduler, n_workers=workers,
+                        progress=progress, measure=measure_withdrawal)
+    rows = []
+    for ca in capillary_numbers:
+        r = results[f"Ca{ca:g}"]
+        m = r.get("measure") or {}
+        rows.append({"capillary_number": ca, "speed": ca * sigma / mu, "status": r["status"],
+                     "theta": m.get("theta"), "theta_std": m.get("theta_std"),
+                     "history": {k: m.get(k) for k in ("time", "theta_left", "theta_right")},
+                     "wall_time": r.get("wall_time")})
+    static = [r for r in rows if r["capillary_number"] == 0 and r["theta"] is not None]
+    moving = [r for r in rows if r["capillary_number"] > 0 and r["theta"] is not None]
+    fit = None
+    if static and len(moving) >= 2:
+        try:
+            fit = fit_cox_voinov([r["capillary_number"] for r in moving], [r["theta"] for r in moving],
+                                 static[0]["theta"])
+        except ValueError:
+            fit = None
+    payload = {"lattice_spacing": lattice_spacing, "parameters": params, "wettability": wettability,
+               "viscosity": mu, "rows": rows, "fit": fit, "paper_alpha": PAPER_ALPHA,
+               "study_wall_time_s": time.perf_counter() - t0}
+    payload["stored_as"] = str(store_result(name, payload, results_dir))
+    return payload
+
+
+def format_study(result) -> str:
+    lines = [f"Cox-Voinov plate withdrawal ({result['wettability']} s_sf = "
+             f"{result['parameters'][result['wettability']]['solid_fluid_strength']:.4g} N)",
+             "  Ca        v [m/s]   theta [deg] (std)"]
+    for r in result["rows"]:
+        th = "failed" if r["theta"] is None else f"{r['theta']:.2f} ({r['theta_std']:.2f})"
+        lines.append(f"  {r['capillary_number']:<8g}  {r['speed']:.3f}     {th}")
+    f = result["fit"]
+    lines.append("  alpha = " + ("(not enough runs)" if f is None else
+                                f"{f['alpha']:.3f} +- {f['alpha_se']:.3f}") +
+                 f" (paper {PAPER_ALPHA}, theory 1); wall time of the runs "
+                 f"{sum(r['wall_time'] or 0 for r in result['rows']):.0f} s")
+    return "\n".join(lines)
+
+
+def plot_study(result, png) -> Path:
+    """Fig. 5: theta_0^3 - theta_r^3 against Ca (log-log) with the fit."""
+    fig = new_figure()
+    ax = fig.add_subplot()
+    static = [r for r in result["rows"] if r["capillary_number"] == 0 and r["theta"] is not None]
+    if static:
+        th0 = math.radians(static[0]["theta"])
+        pts = [(r["capillary_number"], th0 ** 3 - math.radians(r["theta"]) ** 3)
+               for r in result["rows"] if r["capillary_number"] > 0 and r["theta"] is not None]
+        pts = [(c, d) for c, d in pts if d > 0]
+        if pts:
+            ax.loglog(*zip(*pts), "o", label="pfsph")
+        f = result["fit"]
+        if f:
+            ca = np.geomspace(min(p[0] for p in pts), max(p[0] for p in pts), 20)
+            ax.loglog(ca, f["prefactor"] * ca ** f["alpha"], "k-",
+                      label=f"alpha = {f['alpha']:.3f} (paper {PAPER_ALPHA})")
+    ax.set_xlabel("Ca = mu v / sigma")
+    ax.set_ylabel("theta_0^3 - theta_r^3 [rad^3]")
+    ax.legend()
+    return save_figure(fig, png)

@@ -1,0 +1,64 @@
+"""Cox-Voinov plate withdrawal (pfsph.studies.cox_voinov): the face-angle measurement
+on liquid surfaces of known slope, the alpha fit, and the set-up's geometry."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pfsph.geometry import lattice_points
+from pfsph.particles import build_particles
+from pfsph.studies.cox_voinov import face_angles, fit_cox_voinov, withdrawal_case
+
+DX = 5e-5
+
+
+def _meniscus(theta_deg, curvature=0.0):
+    """Liquid on both sides of a plate at 1.0 <= x <= 1.2 mm; the surface height at
+    distance s from a face is y0 + s cot-slope + curvature s^2, i.e. it meets the
+    face at theta (through the liquid)."""
+    plate = lattice_points((1.0e-3, 0.3e-3, 0.0), (1.2e-3, 3e-3, 5.5e-4), DX)
+    grid = lattice_points((0.0, DX, 0.0), (2.2e-3, 3e-3, 5.5e-4), DX)
+    face_l, face_r = 1.0e-3 - 0.5 * DX, 1.2e-3 + 0.5 * DX
+    s = np.where(grid[:, 0] < 1.1e-3, face_l - grid[:, 0], grid[:, 0] - face_r)
+    slope = math.tan(math.radians(theta_deg - 90.0))
+    surface = 2e-3 + slope * s + curvature * s ** 2
+    liquid = grid[(s > 0) & (grid[:, 1] + 0.5 * DX <= surface)]
+    return liquid, plate
+
+
+@pytest.mark.parametrize("theta", [60.0, 75.0, 90.0, 110.0])
+def test_face_angles_recover_a_known_contact_angle(theta):
+    liquid, plate = _meniscus(theta, curvature=300.0)
+    left, right, h_left, h_right = face_angles(liquid, plate, DX)
+    # the staircase of a lattice surface limits the accuracy to about a degree
+    assert left == pytest.approx(theta, abs=2.0) and right == pytest.approx(theta, abs=2.0)
+    assert h_left == pytest.approx(2e-3, abs=DX) and h_right == pytest.approx(2e-3, abs=DX)
+
+
+def test_cox_voinov_fit_recovers_alpha():
+    ca = np.array([0.001, 0.002, 0.004, 0.008])
+    theta0 = 85.0
+    d3 = 12.0 * ca ** 0.95
+    theta_r = np.degrees(np.cbrt(math.radians(theta0) ** 3 - d3))
+    fit = fit_cox_voinov(ca, theta_r, theta0)
+    assert fit["alpha"] == pytest.approx(0.95, abs=1e-9)
+    assert fit["prefactor"] == pytest.approx(12.0, rel=1e-9)
+    with pytest.raises(ValueError, match="at least two"):
+        fit_cox_voinov(ca, [theta0 + 1] * 4, theta0)
+
+
+def test_withdrawal_case_keeps_the_plate_submerged_and_moving():
+    for speed in (0.0, 0.06, 0.5):
+        case = withdrawal_case(speed, 1e-6)
+        ps = build_particles(case)
+        plate = ps.solid_positions[:, 1] > DX
+        assert np.all(ps.solid_velocities[plate, 1] == speed)
+        assert np.all(ps.solid_velocities[~plate] == 0.0)
+        travel = speed * case.time.end_time
+        # the lower edge stays >= 0.6 mm under the surface; the top inside the box
+        assert ps.solid_positions[plate, 1].min() + travel <= 2.5e-3 - 6e-4 + 1e-12
+        assert ps.solid_positions[plate, 1].max() + travel < case.domain.upper[1]
+        expected = min(max(6e-3, 1.2e-3 / speed), 1.6e-3 / speed) if speed else 6e-3
+        assert case.time.end_time == pytest.approx(expected)
