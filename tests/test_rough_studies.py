@@ -144,3 +144,19 @@ def test_report_renders_a_stored_rough_study(tmp_path):
     assert "Rough surfaces (Table II, Fig. 12-13) — `table2_part1`" in text
     assert "states matching the paper: 1 of 1; angles within 5 deg: 2 of 2" in text
     assert (tmp_path / "rep" / "figures" / "fig12_table2_part1.png").stat().st_size > 10_000
+
+
+def test_a_study_run_in_parts_keeps_the_earlier_rows(tmp_path):
+    params = {"fluid_fluid_strength": 5.3e-6, "surface_tension": 0.075,
+              "hydrophobic": {"solid_fluid_strength": 1e-7, "theta": 122.7, "verified": True},
+              "hydrophilic": {"solid_fluid_strength": 2e-6, "theta": 84.7, "verified": True}}
+    first = [{"wettability": "hydrophobic", "surface": s, "theta_x": 1.0} for s in rough.SURFACES[:3]]
+    _store(tmp_path, "t2", {"lattice_spacing": DX, "parameters": params, "rows": first})
+    now = [{"wettability": "hydrophobic", "surface": rough.SURFACES[2], "theta_x": 2.0},
+           {"wettability": "hydrophilic", "surface": rough.SURFACES[0], "theta_x": 3.0}]
+    merged = rough._merge_stored("t2", tmp_path, now, ("wettability", "surface"), params, DX)
+    assert [(r["surface"], r["theta_x"]) for r in merged] == [
+        (rough.SURFACES[0], 1.0), (rough.SURFACES[1], 1.0), (rough.SURFACES[2], 2.0),
+        (rough.SURFACES[0], 3.0)]
+    other = dict(params, hydrophobic={"solid_fluid_strength": 5e-7, "theta": 110, "verified": True})
+    assert rough._merge_stored("t2", tmp_path, now, ("wettability", "surface"), other, DX) == now

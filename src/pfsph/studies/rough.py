@@ -183,6 +183,22 @@ def _row(result):
             "n_stray": m["n_stray"], "wall_time": result.get("wall_time")}
 
 
+def _merge_stored(name, results_dir, rows, keys, params, lattice_spacing):
+    """Rows of this call plus the rows of an earlier call stored under the same name
+    (same strengths and dx) that this call did not redo: a study run in parts."""
+    old = load_result(name, results_dir)
+    if old is None or old.get("lattice_spacing") != lattice_spacing:
+        return rows
+    same = all(math.isclose(old["parameters"][w]["solid_fluid_strength"],
+                            params[w]["solid_fluid_strength"], rel_tol=1e-9, abs_tol=1e-15)
+               for w in ("hydrophobic", "hydrophilic") if w in old["parameters"] and w in params)
+    if not same:
+        return rows
+    done = {tuple(r[k] for k in keys) for r in rows}
+    kept = [r for r in old["rows"] if tuple(r[k] for k in keys) not in done]
+    return kept + rows
+
+
 # ------------------------------------------------------------------ Table II
 def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hydrophilic"),
                params=None, lattice_spacing=5e-5, workers=1, scheduler=None, progress=True,
@@ -206,6 +222,10 @@ def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hyd
                          "solid_fluid_strength": params[w]["solid_fluid_strength"],
                          "paper_theta_x": paper[0], "paper_theta_z": paper[1], "paper_state": paper[2],
                          **_row(results[f"{w}_{surf}"])})
+    rows = _merge_stored(name, results_dir, rows, ("wettability", "surface"), params, lattice_spacing)
+    order = {(w, s): i for i, (w, s) in enumerate((w, s) for w in ("hydrophobic", "hydrophilic")
+                                                   for s in SURFACES)}
+    rows.sort(key=lambda r: order.get((r["wettability"], r["surface"]), len(order)))
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
                "study_wall_time_s": wall, "summary": table2_summary(rows)}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
@@ -282,6 +302,8 @@ def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], par
                          "paper_equivalent_radius": None if i is None else PAPER_TABLE3["req_mm"][i] * 1e-3}
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
     rows = _transition_rows(results, keys, params, lambda m: m["grade"])
+    rows = _merge_stored(name, results_dir, rows, ("grade", "radius"), params, lattice_spacing)
+    rows.sort(key=lambda r: (GRADES.index(r["grade"]), r["radius"]))
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
                "study_wall_time_s": wall, "summary": transition_summary(rows)}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
@@ -340,6 +362,8 @@ def run_table4(out_dir, *, radii_mm=(0.7, 1.4), params=None, lattice_spacing=5e-
                              "paper_state": paper and paper[2]}
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
     rows = _transition_rows(results, keys, params, lambda m: "fine")
+    rows = _merge_stored(name, results_dir, rows, ("radius", "placement", "over"), params,
+                         lattice_spacing)
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
                "study_wall_time_s": wall,
                "summary": {"state_matches": sum(r["state"] == r["paper_state"] for r in rows),
