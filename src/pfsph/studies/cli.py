@@ -177,8 +177,9 @@ def main(args) -> int:
         for row in result["rows"]:
             run_dir = Path(args.out) / "runs" / f"ssf{row['solid_fluid_strength']:g}_gap{gap}"
             if row["theta"] is not None and (run_dir / "case.toml").exists():
+                prefix = "fig2" if args.name == "table1" else f"fig2_{args.name}"
                 png = table1.plot_cross_section(
-                    run_dir, fig_dir / f"fig2_ssf{row['solid_fluid_strength']:g}.png")
+                    run_dir, fig_dir / f"{prefix}_ssf{row['solid_fluid_strength']:g}.png")
                 print(f"figure: {png}")
         return 0
     raise AssertionError(args)

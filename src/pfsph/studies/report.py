@@ -55,10 +55,11 @@ def _table1_section(r, fig_dir, results_dir=DEFAULT_RESULTS_DIR) -> list[str]:
                      f"{row['paper_epsilon'] if paper is not None else ''} | {diff} | "
                      f"{row['n_runs']} | {static}/{row['n_runs']} |")
     lines += ["", f"![Fig. 3]({png.relative_to(fig_dir.parent)})", ""]
-    if r["study"] == "table1":
-        for fig2 in sorted(Path(results_dir, "figures").glob("fig2_ssf*.png")):
+    if r["study"].startswith("table1"):
+        prefix = "fig2" if r["study"] == "table1" else f"fig2_{r['study']}"
+        for fig2 in sorted(Path(results_dir, "figures").glob(f"{prefix}_ssf*.png")):
             rel = os.path.relpath(fig2.resolve(), fig_dir.parent.resolve())
-            lines += [f"Fig. 2 analogue (s_sf = {fig2.stem[8:]} N): the centre-plane "
+            lines += [f"Fig. 2 analogue (s_sf = {fig2.stem[len(prefix) + 4:]} N): the centre-plane "
                       "cross-sections with the fitted circles", "", f"![Fig. 2]({rel})", ""]
     return lines
 
