@@ -162,3 +162,21 @@ def test_rerun_over_an_old_run_starts_fresh_equilibrium_checks(tmp_path):
     assert meta["equilibrium"]["reached"] is True
     assert [c["step"] for c in meta["equilibrium"]["checks"]][:2] == [125, 250]
     assert again.time < 3e-3
+
+
+def test_table1_text_and_report_handle_strengths_the_paper_lacks(tmp_path):
+    from pfsph.studies.common import store_result
+    from pfsph.studies.report import write_report
+    from pfsph.studies.table1 import format_study
+    rows = [{"solid_fluid_strength": s, "theta": t, "theta_se": float("nan"), "epsilon": 0.5,
+             "thetas": [t], "n_runs": 1, "n_failed": 0, "equilibrium_reached": [True],
+             "simulated_times": [0.03], "cap_angles": [t], "paper_theta": p, "paper_epsilon": e,
+             "wall_times": [300.0]}
+            for s, t, p, e in ((2.8e-6, 85.7, 72.8, 0.8), (3.2e-6, 77.8, None, None))]
+    result = {"lattice_spacing": 5e-5, "fluid_fluid_strength": 5.338e-6, "gaps_in_spacings": [2],
+              "rows": rows, "study_wall_time_s": 600.0}
+    text = format_study(result)
+    assert "s_ff = 5.338e-06 N" in text and "+12.9" in text and "77.78" in text
+    store_result("table1_calibrated_sff", result, tmp_path / "results")
+    report = write_report(tmp_path / "report" / "REPORT.md", tmp_path / "results").read_text()
+    assert "| 3.2e-06 | 77.8 |" in report and "s_ff = 5.338e-06 N" in report

@@ -135,10 +135,12 @@ def format_study(result: dict) -> str:
         if r["theta"] is None:
             lines.append(f"  {r['solid_fluid_strength']:8.2g}   (all runs failed)")
             continue
-        diff = r["theta"] - r["paper_theta"] if r["paper_theta"] is not None else float("nan")
+        nan = float("nan")
+        paper, paper_eps = r["paper_theta"], r["paper_epsilon"]
+        diff = r["theta"] - paper if paper is not None else nan
         lines.append(f"  {r['solid_fluid_strength']:8.2g}   {r['theta']:7.2f} ({r['theta_se']:.2f})   "
-                     f"{r['epsilon']:5.2f}   {r['paper_theta']:7.1f}       {r['paper_epsilon']:.1f}   "
-                     f"{diff:+6.1f}   {r['n_runs']}")
+                     f"{r['epsilon']:5.2f}   {paper if paper is not None else nan:7.1f}       "
+                     f"{paper_eps if paper_eps is not None else nan:.1f}   {diff:+6.1f}   {r['n_runs']}")
     total = sum(w or 0.0 for r in result["rows"] for w in r["wall_times"])
     lines.append(f"  wall time of the runs {total:.0f} s (this call: "
                  f"{result['study_wall_time_s']:.0f} s)")
