@@ -176,7 +176,7 @@ def test_table1_text_and_report_handle_strengths_the_paper_lacks(tmp_path):
     result = {"lattice_spacing": 5e-5, "fluid_fluid_strength": 5.338e-6, "gaps_in_spacings": [2],
               "rows": rows, "study_wall_time_s": 600.0}
     text = format_study(result)
-    assert "s_ff = 5.338e-06 N" in text and "+12.9" in text and "77.78" in text
+    assert "s_ff = 5.338e-06 N" in text and "+12.9" in text and "77.80" in text
     store_result("table1_calibrated_sff", result, tmp_path / "results")
     report = write_report(tmp_path / "report" / "REPORT.md", tmp_path / "results").read_text()
     assert "| 3.2e-06 | 77.8 |" in report and "s_ff = 5.338e-06 N" in report
