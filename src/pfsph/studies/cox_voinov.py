@@ -72,6 +72,9 @@ def withdrawal_case(speed, solid_fluid_strength, *, fluid_fluid_strength=None, l
         "relaxation": {"duration": 1e-3, "damping_time": 1e-5, "final_damping_time": 5e-4},
         "output": {"snapshot_every": max(1, int(2.5e-4 / step_guess)), "checkpoint_every": 2000,
                    "diagnostics_every": 50},
+        # the lattice start of a pool this deep sloshes past rho/rho0 - 1 = 0.5 at the
+        # calibrated s_ff (bulk compression ~0.35, SPEC.md §4)
+        "guard": {"max_compression": 1.0},
     }
     if fluid_fluid_strength is not None:
         d["forces"]["fluid_fluid_strength"] = fluid_fluid_strength
