@@ -62,3 +62,33 @@ def test_withdrawal_case_keeps_the_plate_submerged_and_moving():
         assert ps.solid_positions[plate, 1].max() + travel < case.domain.upper[1]
         expected = min(max(6e-3, 1.2e-3 / speed), 1.6e-3 / speed) if speed else 6e-3
         assert case.time.end_time == pytest.approx(expected)
+
+
+def test_two_stage_study_pipeline_on_a_tiny_pool(tmp_path):
+    """Stage 1 settles the pool with the plate at rest; each stage-2 run starts from its
+    last snapshot with the plate moving at v = Ca sigma / mu."""
+    from pfsph.case import load_case
+    from pfsph.io.vtk import read_snapshot
+    from pfsph.run import list_snapshots
+    from pfsph.studies import cox_voinov
+    params = {"fluid_fluid_strength": 7e-6, "surface_tension": 0.072, "lattice_spacing": 1e-4,
+              "hydrophilic": {"solid_fluid_strength": 2e-6, "theta": 84.7, "verified": False}}
+    result = cox_voinov.run_study(
+        tmp_path / "cv", params=params, capillary_numbers=(0.0, 0.02), lattice_spacing=1e-4,
+        progress=False, results_dir=tmp_path, pool_length=1.2e-3, depth_z=1.2e-3,
+        pool_depth=1.5e-3, plate_thickness=4e-4, plate_clearance=4e-4, duration=2e-4,
+        settle_duration=3e-4, settle_time=1e-4)
+    assert [r["status"] for r in result["rows"]] == ["finished", "finished"]
+    speed = 0.02 * 0.072 / 0.001296
+    assert result["rows"][1]["speed"] == pytest.approx(speed)
+    run2 = tmp_path / "cv" / "stage2" / "runs" / "Ca0.02"
+    case2 = load_case(run2 / "case.toml")
+    first = read_snapshot(list_snapshots(run2)[0])
+    last = read_snapshot(list_snapshots(run2)[-1])
+    settled = read_snapshot(list_snapshots(tmp_path / "cv" / "stage1" / "runs" / "Ca0")[-1])
+    assert np.array_equal(first.positions, settled.positions)       # starts where stage 1 ended
+    plate = (np.asarray(last.fields["kind"]) == 1) & (last.positions[:, 1] > 1e-4)
+    lift = last.positions[plate, 1].min() - first.positions[plate, 1].min()
+    assert lift == pytest.approx(speed * (last.time - first.time), rel=1e-9)
+    assert case2.relaxation.duration == 0.0
+    assert (tmp_path / "cox_voinov.json").exists()

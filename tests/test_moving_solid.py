@@ -111,3 +111,22 @@ def test_bad_moving_solid_setups():
     d["bodies"][1]["upper"][1] = -WALL + 2e-4
     with pytest.raises(CaseError, match="thinner than support_radius"):
         case_from_dict(d)
+
+
+def test_a_snapshot_start_sets_a_settled_wall_in_motion(tmp_path):
+    from pfsph.io.vtk import write_snapshot
+    from pfsph.run import snapshot_fields
+    d = couette(speed=0.0)
+    sim = Simulation.from_case(case_from_dict(d))
+    for _ in range(5):
+        sim.step()
+    positions, fields = snapshot_fields(sim)
+    path = tmp_path / "settled.vtu"
+    write_snapshot(path, positions, fields, time=sim.time, step=sim.step_count)
+    d["bodies"][2]["velocity"] = [0.3, 0.0, 0.0]
+    d["initial"] = {"snapshot": str(path)}
+    ps = build_particles(case_from_dict(d))
+    top = ps.solid_positions[:, 1] > 5e-4
+    assert np.all(ps.solid_velocities[top] == [0.3, 0.0, 0.0])
+    assert np.all(ps.solid_velocities[~top] == 0.0)
+    assert np.array_equal(ps.fluid_velocities, fields["velocity"][fields["kind"] == 0])

@@ -60,7 +60,9 @@ def _kdtree(points, dom):
 
 def snapshot_particles(case: Case) -> ParticleSet:
     """The fluid (positions, velocities) and solid particles of ``case.initial_snapshot``;
-    they must lie inside the case's domain box on its non-periodic axes."""
+    they must lie inside the case's domain box on its non-periodic axes.  A solid
+    particle moves with the velocity of the case's solid body whose bounding box holds
+    it (at rest if none): a case can set a plate in motion after a settling run."""
     from .io.vtk import read_snapshot
     snap = read_snapshot(case.initial_snapshot)
     kind = snap.fields.get("kind")
@@ -80,8 +82,25 @@ def snapshot_particles(case: Case) -> ParticleSet:
         k = int(np.flatnonzero(out.any(axis=1))[0])
         raise CaseError(f"initial.snapshot: particle {k} at {pos[k].round(9).tolist()} m lies "
                         f"outside the domain box {list(lo)} - {list(hi)}; widen [domain]")
+    solid_pos = np.ascontiguousarray(pos[~fluid])
+    solid_vel = np.zeros_like(solid_pos)
+    owner = np.full(len(solid_pos), -1)
+    tol = 0.5 * case.resolution.lattice_spacing
+    for n, body in enumerate(case.bodies):
+        if body.is_fluid or not any(body.velocity):
+            continue
+        lo, hi = body_bounds(body)
+        inside = np.all((solid_pos >= lo - tol) & (solid_pos <= hi + tol), axis=1)
+        clash = inside & (owner >= 0)
+        if clash.any():
+            raise CaseError(f"bodies[{n}]: its box overlaps that of moving body bodies[{owner[clash][0]}]"
+                            " around the snapshot's solid particles; the velocity is ambiguous")
+        owner[inside] = n
+        solid_vel[inside] = body.velocity
+    if np.any(solid_vel):
+        _check_moving_solids(solid_pos, solid_vel, case.resolution.support_radius, case.domain)
     return ParticleSet(np.ascontiguousarray(pos[fluid]), np.ascontiguousarray(vel[fluid], float),
-                       np.ascontiguousarray(pos[~fluid]), np.ascontiguousarray(vel[~fluid], float))
+                       solid_pos, solid_vel)
 
 
 def build_particles(case: Case) -> ParticleSet:

@@ -5,9 +5,10 @@ theta_0^3 - theta_r^3 ~ Ca^alpha with Ca = mu v / sigma and alpha = 1 in theory
 
 Set-up (a slab of the paper's 25 x 10 mm pool, quasi-2-D): periodic in x (the plate
 splits an endless pool) and in z (``depth_z``, a few support radii); a floor; a plate
-``plate_thickness`` thick moving up at v from t = 0 (a moving solid body), its lower
-edge well above the floor.  The liquid starts on the lattice with a short damped
-phase.  theta_0 is the angle of the same set-up with the plate at rest.
+``plate_thickness`` thick, its lower edge well above the floor.  Stage 1 settles the
+pool from the lattice with the plate at rest (4 ms damped, then free, 10 ms in all):
+its last 40 % give theta_0.  Each stage-2 run starts from stage 1's last snapshot
+with the plate moving up at v (a moving solid body) and no damping.
 
 Angle (per snapshot, on both faces of the plate): for strips one spacing wide in x
 next to the face, the top of the liquid is the median over z-layers of the topmost
@@ -35,7 +36,8 @@ CAPILLARY_NUMBERS = (0.0, 0.001, 0.002, 0.004, 0.008)
 
 def withdrawal_case(speed, solid_fluid_strength, *, fluid_fluid_strength=None, lattice_spacing=5e-5,
                     pool_length=2.4e-3, pool_depth=2.5e-3, depth_z=6e-4, plate_thickness=2e-4,
-                    plate_clearance=3e-4, duration=None, name=None):
+                    plate_clearance=3e-4, duration=None, name=None, initial_snapshot=None,
+                    settle_time=4e-3):
     """The plate-withdrawal case at plate speed ``speed`` (m/s, upward).  Default
     duration: 6 ms or 1.2 mm of travel, whichever is longer, but at most the travel
     that keeps the plate's lower edge 0.6 mm under the pool surface."""
@@ -69,7 +71,8 @@ def withdrawal_case(speed, solid_fluid_strength, *, fluid_fluid_strength=None, l
             {"kind": "fluid_box", "lower": [x0, dx, 0.0], "upper": [x1, bottom - dx, lz]},
         ],
         "time": {"time_step": "auto", "safety": 0.8, "end_time": duration},
-        "relaxation": {"duration": 1e-3, "damping_time": 1e-5, "final_damping_time": 5e-4},
+        "relaxation": ({"duration": 0.0} if initial_snapshot else
+                       {"duration": settle_time, "damping_time": 1e-5, "final_damping_time": 1e-3}),
         "output": {"snapshot_every": max(1, int(2.5e-4 / step_guess)), "checkpoint_every": 2000,
                    "diagnostics_every": 50},
         # the lattice start of a pool this deep sloshes past rho/rho0 - 1 = 0.5 at the
@@ -78,6 +81,8 @@ def withdrawal_case(speed, solid_fluid_strength, *, fluid_fluid_strength=None, l
     }
     if fluid_fluid_strength is not None:
         d["forces"]["fluid_fluid_strength"] = fluid_fluid_strength
+    if initial_snapshot is not None:
+        d["initial"] = {"snapshot": str(initial_snapshot)}
     return case_from_dict(d)
 
 
@@ -156,19 +161,29 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
     params = params or calibrated_parameters(results_dir)
     sigma = params["surface_tension"]
     ssf = params[wettability]["solid_fluid_strength"]
-    probe = withdrawal_case(0.0, ssf, lattice_spacing=lattice_spacing, **case_options)
-    mu = probe.material.viscosity
-    cases = {}
-    for ca in capillary_numbers:
-        v = ca * sigma / mu
-        cases[f"Ca{ca:g}"] = withdrawal_case(v, ssf, lattice_spacing=lattice_spacing,
-                                             fluid_fluid_strength=params["fluid_fluid_strength"],
-                                             **case_options)
+    from ..run import list_snapshots
+    sff = params["fluid_fluid_strength"]
+    out = Path(out_dir)
     t0 = time.perf_counter()
-    results = run_sweep(sweep_from_cases(name, cases), out_dir, scheduler=scheduler, n_workers=workers,
-                        progress=progress, measure=measure_withdrawal)
+    moving_duration = case_options.pop("duration", None)      # None: per speed (withdrawal_case)
+    settle = withdrawal_case(0.0, ssf, lattice_spacing=lattice_spacing, fluid_fluid_strength=sff,
+                             duration=case_options.pop("settle_duration", 1e-2), **case_options)
+    mu = settle.material.viscosity
+    r1 = run_sweep(sweep_from_cases(f"{name}_settle", {"Ca0": settle}), out / "stage1",
+                   scheduler=scheduler, n_workers=workers, progress=progress,
+                   measure=measure_withdrawal)["Ca0"]
+    if r1["status"] != "finished":
+        raise RuntimeError(f"the settling run failed: {r1.get('message')}")
+    last = list_snapshots(out / "stage1" / "runs" / "Ca0")[-1]
+    cases = {f"Ca{ca:g}": withdrawal_case(ca * sigma / mu, ssf, lattice_spacing=lattice_spacing,
+                                          fluid_fluid_strength=sff, initial_snapshot=last,
+                                          duration=moving_duration, **case_options)
+             for ca in capillary_numbers if ca > 0}
+    results = run_sweep(sweep_from_cases(name, cases), out / "stage2", scheduler=scheduler,
+                        n_workers=workers, progress=progress, measure=measure_withdrawal)
+    results["Ca0"] = r1
     rows = []
-    for ca in capillary_numbers:
+    for ca in (0.0,) + tuple(c for c in capillary_numbers if c > 0):
         r = results[f"Ca{ca:g}"]
         m = r.get("measure") or {}
         rows.append({"capillary_number": ca, "speed": ca * sigma / mu, "status": r["status"],
