@@ -283,3 +283,14 @@ def test_initial_snapshot_starts_from_its_particles(tmp_path):
     e["bodies"][0].update(centre=[0.0, 6e-4, 0.0], radius=1e-4)   # fits; the snapshot does not
     with pytest.raises(CaseError, match="outside the domain box"):
         build_particles(case_from_dict(e))
+
+
+def test_every_example_case_file_is_valid():
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1] / "examples"
+    cases = [p for p in sorted(root.glob("*.toml")) if not p.name.startswith("sweep")]
+    assert len(cases) >= 3
+    for path in cases:
+        case = load_case(path)
+        ps = build_particles(case)
+        assert ps.n_fluid > 0 and ps.n_solid > 0, path.name
