@@ -36,6 +36,9 @@ def spreading_case(initial_snapshot, equilibrated_case, spreading_strength, *,
     d["forces"]["solid_fluid_strength"] = spreading_strength
     d["initial"] = {"snapshot": str(initial_snapshot)}
     d["relaxation"] = {"duration": 0.0}
+    # the sudden attraction compresses the liquid at the wall past rho/rho0 - 1 = 0.5
+    # for a few steps at the calibrated s_ff (bulk compression ~0.35, SPEC.md §4)
+    d["guard"]["max_compression"] = max(d["guard"]["max_compression"], 1.0)
     d["equilibrium"] = {"check_every": 0.0}
     d["time"] = {"time_step": "auto", "safety": 0.8, "end_time": duration}
     res = equilibrated_case.resolution
@@ -104,14 +107,14 @@ def run_study(out_dir, *, params=None, radius=1.2e-3, lattice_spacing=5e-5,
     r1 = run_sweep(sweep_from_cases(f"{name}_equilibrate", {"equilibrate": stage1}), out / "stage1",
                    scheduler=scheduler, n_workers=workers, progress=progress)["equilibrate"]
     if r1["status"] != "finished":
-        raise RuntimeError(f"the equilibration run failed: {r1.get('error')}")
+        raise RuntimeError(f"the equilibration run failed: {r1.get('message')}")
     last = list_snapshots(out / "stage1" / "runs" / "equilibrate")[-1]
     stage2 = spreading_case(last, stage1, spreading_strength, duration=duration)
     r2 = run_sweep(sweep_from_cases(f"{name}_spread", {"spread": stage2}), out / "stage2",
                    scheduler=scheduler, n_workers=workers, progress=progress,
                    measure=height_history)["spread"]
     if r2["status"] != "finished":
-        raise RuntimeError(f"the spreading run failed: {r2.get('error')}")
+        raise RuntimeError(f"the spreading run failed: {r2.get('message')}")
     hist = r2["measure"]
     fit = fit_tanner(hist["time"], hist["height"])
     payload = {"radius": radius, "lattice_spacing": lattice_spacing, "parameters": params,
