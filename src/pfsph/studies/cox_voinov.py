@@ -31,7 +31,10 @@ from ..integrator import sound_speed_limit
 from .common import linear_fit, new_figure, save_figure, store_result
 
 PAPER_ALPHA = 0.9469
-CAPILLARY_NUMBERS = (0.0, 0.001, 0.002, 0.004, 0.008)
+# theta_0^3 - theta_r^3 ~ 9 Ca ln(L / l_micro) with ln ~ 3-5 here: below Ca ~ 0.004 the
+# change (< 1 deg) drowns in the +-2 deg noise of the face angle; above 0.032 the plate
+# moves at 0.4 c
+CAPILLARY_NUMBERS = (0.0, 0.004, 0.008, 0.016, 0.032)
 
 
 def withdrawal_case(speed, solid_fluid_strength, *, fluid_fluid_strength=None, lattice_spacing=5e-5,
@@ -73,7 +76,8 @@ def withdrawal_case(speed, solid_fluid_strength, *, fluid_fluid_strength=None, l
         "time": {"time_step": "auto", "safety": 0.8, "end_time": duration},
         "relaxation": ({"duration": 0.0} if initial_snapshot else
                        {"duration": settle_time, "damping_time": 1e-5, "final_damping_time": 1e-3}),
-        "output": {"snapshot_every": max(1, int(2.5e-4 / step_guess)), "checkpoint_every": 2000,
+        "output": {"snapshot_every": max(1, int(min(2.5e-4, duration / 40) / step_guess)),
+                   "checkpoint_every": 2000,
                    "diagnostics_every": 50},
         # the lattice start of a pool this deep sloshes past rho/rho0 - 1 = 0.5 at the
         # calibrated s_ff (bulk compression ~0.35, SPEC.md §4)
