@@ -203,7 +203,11 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
                                  static[0]["theta"])
         except ValueError:
             fit = None
+    thetas = [r["theta"] for r in moving]
+    monotonic = all(b < a for a, b in zip(thetas, thetas[1:])) and bool(static) and \
+        all(t < static[0]["theta"] for t in thetas)
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "wettability": wettability,
+               "monotonic": monotonic,
                "viscosity": mu, "rows": rows, "fit": fit, "paper_alpha": PAPER_ALPHA,
                "study_wall_time_s": time.perf_counter() - t0}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
@@ -222,6 +226,9 @@ def format_study(result) -> str:
                                 f"{f['alpha']:.3f} +- {f['alpha_se']:.3f}") +
                  f" (paper {PAPER_ALPHA}, theory 1); wall time of the runs "
                  f"{sum(r['wall_time'] or 0 for r in result['rows']):.0f} s")
+    if not result.get("monotonic", True):
+        lines.append("  WARNING: theta_r does not fall monotonically below theta_0 with Ca: the "
+                     "angles are within their noise of each other, alpha is not meaningful")
     return "\n".join(lines)
 
 
