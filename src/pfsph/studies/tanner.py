@@ -39,7 +39,9 @@ def spreading_case(initial_snapshot, equilibrated_case, spreading_strength, *,
     # the sudden attraction compresses the liquid at the wall past rho/rho0 - 1 = 0.5
     # for a few steps at the calibrated s_ff (bulk compression ~0.35, SPEC.md §4)
     d["guard"]["max_compression"] = max(d["guard"]["max_compression"], 1.0)
-    d["equilibrium"] = {"check_every": 0.0}
+    # the spreading ends at the new static angle (a few ms at R0 = 1.2 mm): stop then
+    d["equilibrium"] = {"check_every": 1e-3, "max_rms_speed": 5e-3, "max_angle_drift": 0.3,
+                        "min_time": min(5e-3, duration)}
     d["time"] = {"time_step": "auto", "safety": 0.8, "end_time": duration}
     res = equilibrated_case.resolution
     guess = 0.8 * sound_speed_limit(res.support_radius, equilibrated_case.material.sound_speed)
