@@ -134,7 +134,8 @@ def format_study(result) -> str:
             f"{result['spreading_strength']:.4g} N; H(t) ~ t^(-2n/3) over t = "
             f"{f['window'][0] * 1e3:.2f} - {f['window'][1] * 1e3:.2f} ms ({f['points']} snapshots): "
             f"n = {f['n']:.3f} +- {f['n_se']:.3f} (paper {PAPER_N}, Tanner {THEORY_N})\n"
-            f"  wall time {result['study_wall_time_s']:.0f} s")
+            f"  wall time of the runs: equilibration {result['wall_times']['equilibrate'] or 0:.0f} s, "
+            f"spreading {result['wall_times']['spread'] or 0:.0f} s")
 
 
 def plot_study(result, png) -> Path:
