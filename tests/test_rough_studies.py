@@ -160,3 +160,12 @@ def test_a_study_run_in_parts_keeps_the_earlier_rows(tmp_path):
         (rough.SURFACES[0], 3.0)]
     other = dict(params, hydrophobic={"solid_fluid_strength": 5e-7, "theta": 110, "verified": True})
     assert rough._merge_stored("t2", tmp_path, now, ("wettability", "surface"), other, DX) == now
+
+
+@pytest.mark.parametrize("study", ["table2", "table3", "table4", "resolution", "tanner", "cox-voinov"])
+def test_studies_without_a_stored_calibration_give_one_line(study, tmp_path, capsys):
+    from pfsph.cli import main
+    assert main(["study", study, "--results", str(tmp_path), "-o", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "no stored Table I study" in err and "table1_calibrated_sff" in err
+    assert not (tmp_path / "o").exists()

@@ -119,12 +119,10 @@ def main(args) -> int:
     if args.command == "calibrate" and args.what == "contact-angle":
         return _contact_angle(args)
     if args.command == "study" and args.which == "cox-voinov":
-        from . import cox_voinov, rough
+        from . import cox_voinov
         from .common import DEFAULT_RESULTS_DIR
-        try:
-            params = rough.calibrated_parameters(args.results, args.calibration)
-        except FileNotFoundError as exc:
-            print(f"pfsph: error: {exc}", file=sys.stderr)
+        params = _calibrated(args)
+        if params is None:
             return 2
         kw = {"capillary_numbers": tuple(args.capillary_numbers)} if args.capillary_numbers else {}
         result = cox_voinov.run_study(args.out, params=params, wettability=args.wettability,
@@ -137,11 +135,9 @@ def main(args) -> int:
         print(f"figure: {png}")
         return 0
     if args.command == "study" and args.which == "tanner":
-        from . import rough, tanner
-        try:
-            params = rough.calibrated_parameters(args.results, args.calibration)
-        except FileNotFoundError as exc:
-            print(f"pfsph: error: {exc}", file=sys.stderr)
+        from . import tanner
+        params = _calibrated(args)
+        if params is None:
             return 2
         result = tanner.run_study(args.out, params=params, radius=args.radius * 1e-3,
                                   spreading_strength=args.spreading_strength,
@@ -274,13 +270,22 @@ def _contact_angle(args) -> int:
     return 0
 
 
+def _calibrated(args):
+    """The stored calibration a study uses (see rough.calibrated_parameters), or None
+    after a one-line error."""
+    from . import rough
+    try:
+        return rough.calibrated_parameters(args.results, args.calibration)
+    except FileNotFoundError as exc:
+        print(f"pfsph: error: {exc}", file=sys.stderr)
+        return None
+
+
 def _rough(args) -> int:
     from . import rough, rough_figures
     from .common import DEFAULT_RESULTS_DIR
-    try:
-        params = rough.calibrated_parameters(args.results, args.calibration)
-    except FileNotFoundError as exc:
-        print(f"pfsph: error: {exc}", file=sys.stderr)
+    params = _calibrated(args)
+    if params is None:
         return 2
     print("parameters: s_ff = {:.4g} N, sigma = {}, hydrophobic s_sf = {:.4g} N ({:.1f} deg{}), "
           "hydrophilic s_sf = {:.4g} N ({:.1f} deg{})".format(
