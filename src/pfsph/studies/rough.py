@@ -135,9 +135,9 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
     scale = max(1.0, (radius / 0.8e-3) ** 1.5)
     fall = math.sqrt(2 * max(cy - radius, 0.0) / 9.81)
     step_guess = 0.8 * sound_speed_limit(3.42 * dx, 4.5)
-    kind = isinstance(surface, str) and surface or geo.pattern
+    label = surface if isinstance(surface, str) else geo.pattern
     d = {
-        "case": {"name": name or f"{kind}_ssf{solid_fluid_strength:.4g}_R{radius * 1e3:g}mm"},
+        "case": {"name": name or f"{label}_ssf{solid_fluid_strength:.4g}_R{radius * 1e3:g}mm"},
         "resolution": {"lattice_spacing": dx},
         "forces": {"solid_fluid_strength": solid_fluid_strength},
         "bodies": [
