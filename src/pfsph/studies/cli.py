@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import load_result
+from .common import STUDY_MAX_COMPRESSION, load_result
 
 
 def add_cli(sub) -> None:
@@ -205,7 +205,7 @@ def _surface_tension(args) -> int:
                              fluid_fluid_strength=strength, workers=args.workers,
                              scheduler=args.scheduler, progress=not args.quiet,
                              results_dir=args.results, name=f"surface_tension_calibration_{it}",
-                             max_compression=1.0, **kw)
+                             max_compression=STUDY_MAX_COMPRESSION, **kw)
         print(st.format_study(check))
         history.append((strength, check["sigma"]))
         if abs(check["sigma"] - target) <= max(args.tolerance * target, check["sigma_se"]):

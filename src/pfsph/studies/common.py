@@ -18,6 +18,11 @@ from ..sweep import git_commit
 #: from a checkout; override with the ``results_dir`` argument or --results)
 DEFAULT_RESULTS_DIR = Path("results")
 
+#: compression guard of the study cases at the calibrated s_ff: the bulk settles near
+#: rho/rho0 - 1 = 0.35 (SPEC.md §4) and lattice starts, landings on block edges and
+#: sudden wall attraction pass the default 0.5 for a few steps
+STUDY_MAX_COMPRESSION = 1.0
+
 PAPER = {
     "surface_tension": 73.14e-3,                       # N/m at s_ff = 3.5e-6 (S1)
     "table1": {0.0: (122.7, 0.5), 1e-6: (100.9, 0.4), 1.3e-6: (84.7, 0.9),

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..case import case_from_dict
 from ..integrator import sound_speed_limit
-from .common import linear_fit, new_figure, save_figure, store_result
+from .common import STUDY_MAX_COMPRESSION, linear_fit, new_figure, save_figure, store_result
 
 PAPER_ALPHA = 0.9469
 # theta_0^3 - theta_r^3 ~ 9 Ca ln(L / l_micro) with ln ~ 3-5 here: below Ca ~ 0.004 the
@@ -79,9 +79,7 @@ def withdrawal_case(speed, solid_fluid_strength, *, fluid_fluid_strength=None, l
         "output": {"snapshot_every": max(1, int(min(2.5e-4, duration / 40) / step_guess)),
                    "checkpoint_every": 2000,
                    "diagnostics_every": 50},
-        # the lattice start of a pool this deep sloshes past rho/rho0 - 1 = 0.5 at the
-        # calibrated s_ff (bulk compression ~0.35, SPEC.md §4)
-        "guard": {"max_compression": 1.0},
+        "guard": {"max_compression": STUDY_MAX_COMPRESSION},
     }
     if fluid_fluid_strength is not None:
         d["forces"]["fluid_fluid_strength"] = fluid_fluid_strength

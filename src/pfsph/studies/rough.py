@@ -25,7 +25,7 @@ import time
 from ..case import case_from_dict
 from ..integrator import sound_speed_limit
 from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, laplace_pressure
-from .common import load_result, store_result
+from .common import STUDY_MAX_COMPRESSION, load_result, store_result
 
 GRADES = ("fine", "medium", "coarse")
 KINDS = ("rectangular", "dual_rectangular", "sinusoidal", "dual_sinusoidal")
@@ -155,9 +155,7 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
                    "diagnostics_every": 50},
         "equilibrium": {"check_every": 1e-3, "max_rms_speed": 5e-3, "max_angle_drift": 0.3,
                         "min_time": min(fall + 0.012 * scale, end_time or 1.0)},
-        # landing on block edges compresses the liquid past rho/rho0 - 1 = 0.5 for a few
-        # steps at the calibrated s_ff (bulk compression ~0.35, SPEC.md §4)
-        "guard": {"max_compression": 1.0},
+        "guard": {"max_compression": STUDY_MAX_COMPRESSION},
     }
     if fluid_fluid_strength is not None:
         d["forces"]["fluid_fluid_strength"] = fluid_fluid_strength

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..case import case_from_dict
 from ..integrator import sound_speed_limit
-from .common import linear_fit, new_figure, save_figure, store_result
+from .common import STUDY_MAX_COMPRESSION, linear_fit, new_figure, save_figure, store_result
 
 PAPER_N = 0.274
 THEORY_N = 0.3
@@ -36,9 +36,7 @@ def spreading_case(initial_snapshot, equilibrated_case, spreading_strength, *,
     d["forces"]["solid_fluid_strength"] = spreading_strength
     d["initial"] = {"snapshot": str(initial_snapshot)}
     d["relaxation"] = {"duration": 0.0}
-    # the sudden attraction compresses the liquid at the wall past rho/rho0 - 1 = 0.5
-    # for a few steps at the calibrated s_ff (bulk compression ~0.35, SPEC.md §4)
-    d["guard"]["max_compression"] = max(d["guard"]["max_compression"], 1.0)
+    d["guard"]["max_compression"] = max(d["guard"]["max_compression"], STUDY_MAX_COMPRESSION)
     # the spreading ends at the new static angle (a few ms at R0 = 1.2 mm): stop then
     d["equilibrium"] = {"check_every": 1e-3, "max_rms_speed": 5e-3, "max_angle_drift": 0.3,
                         "min_time": min(5e-3, duration)}
