@@ -188,3 +188,18 @@ def test_thin_non_periodic_axis_lists_each_pair_once():
                                           periodic=periodic, same_set=True)
     assert set(listed) == expect
     assert len(listed) == len(expect), "pairs listed more than once"
+
+
+def test_balanced_parts_split_weights_evenly_and_cover_everything():
+    rng = np.random.default_rng(3)
+    # a dense droplet's cells (many particles) followed by many splash cells of one each
+    weights = np.concatenate([rng.integers(5, 12, 300), np.ones(3000, dtype=np.int64)])
+    offsets = neighbours.balanced_parts(weights, 8)
+    assert offsets[0] == 0 and offsets[-1] == weights.size
+    assert np.all(np.diff(offsets) > 0)
+    sums = np.add.reduceat(weights, offsets[:-1])
+    assert sums.sum() == weights.sum()
+    # each part is within one item of the ideal share
+    assert np.all(np.abs(sums - weights.sum() / 8) <= weights.max())
+    # fewer items than parts: one part per item, none empty
+    np.testing.assert_array_equal(neighbours.balanced_parts(np.array([4, 1]), 8), [0, 1, 2])

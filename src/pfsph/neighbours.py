@@ -143,21 +143,23 @@ def _scan_range(xq, yq, zq, i, cand_pos, a, b, mode, cutoff2, out, base, capacit
     the image displacement of the range); append the kept ones at out[base + k]."""
     if mode == HALF and a <= i:
         a = i + 1
+    last = base + capacity - 1
     for j in range(a, b):
         dx = xq - cand_pos[j, 0]
         dy = yq - cand_pos[j, 1]
         dz = zq - cand_pos[j, 2]
-        if dx * dx + dy * dy + dz * dz < cutoff2:
-            if mode == NOT_SELF and j == i:
-                continue
-            if k < capacity:
-                out[base + k] = j
-            k += 1
+        keep = dx * dx + dy * dy + dz * dz < cutoff2
+        if mode == NOT_SELF:
+            keep = keep and j != i
+        # branch-free append: always write, advance only if kept (an overflowing
+        # row keeps overwriting its last slot; the caller retries with more room)
+        out[min(base + k, last)] = j
+        k += keep
     return k
 
 
 @njit(cache=True, parallel=True, fastmath={"nsz", "contract", "reassoc"})
-def _scan(query_pos, query_cells, query_start, cand_pos, cand_start, mode, dims, periodic,
+def _scan(query_pos, query_cells, part_start, query_start, cand_pos, cand_start, mode, dims, periodic,
           length, reach, cutoff2, capacity, counts, out):
     """Fill fixed-capacity Verlet rows, one occupied query cell at a time.  Cells are
     numbered x fastest and the candidates are sorted by cell, so the cells
@@ -169,40 +171,59 @@ def _scan(query_pos, query_cells, query_start, cand_pos, cand_start, mode, dims,
     ``out[i * capacity:(i + 1) * capacity]``; ``counts[i]`` gets the true count (which
     may exceed ``capacity``: the caller then retries).
 
+    The occupied cells are processed in parts ``part_start[p]:part_start[p + 1]``
+    of about equal particle counts (a split by cell count would hand one thread the
+    many near-empty cells of splashed particles).
+
     ``mode``: ALL_PAIRS, NOT_SELF (same set, j != i) or HALF (same set, j > i only:
     the candidates are the query set in the same order, so every unordered pair is
     found once)."""
     nx, ny, nz = dims[0], dims[1], dims[2]
-    for ci in prange(query_cells.shape[0]):
-        c0 = query_cells[ci]
-        cx = c0 % nx
-        cy = (c0 // nx) % ny
-        cz = c0 // (nx * ny)
-        x0, x1, x2, x3, sx = _axis_window(cx, reach[0], nx, periodic[0], length[0])
-        y0, y1, y2, y3, sy = _axis_window(cy, reach[1], ny, periodic[1], length[1])
-        z0, z1, z2, z3, sz = _axis_window(cz, reach[2], nz, periodic[2], length[2])
-        for i in range(query_start[c0], query_start[c0 + 1]):
-            base = i * capacity
-            k = 0
-            for zpart in range(2):
-                zlo, zhi, zq = (z0, z1, query_pos[i, 2]) if zpart == 0 else (z2, z3, query_pos[i, 2] - sz)
-                for z in range(zlo, zhi + 1):
-                    for ypart in range(2):
-                        if ypart == 0:
-                            ylo, yhi, yq = y0, y1, query_pos[i, 1]
-                        else:
-                            ylo, yhi, yq = y2, y3, query_pos[i, 1] - sy
-                        for y in range(ylo, yhi + 1):
-                            row = nx * (y + ny * z)
-                            xq = query_pos[i, 0]
-                            k = _scan_range(xq, yq, zq, i, cand_pos, cand_start[row + x0],
-                                            cand_start[row + x1 + 1], mode, cutoff2, out,
-                                            base, capacity, k)
-                            if x2 <= x3:
-                                k = _scan_range(xq - sx, yq, zq, i, cand_pos,
-                                                cand_start[row + x2], cand_start[row + x3 + 1],
-                                                mode, cutoff2, out, base, capacity, k)
-            counts[i] = k
+    for p in prange(part_start.shape[0] - 1):
+        for ci in range(part_start[p], part_start[p + 1]):
+            c0 = query_cells[ci]
+            cx = c0 % nx
+            cy = (c0 // nx) % ny
+            cz = c0 // (nx * ny)
+            x0, x1, x2, x3, sx = _axis_window(cx, reach[0], nx, periodic[0], length[0])
+            y0, y1, y2, y3, sy = _axis_window(cy, reach[1], ny, periodic[1], length[1])
+            z0, z1, z2, z3, sz = _axis_window(cz, reach[2], nz, periodic[2], length[2])
+            for i in range(query_start[c0], query_start[c0 + 1]):
+                base = i * capacity
+                k = 0
+                for zpart in range(2):
+                    zlo, zhi, zq = (z0, z1, query_pos[i, 2]) if zpart == 0 else (z2, z3, query_pos[i, 2] - sz)
+                    for z in range(zlo, zhi + 1):
+                        for ypart in range(2):
+                            if ypart == 0:
+                                ylo, yhi, yq = y0, y1, query_pos[i, 1]
+                            else:
+                                ylo, yhi, yq = y2, y3, query_pos[i, 1] - sy
+                            for y in range(ylo, yhi + 1):
+                                row = nx * (y + ny * z)
+                                xq = query_pos[i, 0]
+                                k = _scan_range(xq, yq, zq, i, cand_pos, cand_start[row + x0],
+                                                cand_start[row + x1 + 1], mode, cutoff2, out,
+                                                base, capacity, k)
+                                if x2 <= x3:
+                                    k = _scan_range(xq - sx, yq, zq, i, cand_pos,
+                                                    cand_start[row + x2], cand_start[row + x3 + 1],
+                                                    mode, cutoff2, out, base, capacity, k)
+                counts[i] = k
+
+
+# parts the occupied query cells are split into for the threads (equal particle counts)
+SCAN_PARTS = 64
+
+
+def balanced_parts(weights, n_parts):
+    """Offsets splitting ``weights`` (one per item, in order) into at most ``n_parts``
+    contiguous parts of about equal total weight: part p is items
+    ``offsets[p]:offsets[p + 1]``."""
+    total = np.concatenate(([0], np.cumsum(weights)))
+    targets = total[-1] * np.arange(1, n_parts) / n_parts
+    inner = np.searchsorted(total, targets, side="left")
+    return np.unique(np.concatenate(([0], inner, [len(weights)]))).astype(np.int64)
 
 
 @dataclass
@@ -246,6 +267,7 @@ def verlet_list(query_pos, query_start, cand_pos, cand_start, grid: CellGrid, cu
     # cells to scan on each side, per axis (a thin non-periodic axis has one short cell)
     reach = np.ceil(cutoff / grid.cell_size - 1e-12).astype(np.int64)
     occupied = np.flatnonzero(np.diff(query_start)).astype(np.int64)
+    parts = balanced_parts(query_start[occupied + 1] - query_start[occupied], SCAN_PARTS)
     if capacity is None:
         capacity = 64
     counts = np.empty(nq, dtype=np.int64)
@@ -256,7 +278,7 @@ def verlet_list(query_pos, query_start, cand_pos, cand_start, grid: CellGrid, cu
         else:
             out = np.empty(nq * capacity, dtype=np.int32)
         mode = HALF if half else (NOT_SELF if same_set else ALL_PAIRS)
-        _scan(query_pos, occupied, query_start, cand_pos, cand_start, mode, grid.dims,
+        _scan(query_pos, occupied, parts, query_start, cand_pos, cand_start, mode, grid.dims,
               grid.periodic, grid.box_length, reach, cutoff * cutoff,
               capacity, counts, out)
         largest = int(counts.max()) if nq else 0

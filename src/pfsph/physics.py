@@ -148,13 +148,15 @@ def _pair_coefficients(r2, inv_h, kernel, pres_q_sum, strength, ratio, inv_mass,
     """Coefficients of one pair term of Eq. 9: a_i += radial d_ij + viscous v_ij.
     F/r is analytic (Eq. 11-12) or, when ``tables`` has columns, LAMMPS' linear
     table lookup (rows ``table_row`` and ``table_row + 1`` of ``tables``)."""
-    inv_r = 1.0 / np.sqrt(r2)
-    q = r2 * inv_r * inv_h
-    g = kernel_gradient_shape(q, kernel)
     if tables.shape[1] > 0:
+        # the table gives F/r from r^2: no division needed
+        g = kernel_gradient_shape(np.sqrt(r2) * inv_h, kernel)
         force_over_r = table_force_over_r(r2, tables[0], tables[table_row], tables[table_row + 1],
                                           table_consts[0], table_consts[1])
     else:
+        inv_r = 1.0 / np.sqrt(r2)
+        q = r2 * inv_r * inv_h
+        g = kernel_gradient_shape(q, kernel)
         force_over_r = _pair_force_over_r(q, inv_r, strength, ratio)
     radial = pres_q_sum * g + inv_mass * force_over_r
     return radial, visc_ij * g
