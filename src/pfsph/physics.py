@@ -55,10 +55,18 @@ def _chunk_bounds(c, n):
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
 def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_count, fs_nb,
-                  mass, h, kernel, length, inv_length, buffer, rho_out):
+                  mass, h, kernel, length, inv_length, buffer, rho_out,
+                  ff_near_count, ff_near, fs_near_count, fs_near):
     """Eq. 13 for every fluid particle: self term plus fluid (half list) and solid
-    neighbours.  ``buffer`` is scratch of shape (N_CHUNKS, n_fluid)."""
+    neighbours.  ``buffer`` is scratch of shape (N_CHUNKS, n_fluid).
+
+    On the way it writes the pairs that interact, 0 < r < h, as lists with the rows of
+    ``ff_start`` / ``fs_start`` (``*_near``, same size as ``*_nb``) and their counts
+    (``*_near_count``): the momentum pass then skips the skin pairs (a quarter of a
+    Verlet list with a 0.1 h skin) without testing them.  The order within a row is
+    that of the Verlet list, so the sums are the same as over the full list."""
     inv_h = 1.0 / h
+    h2 = h * h
     scale = mass * value_factor(h, kernel)
     periodic_any = _any_periodic(inv_length)
     n = fluid_pos.shape[0]
@@ -69,7 +77,9 @@ def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_
         for i in range(lo, hi):
             xi, yi, zi = fluid_pos[i, 0], fluid_pos[i, 1], fluid_pos[i, 2]
             own = 0.0
-            for k in range(ff_start[i], ff_start[i] + ff_count[i]):
+            row = ff_start[i]
+            near = 0
+            for k in range(row, row + ff_count[i]):
                 j = np.uint64(ff_nb[k])      # unsigned: no negative-index wraparound code
                 dx, dy, dz, r2 = _separation(xi, yi, zi, fluid_pos, j, length, inv_length, periodic_any)
                 # branch-free: q is clamped to 1, where both kernels vanish exactly
@@ -77,10 +87,18 @@ def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_
                 w = kernel_shape(min(np.sqrt(r2) * inv_h, 1.0), kernel)
                 own += w
                 acc[j] += w
-            for k in range(fs_start[i], fs_start[i] + fs_count[i]):
+                ff_near[row + near] = ff_nb[k]           # branch-free append
+                near += (r2 < h2) & (r2 > 0.0)
+            ff_near_count[i] = near
+            row = fs_start[i]
+            near = 0
+            for k in range(row, row + fs_count[i]):
                 j = np.uint64(fs_nb[k])      # unsigned: no negative-index wraparound code
                 dx, dy, dz, r2 = _separation(xi, yi, zi, solid_pos, j, length, inv_length, periodic_any)
                 own += kernel_shape(min(np.sqrt(r2) * inv_h, 1.0), kernel)
+                fs_near[row + near] = fs_nb[k]
+                near += (r2 < h2) & (r2 > 0.0)
+            fs_near_count[i] = near
             acc[i] += own
     w0 = kernel_shape(0.0, kernel)
     for i in prange(n):

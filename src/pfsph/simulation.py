@@ -115,6 +115,13 @@ def _count_isolated(pos, ff_start, ff_count, ff_nb, h, length, periodic):
     return int(pos.shape[0] - has_neighbour.sum())
 
 
+def _near_list(nl, old):
+    """A list with the rows of ``nl`` for the pairs within the support radius (its
+    index buffer reused from ``old`` when large enough)."""
+    index = old.index if old is not None and old.index.size >= nl.index.size else np.empty_like(nl.index)
+    return neighbours.NeighbourList(nl.start, np.zeros_like(nl.count), index, nl.capacity)
+
+
 class Simulation:
     """PF-SPH system of one case.  Build with :meth:`from_case` or :meth:`from_state`.
 
@@ -228,6 +235,9 @@ class Simulation:
         # the solid-fluid list is the reverse of the fluid-solid one (same pairs)
         self.active_solid, self.sf = neighbours.transpose(self.fs, self.n_solid)
         self._lists = {"ff": self.ff, "fs": self.fs}
+        # the interacting pairs (0 < r < h) of both lists, refilled by every density pass
+        self._near_ff = _near_list(self.ff, getattr(self, "_near_ff", None))
+        self._near_fs = _near_list(self.fs, getattr(self, "_near_fs", None))
         self._capacity = {"ff": self.ff.capacity, "fs": self.fs.capacity}
         self.solid_rho[:] = self.solid_part
         self.ref_pos = self.fluid_pos.copy()
@@ -238,9 +248,11 @@ class Simulation:
         """Density (Eq. 13), pressure (Eq. 14-15) and acceleration (Eq. 9) at the
         current positions; viscosity uses ``velocity_for_viscosity`` (Eq. 16 step 4)."""
         ff, fs, sf = self.ff, self.fs, self.sf
+        near_ff, near_fs = self._near_ff, self._near_fs
         physics.fluid_density(self.fluid_pos, self.solid_pos, ff.start, ff.count, ff.index,
                               fs.start, fs.count, fs.index, self.mass, self.h, self.density_kernel,
-                              self.length, self.inv_length, self._density_buffer, self.fluid_rho)
+                              self.length, self.inv_length, self._density_buffer, self.fluid_rho,
+                              near_ff.count, near_ff.index, near_fs.count, near_fs.index)
         physics.pressure_terms(self.fluid_rho, self.rho0, self.c, self.gamma,
                                self.fluid_pres, self.fluid_q, self.fluid_inv_rho)
         if self.n_solid and self.solid_mode == physics.SUMMATION:
@@ -252,7 +264,8 @@ class Simulation:
                                    self.solid_pres, self.solid_q, self.solid_inv_rho)
         physics.fluid_acceleration(
             self.fluid_pos, velocity_for_viscosity, self.fluid_inv_rho, self.fluid_q, self.solid_pos,
-            self.solid_vel, self.solid_inv_rho, self.solid_q, ff.start, ff.count, ff.index, fs.start, fs.count, fs.index,
+            self.solid_vel, self.solid_inv_rho, self.solid_q, near_ff.start, near_ff.count,
+            near_ff.index, near_fs.start, near_fs.count, near_fs.index,
             self.mass, self.h, self.kernel, self.mu, *self.ff_force, *self.sf_force,
             self.pair_tables, self.table_consts, self.gravity, self.length, self.inv_length, self._force_buffer, self.fluid_acc)
         relax = self.case.relaxation
