@@ -160,6 +160,15 @@ def test_a_study_run_in_parts_keeps_the_earlier_rows(tmp_path):
         (rough.SURFACES[0], 3.0)]
     other = dict(params, hydrophobic={"solid_fluid_strength": 5e-7, "theta": 110, "verified": True})
     assert rough._merge_stored("t2", tmp_path, now, ("wettability", "surface"), other, DX) == now
+    # rows of the other solid-density mode are never mixed in
+    assert rough._merge_stored("t2", tmp_path, now, ("wettability", "surface"), params, DX,
+                               "reference") == now
+
+
+def test_rough_case_solid_density_option_reaches_the_model():
+    assert rough.rough_case("rectangular_fine", 1e-7).model.solid_density == "summation"
+    case = rough.rough_case("rectangular_fine", 1e-7, solid_density="reference")
+    assert case.model.solid_density == "reference"
 
 
 @pytest.mark.parametrize("study", ["table2", "table3", "table4", "resolution", "tanner", "cox-voinov"])

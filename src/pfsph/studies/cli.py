@@ -61,6 +61,10 @@ def add_cli(sub) -> None:
         q.add_argument("--calibration", default="table1_calibrated_sff",
                        help="stored Table I study at the calibrated s_ff whose interpolated / "
                             "verified s_sf for 122.7 and 84.7 deg are used")
+        if which != "table4":
+            q.add_argument("--solid-density", default="summation",
+                           choices=("summation", "reference"),
+                           help="[model] solid_density of the cases (default summation)")
         if which == "table2":
             q.add_argument("--surfaces", nargs="+", default=None,
                            help="subset of the 12 surfaces, e.g. dual_rectangular_fine")
@@ -297,6 +301,8 @@ def _rough(args) -> int:
               "" if params["hydrophilic"]["verified"] else ", interpolated"))
     common = dict(params=params, workers=args.workers, scheduler=args.scheduler,
                   progress=not args.quiet, results_dir=args.results, name=args.name)
+    if getattr(args, "solid_density", "summation") != "summation":
+        common["solid_density"] = args.solid_density
     fig_dir = Path(args.results or DEFAULT_RESULTS_DIR) / "figures"
     if args.which == "table2":
         kw = {}

@@ -114,11 +114,13 @@ def calibrated_parameters(results_dir=None, source="table1_calibrated_sff") -> d
 def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e-3,
                lattice_spacing=5e-5, fluid_fluid_strength=None, placement="contact",
                over="block", drop_height=DROP_HEIGHT, gap_spacings=2, plate_half_width=None,
-               name=None, end_time=None):
+               name=None, end_time=None, solid_density="summation"):
     """A droplet of radius ``radius`` above a rough surface (top of the roughness at
     y = 0), centred ``over`` a block (crest) or a pit (trough), brought into contact
     (``placement="contact"``: released 2 dx above the tops) or ``"dropped"`` (centre at
-    ``drop_height``)."""
+    ``drop_height``).  ``solid_density``: the ``[model]`` option of the same name
+    (``"reference"`` gives every solid particle rho0 and P = 0, to test how much the
+    summation density of the roughness edges matters)."""
     dx = lattice_spacing
     geo = RoughSurface(**PAPER_SURFACES[surface]) if isinstance(surface, str) else surface
     if over not in ("block", "pit"):
@@ -159,6 +161,8 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
     }
     if fluid_fluid_strength is not None:
         d["forces"]["fluid_fluid_strength"] = fluid_fluid_strength
+    if solid_density != "summation":
+        d["model"] = {"solid_density": solid_density}
     return case_from_dict(d)
 
 
@@ -184,11 +188,14 @@ def _row(result):
             "n_stray": m["n_stray"], "wall_time": result.get("wall_time")}
 
 
-def _merge_stored(name, results_dir, rows, keys, params, lattice_spacing):
+def _merge_stored(name, results_dir, rows, keys, params, lattice_spacing,
+                  solid_density="summation"):
     """Rows of this call plus the rows of an earlier call stored under the same name
-    (same strengths and dx) that this call did not redo: a study run in parts."""
+    (same strengths, dx and solid density mode) that this call did not redo: a study
+    run in parts."""
     old = load_result(name, results_dir)
-    if old is None or old.get("lattice_spacing") != lattice_spacing:
+    if (old is None or old.get("lattice_spacing") != lattice_spacing
+            or old.get("solid_density", "summation") != solid_density):
         return rows
     same = all(math.isclose(old["parameters"][w]["solid_fluid_strength"],
                             params[w]["solid_fluid_strength"], rel_tol=1e-9, abs_tol=1e-15)
@@ -223,12 +230,15 @@ def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hyd
                          "solid_fluid_strength": params[w]["solid_fluid_strength"],
                          "paper_theta_x": paper[0], "paper_theta_z": paper[1], "paper_state": paper[2],
                          **_row(results[f"{w}_{surf}"])})
-    rows = _merge_stored(name, results_dir, rows, ("wettability", "surface"), params, lattice_spacing)
+    solid_density = case_options.get("solid_density", "summation")
+    rows = _merge_stored(name, results_dir, rows, ("wettability", "surface"), params, lattice_spacing,
+                         solid_density)
     order = {(w, s): i for i, (w, s) in enumerate((w, s) for w in ("hydrophobic", "hydrophilic")
                                                    for s in SURFACES)}
     rows.sort(key=lambda r: order.get((r["wettability"], r["surface"]), len(order)))
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
-               "study_wall_time_s": wall, "summary": table2_summary(rows)}
+               "study_wall_time_s": wall, "summary": table2_summary(rows),
+               "solid_density": solid_density}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
 
@@ -247,7 +257,9 @@ def table2_summary(rows) -> dict:
 def format_table2(result) -> str:
     p = result["parameters"]
     lines = [f"Table II: effective contact angles on rough surfaces, R0 = 0.8 mm, dx = "
-             f"{result['lattice_spacing']:g} m, s_ff = {p['fluid_fluid_strength']:.4g} N",
+             f"{result['lattice_spacing']:g} m, s_ff = {p['fluid_fluid_strength']:.4g} N"
+             + ("" if result.get("solid_density", "summation") == "summation" else
+                f", solid density: {result['solid_density']} (rho0, P = 0)"),
              "  surface                  lambda   wett.   theta_x  paper  theta_z  paper   "
              "state (wet fraction)       paper"]
     for r in result["rows"]:
@@ -303,10 +315,12 @@ def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], par
                          "paper_equivalent_radius": None if i is None else PAPER_TABLE3["req_mm"][i] * 1e-3}
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
     rows = _transition_rows(results, keys, params, lambda m: m["grade"])
-    rows = _merge_stored(name, results_dir, rows, ("grade", "radius"), params, lattice_spacing)
+    rows = _merge_stored(name, results_dir, rows, ("grade", "radius"), params, lattice_spacing,
+                         case_options.get("solid_density", "summation"))
     rows.sort(key=lambda r: (GRADES.index(r["grade"]), r["radius"]))
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
-               "study_wall_time_s": wall, "summary": transition_summary(rows)}
+               "study_wall_time_s": wall, "summary": transition_summary(rows),
+               "solid_density": case_options.get("solid_density", "summation")}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
 
@@ -364,9 +378,9 @@ def run_table4(out_dir, *, radii_mm=(0.7, 1.4), params=None, lattice_spacing=5e-
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
     rows = _transition_rows(results, keys, params, lambda m: "fine")
     rows = _merge_stored(name, results_dir, rows, ("radius", "placement", "over"), params,
-                         lattice_spacing)
+                         lattice_spacing, case_options.get("solid_density", "summation"))
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
-               "study_wall_time_s": wall,
+               "study_wall_time_s": wall, "solid_density": case_options.get("solid_density", "summation"),
                "summary": {"state_matches": sum(r["state"] == r["paper_state"] for r in rows),
                            "runs": len(rows)}}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
@@ -390,7 +404,7 @@ def format_table4(result) -> str:
 
 # ------------------------------------------------------------------ resolution
 def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, scheduler=None,
-                   progress=True, results_dir=None, name="resolution") -> dict:
+                   progress=True, results_dir=None, name="resolution", **case_options) -> dict:
     """Fig. 14: the fine dual-rectangular hydrophobic droplet at two resolutions.  The
     strengths scale with dx (sigma ~ s n^2 h^5 at fixed h/dx, SPEC.md §4; the paper's
     2.5e-5 m run used s_ff = 1.9e-6 N, i.e. 0.54 x 3.5e-6)."""
@@ -399,12 +413,14 @@ def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, 
     cases = {f"dx{dx:g}": rough_case("dual_rectangular_fine",
                                      params["hydrophobic"]["solid_fluid_strength"] * dx / dx0,
                                      lattice_spacing=dx,
-                                     fluid_fluid_strength=params["fluid_fluid_strength"] * dx / dx0)
+                                     fluid_fluid_strength=params["fluid_fluid_strength"] * dx / dx0,
+                                     **case_options)
              for dx in spacings}
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
     rows = [{"lattice_spacing": dx, "paper": PAPER_RESOLUTION.get(dx), **_row(results[f"dx{dx:g}"])}
             for dx in spacings]
-    payload = {"parameters": params, "rows": rows, "study_wall_time_s": wall}
+    payload = {"parameters": params, "rows": rows, "study_wall_time_s": wall,
+               "solid_density": case_options.get("solid_density", "summation")}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
 
