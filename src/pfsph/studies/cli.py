@@ -47,6 +47,8 @@ def add_cli(sub) -> None:
                     help="s_ff in N (default: the paper's 3.5e-6 x dx / 5e-5)")
     t1.add_argument("--name", default="table1",
                     help="name of the stored result (results/NAME.json; default table1)")
+    t1.add_argument("--solid-density", default="summation", choices=("summation", "reference"),
+                    help="[model] solid_density of the cases (default summation)")
     _common(t1)
 
     for which, helptext in (("table2", "Table II / Fig. 12-13: 12 rough surfaces, hydrophobic "
@@ -163,6 +165,8 @@ def main(args) -> int:
             kw["strengths"] = tuple(args.strengths)
         if args.gaps:
             kw["gaps"] = tuple(args.gaps)
+        if args.solid_density != "summation":
+            kw["solid_density"] = args.solid_density
         result = table1.run_study(args.out, lattice_spacing=args.lattice_spacing,
                                   workers=args.workers, scheduler=args.scheduler,
                                   progress=not args.quiet, results_dir=args.results,

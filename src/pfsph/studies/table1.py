@@ -129,7 +129,9 @@ def format_study(result: dict) -> str:
     sff = result.get("fluid_fluid_strength")
     lines = [f"Table I: contact angle on a smooth plate, dx = {result['lattice_spacing']:g} m, "
              + (f"s_ff = {sff:.4g} N, " if sff is not None else "")
-             + f"release gaps {result['gaps_in_spacings']} dx",
+             + f"release gaps {result['gaps_in_spacings']} dx"
+             + ("" if result.get("model", {}).get("solid_density", "summation") == "summation"
+                else f", solid density {result['model']['solid_density']} (rho0, P = 0)"),
              "  s_sf [N]    theta_0 (SE)        eps    paper theta_0  eps   diff   runs"]
     for r in result["rows"]:
         if r["theta"] is None:
