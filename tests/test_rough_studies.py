@@ -72,6 +72,24 @@ def test_calibrated_parameters_interpolate_or_take_the_verified_runs(tmp_path):
     assert p["hydrophilic"] == {"solid_fluid_strength": 1.9e-6, "theta": 85.3, "verified": True}
     with pytest.raises(FileNotFoundError, match="study table1"):
         rough.calibrated_parameters(tmp_path, "missing")
+    # the solid density mode comes with the calibration (summation when not recorded)
+    assert p["solid_density"] == "summation"
+    _store(tmp_path, "t1ref", {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows,
+                               "model": {"solid_density": "reference"}})
+    assert rough.calibrated_parameters(tmp_path, "t1ref")["solid_density"] == "reference"
+
+
+@pytest.mark.parametrize("study", ["tanner", "cox-voinov"])
+def test_summation_only_studies_refuse_a_reference_calibration(study, tmp_path, capsys):
+    from pfsph.cli import main
+    rows = [{"solid_fluid_strength": s, "theta": t} for s, t in ((0.0, 170.0), (3e-6, 80.0))]
+    _store(tmp_path, "t1ref", {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows,
+                               "model": {"solid_density": "reference"}})
+    assert main(["study", study, "--results", str(tmp_path), "-o", str(tmp_path / "o"),
+                 "--calibration", "t1ref"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "solid_density = reference" in err
+    assert not (tmp_path / "o").exists()
 
 
 def test_table2_pipeline_on_a_tiny_run(tmp_path):

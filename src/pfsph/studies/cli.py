@@ -64,9 +64,9 @@ def add_cli(sub) -> None:
                        help="stored Table I study at the calibrated s_ff whose interpolated / "
                             "verified s_sf for 122.7 and 84.7 deg are used")
         if which != "table4":
-            q.add_argument("--solid-density", default="summation",
-                           choices=("summation", "reference"),
-                           help="[model] solid_density of the cases (default summation)")
+            q.add_argument("--solid-density", default=None, choices=("summation", "reference"),
+                           help="[model] solid_density of the cases (default: that of the "
+                                "calibration's Table I study)")
         if which == "table2":
             q.add_argument("--surfaces", nargs="+", default=None,
                            help="subset of the 12 surfaces, e.g. dual_rectangular_fine")
@@ -127,7 +127,7 @@ def main(args) -> int:
     if args.command == "study" and args.which == "cox-voinov":
         from . import cox_voinov
         from .common import DEFAULT_RESULTS_DIR
-        params = _calibrated(args)
+        params = _calibrated(args, summation_only=True)
         if params is None:
             return 2
         kw = {"capillary_numbers": tuple(args.capillary_numbers)} if args.capillary_numbers else {}
@@ -142,7 +142,7 @@ def main(args) -> int:
         return 0
     if args.command == "study" and args.which == "tanner":
         from . import tanner
-        params = _calibrated(args)
+        params = _calibrated(args, summation_only=True)
         if params is None:
             return 2
         result = tanner.run_study(args.out, params=params, radius=args.radius * 1e-3,
@@ -262,7 +262,9 @@ def _contact_angle(args) -> int:
           + (f", s_ff = {sff:.4g} N)" if sff is not None else ")"))
     if args.no_verify:
         return 0
+    mode = stored.get("model", {}).get("solid_density", "summation")
     result = table1.run_study(args.out, strengths=(strength,), gaps=(2,),
+                              **({} if mode == "summation" else {"solid_density": mode}),
                               lattice_spacing=stored["lattice_spacing"], workers=args.workers,
                               scheduler=args.scheduler, progress=not args.quiet,
                               results_dir=args.results, fluid_fluid_strength=sff,
@@ -278,15 +280,22 @@ def _contact_angle(args) -> int:
     return 0
 
 
-def _calibrated(args):
+def _calibrated(args, summation_only=False):
     """The stored calibration a study uses (see rough.calibrated_parameters), or None
-    after a one-line error."""
+    after a one-line error.  ``summation_only``: the study's cases have no solid
+    density option, so a calibration made with another mode is refused."""
     from . import rough
     try:
-        return rough.calibrated_parameters(args.results, args.calibration)
+        params = rough.calibrated_parameters(args.results, args.calibration)
     except FileNotFoundError as exc:
         print(f"pfsph: error: {exc}", file=sys.stderr)
         return None
+    if summation_only and params["solid_density"] != "summation":
+        print(f"pfsph: error: --calibration {args.calibration}: made with solid_density = "
+              f"{params['solid_density']}; this study runs with summation only",
+              file=sys.stderr)
+        return None
+    return params
 
 
 def _rough(args) -> int:
@@ -295,9 +304,9 @@ def _rough(args) -> int:
     params = _calibrated(args)
     if params is None:
         return 2
-    print("parameters: s_ff = {:.4g} N, sigma = {}, hydrophobic s_sf = {:.4g} N ({:.1f} deg{}), "
+    print("parameters ({} solid density): s_ff = {:.4g} N, sigma = {}, hydrophobic s_sf = {:.4g} N ({:.1f} deg{}), "
           "hydrophilic s_sf = {:.4g} N ({:.1f} deg{})".format(
-              params["fluid_fluid_strength"],
+              params["solid_density"], params["fluid_fluid_strength"],
               "?" if params["surface_tension"] is None else f"{params['surface_tension'] * 1e3:.1f} mN/m",
               params["hydrophobic"]["solid_fluid_strength"], params["hydrophobic"]["theta"],
               "" if params["hydrophobic"]["verified"] else ", interpolated",
@@ -305,8 +314,13 @@ def _rough(args) -> int:
               "" if params["hydrophilic"]["verified"] else ", interpolated"))
     common = dict(params=params, workers=args.workers, scheduler=args.scheduler,
                   progress=not args.quiet, results_dir=args.results, name=args.name)
-    if getattr(args, "solid_density", "summation") != "summation":
-        common["solid_density"] = args.solid_density
+    mode = getattr(args, "solid_density", None) or params["solid_density"]
+    if mode != params["solid_density"]:
+        print(f"pfsph: warning: the calibration '{args.calibration}' was made with "
+              f"solid_density = {params['solid_density']}; these cases use {mode}",
+              file=sys.stderr)
+    if mode != "summation":
+        common["solid_density"] = mode
     fig_dir = Path(args.results or DEFAULT_RESULTS_DIR) / "figures"
     if args.which == "table2":
         kw = {}

@@ -80,7 +80,8 @@ def calibrated_parameters(results_dir=None, source="table1_calibrated_sff") -> d
     """s_ff, sigma and the hydrophobic / hydrophilic s_sf with their theta_0, from the
     stored studies: the Table I study ``source`` (run at the calibrated s_ff), its
     interpolated s_sf for 122.7 and 84.7 deg, and the verification runs of
-    ``pfsph calibrate contact-angle --from SOURCE`` where they exist."""
+    ``pfsph calibrate contact-angle --from SOURCE`` where they exist; also the solid
+    density mode the Table I study ran with (``solid_density``)."""
     from .cli import invert_angle
     t1 = load_result(source, results_dir)
     if t1 is None:
@@ -93,7 +94,8 @@ def calibrated_parameters(results_dir=None, source="table1_calibrated_sff") -> d
         if st and sff and math.isclose(st["fluid_fluid_strength"], sff, rel_tol=1e-3):
             sigma = st["sigma"]
     out = {"fluid_fluid_strength": sff, "surface_tension": sigma, "source": source,
-           "lattice_spacing": t1["lattice_spacing"]}
+           "lattice_spacing": t1["lattice_spacing"],
+           "solid_density": t1.get("model", {}).get("solid_density", "summation")}
     for label, target in (("hydrophobic", TARGET_PHOBIC), ("hydrophilic", TARGET_PHILIC)):
         ver = load_result(f"contact_angle_{target:g}deg_{source}", results_dir)
         if ver is not None:
