@@ -180,3 +180,10 @@ def test_table1_text_and_report_handle_strengths_the_paper_lacks(tmp_path):
     store_result("table1_calibrated_sff", result, tmp_path / "results")
     report = write_report(tmp_path / "report" / "REPORT.md", tmp_path / "results").read_text()
     assert "| 3.2e-06 | 77.8 |" in report and "s_ff = 5.338e-06 N" in report
+    # a Table I study under another name, in the other solid density mode, gets its
+    # own section, labelled with the mode
+    store_result("table1_solid_reference", dict(result, model={"solid_density": "reference"}),
+                 tmp_path / "results")
+    assert "solid density reference" in format_study(dict(result, model={"solid_density": "reference"}))
+    report = write_report(tmp_path / "report" / "REPORT.md", tmp_path / "results").read_text()
+    assert "`table1_solid_reference`" in report and report.count("| 3.2e-06 | 77.8 |") == 2

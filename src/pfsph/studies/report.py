@@ -132,6 +132,11 @@ def write_report(path="report/REPORT.md", results_dir=None) -> Path:
             lines += (section(r, fig_dir, results_dir) if section is _table1_section
                       else section(r, fig_dir))
             found += 1
+    named = {name for name, _ in SECTIONS}
+    for p in sorted(results_dir.glob("table1_*.json")):     # other Table I studies
+        if p.stem not in named:
+            lines += _table1_section(load_result(p.stem, results_dir), fig_dir, results_dir)
+            found += 1
     for p in sorted(results_dir.glob("surface_tension_calibration_*.json")):
         lines += _surface_tension_section(load_result(p.stem, results_dir), fig_dir)
         found += 1
