@@ -187,3 +187,4 @@ def test_table1_text_and_report_handle_strengths_the_paper_lacks(tmp_path):
     assert "solid density reference" in format_study(dict(result, model={"solid_density": "reference"}))
     report = write_report(tmp_path / "report" / "REPORT.md", tmp_path / "results").read_text()
     assert "`table1_solid_reference`" in report and report.count("| 3.2e-06 | 77.8 |") == 2
+    assert report.count("solid density reference (ρ0, P = 0)") == 1
