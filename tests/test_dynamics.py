@@ -346,6 +346,36 @@ def test_fluid_and_solid_density_equal_brute_force_sum(kernel):
         assert np.any(sim.solid_rho[wet] > sim.solid_part[wet])
 
 
+def test_interacting_pair_lists_are_the_list_pairs_within_h():
+    # the density pass writes, row by row, the Verlet-list pairs with 0 < r < h; the
+    # force pass sums over those only.  After some steps (lists built with a skin,
+    # particles moved since) they must be exactly the brute-force pairs within h.
+    from pfsph.neighbours import brute_force_pairs
+    drop = {"kind": "fluid_sphere", "centre": [0.0, 5e-4, 0.0], "radius": 4e-4}
+    sim = Simulation.from_case(_case([PLATE, drop]))
+    for _ in range(8):
+        sim.step()
+    h = sim.h
+
+    def listed(nl):
+        rows, cols = nl.pairs()
+        return list(zip(rows.tolist(), cols.tolist()))
+
+    near_ff, near_fs = listed(sim._near_ff), listed(sim._near_fs)
+    assert len(near_ff) == len(set(near_ff)) and len(near_fs) == len(set(near_fs))
+    half = {(min(i, j), max(i, j)) for i, j in
+            brute_force_pairs(sim.fluid_pos, sim.fluid_pos, h, same_set=True)}
+    assert {(min(i, j), max(i, j)) for i, j in near_ff} == half
+    assert set(near_fs) == brute_force_pairs(sim.fluid_pos, sim.solid_pos, h)
+    assert len(near_fs) > 0 and sim.ff.n_pairs > len(near_ff)   # the skin pairs are left out
+    # the rows keep the order of the Verlet list
+    for i in range(0, sim.n_fluid, 97):
+        full = sim.ff.index[sim.ff.start[i]:sim.ff.start[i] + sim.ff.count[i]].tolist()
+        near = sim._near_ff.index[sim._near_ff.start[i]:sim._near_ff.start[i]
+                                  + sim._near_ff.count[i]].tolist()
+        assert near == [j for j in full if j in set(near)]
+
+
 def test_thin_periodic_film_density_equals_brute_force_sum():
     # A film of three lattice planes, periodic in x and z (box 12 dx = 3 cells of
     # h + skin), in a domain only 3 dx tall in y (thinner than h + skin, so one grid
