@@ -92,3 +92,13 @@ def test_two_stage_study_pipeline_on_a_tiny_pool(tmp_path):
     assert lift == pytest.approx(speed * (last.time - first.time), rel=1e-9)
     assert case2.relaxation.duration == 0.0
     assert (tmp_path / "cox_voinov.json").exists()
+
+
+def test_withdrawal_case_viscosity_and_travel_checks():
+    from pfsph.case import Material
+    assert withdrawal_case(0.01, 1e-6).material.viscosity == Material().viscosity
+    thick = withdrawal_case(0.01, 1e-6, viscosity=0.1296, duration=0.01)
+    assert thick.material.viscosity == 0.1296 and thick.time.end_time == 0.01
+    # 0.5 m/s for 10 ms is 5 mm of travel in a 2.5 mm pool
+    with pytest.raises(ValueError, match="lower edge"):
+        withdrawal_case(0.5, 1e-6, duration=0.01)

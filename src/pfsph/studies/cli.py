@@ -101,6 +101,12 @@ def add_cli(sub) -> None:
     cv.add_argument("--capillary-numbers", type=float, nargs="+", default=None,
                     help="Ca values (0: the plate at rest, gives theta_0)")
     cv.add_argument("--wettability", default="hydrophilic", choices=("hydrophobic", "hydrophilic"))
+    cv.add_argument("--viscosity-factor", type=float, default=1.0,
+                    help="multiplies the liquid's viscosity (100: a glycerol-like liquid, "
+                         "Re << 1 and a steady meniscus within the run)")
+    cv.add_argument("--duration", type=float, default=None,
+                    help="simulated time of each moving run in s (default: by speed, see "
+                         "withdrawal_case)")
     _common(cv)
 
     r = sub.add_parser("report", help="Markdown page of every stored study beside the paper")
@@ -131,7 +137,13 @@ def main(args) -> int:
         if params is None:
             return 2
         kw = {"capillary_numbers": tuple(args.capillary_numbers)} if args.capillary_numbers else {}
+        if not args.viscosity_factor > 0 or (args.duration is not None and not args.duration > 0):
+            print("pfsph: error: --viscosity-factor and --duration must be > 0", file=sys.stderr)
+            return 2
+        if args.duration is not None:
+            kw["duration"] = args.duration
         result = cox_voinov.run_study(args.out, params=params, wettability=args.wettability,
+                                      viscosity_factor=args.viscosity_factor,
                                       workers=args.workers, scheduler=args.scheduler,
                                       progress=not args.quiet, results_dir=args.results,
                                       name=args.name, **kw)

@@ -40,16 +40,20 @@ CAPILLARY_NUMBERS = (0.0, 0.004, 0.008, 0.016, 0.032)
 def withdrawal_case(speed, solid_fluid_strength, *, fluid_fluid_strength=None, lattice_spacing=5e-5,
                     pool_length=2.4e-3, pool_depth=2.5e-3, depth_z=6e-4, plate_thickness=2e-4,
                     plate_clearance=3e-4, duration=None, name=None, initial_snapshot=None,
-                    settle_time=4e-3):
+                    settle_time=4e-3, viscosity=None):
     """The plate-withdrawal case at plate speed ``speed`` (m/s, upward).  Default
     duration: 6 ms or 1.2 mm of travel, whichever is longer, but at most the travel
-    that keeps the plate's lower edge 0.6 mm under the pool surface."""
+    that keeps the plate's lower edge 0.6 mm under the pool surface.  ``viscosity``
+    (Pa s): the liquid's, when not the default (see :func:`run_study`)."""
     dx = lattice_spacing
     if duration is None:
         if speed > 0:
             duration = min(max(6e-3, 1.2e-3 / speed), (pool_depth - plate_clearance - 6e-4) / speed)
         else:
             duration = 6e-3
+    elif speed * duration > pool_depth - plate_clearance - 6e-4:
+        raise ValueError(f"duration = {duration:g} s: at {speed:g} m/s the plate's lower edge "
+                         "would come within 0.6 mm of the pool surface; shorten the run")
     wall = 4 * dx
     x0 = 0.5 * pool_length - 0.5 * plate_thickness
     x1 = x0 + plate_thickness
@@ -83,6 +87,8 @@ def withdrawal_case(speed, solid_fluid_strength, *, fluid_fluid_strength=None, l
     }
     if fluid_fluid_strength is not None:
         d["forces"]["fluid_fluid_strength"] = fluid_fluid_strength
+    if viscosity is not None:
+        d["material"] = {"viscosity": viscosity}
     if initial_snapshot is not None:
         d["initial"] = {"snapshot": str(initial_snapshot)}
     return case_from_dict(d)
@@ -157,7 +163,14 @@ def fit_cox_voinov(capillary_numbers, theta_r, theta_0) -> dict:
 
 def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wettability="hydrophilic",
               lattice_spacing=5e-5, workers=1, scheduler=None, progress=True, results_dir=None,
-              name="cox_voinov", **case_options) -> dict:
+              name="cox_voinov", viscosity_factor=1.0, **case_options) -> dict:
+    """Stage 1 (plate at rest, theta_0) and stage 2 (one run per Ca > 0), then the
+    alpha fit.  ``viscosity_factor`` multiplies the liquid's viscosity.  Cox-Voinov is
+    a law of viscous flow near the contact line (Re << 1); with water's viscosity
+    the plate moves at 0.2-2 m/s for Ca = 0.004-0.032, Re = v L / nu is 10^2-10^3 and
+    the meniscus needs L^2 / nu ~ 0.2 s to reach steady state.  A factor of 100 (a
+    glycerol-like liquid) gives the same Ca at 100 x lower speeds, Re < 1e-3, and
+    a steady state within ~ 10 ms; sigma and theta_0 do not depend on viscosity."""
     from ..sweep import run_sweep, sweep_from_cases
     from .rough import calibrated_parameters
     params = params or calibrated_parameters(results_dir)
@@ -168,6 +181,11 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
     out = Path(out_dir)
     t0 = time.perf_counter()
     moving_duration = case_options.pop("duration", None)      # None: per speed (withdrawal_case)
+    if not viscosity_factor > 0:
+        raise ValueError(f"viscosity_factor = {viscosity_factor}: must be > 0")
+    if viscosity_factor != 1.0:
+        from ..case import Material
+        case_options["viscosity"] = Material().viscosity * viscosity_factor
     settle = withdrawal_case(0.0, ssf, lattice_spacing=lattice_spacing, fluid_fluid_strength=sff,
                              duration=case_options.pop("settle_duration", 1e-2), **case_options)
     mu = settle.material.viscosity
@@ -205,7 +223,7 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
     monotonic = all(b < a for a, b in zip(thetas, thetas[1:])) and bool(static) and \
         all(t < static[0]["theta"] for t in thetas)
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "wettability": wettability,
-               "monotonic": monotonic,
+               "monotonic": monotonic, "viscosity_factor": viscosity_factor,
                "viscosity": mu, "rows": rows, "fit": fit, "paper_alpha": PAPER_ALPHA,
                "study_wall_time_s": time.perf_counter() - t0}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
@@ -214,7 +232,10 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
 
 def format_study(result) -> str:
     lines = [f"Cox-Voinov plate withdrawal ({result['wettability']} s_sf = "
-             f"{result['parameters'][result['wettability']]['solid_fluid_strength']:.4g} N)",
+             f"{result['parameters'][result['wettability']]['solid_fluid_strength']:.4g} N, "
+             f"viscosity {result['viscosity'] * 1e3:.4g} mPa s"
+             + ("" if result.get("viscosity_factor", 1.0) == 1.0 else
+                f" = {result['viscosity_factor']:g} x water's") + ")",
              "  Ca        v [m/s]   theta [deg] (std)"]
     for r in result["rows"]:
         th = "failed" if r["theta"] is None else f"{r['theta']:.2f} ({r['theta_std']:.2f})"
