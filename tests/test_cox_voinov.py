@@ -102,3 +102,20 @@ def test_withdrawal_case_viscosity_and_travel_checks():
     # 0.5 m/s for 10 ms is 5 mm of travel in a 2.5 mm pool
     with pytest.raises(ValueError, match="lower edge"):
         withdrawal_case(0.5, 1e-6, duration=0.01)
+
+
+def test_cox_voinov_cli_refuses_a_travel_the_pool_cannot_take(tmp_path, capsys):
+    import json
+    from pfsph.cli import main
+    rows = [{"solid_fluid_strength": s, "theta": t} for s, t in ((0.0, 130.0), (3e-6, 80.0))]
+    (tmp_path / "t1.json").write_text(json.dumps(
+        {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows}))
+    (tmp_path / "surface_tension_calibration_1.json").write_text(json.dumps(
+        {"fluid_fluid_strength": 5.3e-6, "sigma": 0.075}))
+    # Ca = 0.032 with water's viscosity: 1.85 m/s, 18 mm in 10 ms
+    status = main(["study", "cox-voinov", "--results", str(tmp_path), "--calibration", "t1",
+                   "-o", str(tmp_path / "o"), "--capillary-numbers", "0", "0.032",
+                   "--duration", "0.01"])
+    err = capsys.readouterr().err.strip()
+    assert status == 2 and "\n" not in err and "lower edge" in err
+    assert not (tmp_path / "o").exists()      # refused before the settling run

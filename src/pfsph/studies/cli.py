@@ -104,6 +104,9 @@ def add_cli(sub) -> None:
     cv.add_argument("--viscosity-factor", type=float, default=1.0,
                     help="multiplies the liquid's viscosity (100: a glycerol-like liquid, "
                          "Re << 1 and a steady meniscus within the run)")
+    cv.add_argument("--pool-depth", type=float, default=2.5e-3,
+                    help="liquid depth in m (the plate's travel must keep its lower edge "
+                         "0.6 mm under the surface)")
     cv.add_argument("--duration", type=float, default=None,
                     help="simulated time of each moving run in s (default: by speed, see "
                          "withdrawal_case)")
@@ -142,11 +145,20 @@ def main(args) -> int:
             return 2
         if args.duration is not None:
             kw["duration"] = args.duration
-        result = cox_voinov.run_study(args.out, params=params, wettability=args.wettability,
-                                      viscosity_factor=args.viscosity_factor,
-                                      workers=args.workers, scheduler=args.scheduler,
-                                      progress=not args.quiet, results_dir=args.results,
-                                      name=args.name, **kw)
+        if not args.pool_depth > 1e-3:
+            print(f"pfsph: error: --pool-depth {args.pool_depth:g}: must exceed 1e-3 m",
+                  file=sys.stderr)
+            return 2
+        kw["pool_depth"] = args.pool_depth
+        try:
+            result = cox_voinov.run_study(args.out, params=params, wettability=args.wettability,
+                                          viscosity_factor=args.viscosity_factor,
+                                          workers=args.workers, scheduler=args.scheduler,
+                                          progress=not args.quiet, results_dir=args.results,
+                                          name=args.name, **kw)
+        except ValueError as exc:          # e.g. a travel the pool cannot take
+            print(f"pfsph: error: {exc}", file=sys.stderr)
+            return 2
         print(cox_voinov.format_study(result))
         png = cox_voinov.plot_study(result, Path(args.results or DEFAULT_RESULTS_DIR) / "figures"
                                     / f"fig5_{args.name}.png")

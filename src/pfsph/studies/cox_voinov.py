@@ -189,6 +189,10 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
     settle = withdrawal_case(0.0, ssf, lattice_spacing=lattice_spacing, fluid_fluid_strength=sff,
                              duration=case_options.pop("settle_duration", 1e-2), **case_options)
     mu = settle.material.viscosity
+    for ca in capillary_numbers:       # every moving case must fit the pool: check first
+        if ca > 0:
+            withdrawal_case(ca * sigma / mu, ssf, lattice_spacing=lattice_spacing,
+                            fluid_fluid_strength=sff, duration=moving_duration, **case_options)
     r1 = run_sweep(sweep_from_cases(f"{name}_settle", {"Ca0": settle}), out / "stage1",
                    scheduler=scheduler, n_workers=workers, progress=progress,
                    measure=measure_withdrawal)["Ca0"]
