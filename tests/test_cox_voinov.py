@@ -119,3 +119,14 @@ def test_cox_voinov_cli_refuses_a_travel_the_pool_cannot_take(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert status == 2 and "\n" not in err and "lower edge" in err
     assert not (tmp_path / "o").exists()      # refused before the settling run
+
+
+def test_format_study_gives_no_error_bar_for_a_two_point_fit():
+    from pfsph.studies.cox_voinov import format_study
+    rows = [{"capillary_number": c, "speed": c, "theta": t, "theta_std": 1.0, "wall_time": 1.0}
+            for c, t in ((0.0, 72.0), (0.008, 67.5), (0.064, 40.0))]
+    fit = fit_cox_voinov([0.008, 0.064], [67.5, 40.0], 72.0)
+    text = format_study({"wettability": "hydrophilic", "viscosity": 0.0389, "viscosity_factor": 30,
+                         "parameters": {"hydrophilic": {"solid_fluid_strength": 2.8e-6}},
+                         "rows": rows, "fit": fit, "monotonic": True})
+    assert fit["points"] == 2 and "two points, no error bar" in text and "+-" not in text

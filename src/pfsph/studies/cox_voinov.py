@@ -246,7 +246,8 @@ def format_study(result) -> str:
         lines.append(f"  {r['capillary_number']:<8g}  {r['speed']:.3f}     {th}")
     f = result["fit"]
     lines.append("  alpha = " + ("(not enough runs)" if f is None else
-                                f"{f['alpha']:.3f} +- {f['alpha_se']:.3f}") +
+                                f"{f['alpha']:.3f} (two points, no error bar)" if f["points"] < 3
+                                else f"{f['alpha']:.3f} +- {f['alpha_se']:.3f}") +
                  f" (paper {PAPER_ALPHA}, theory 1); wall time of the runs "
                  f"{sum(r['wall_time'] or 0 for r in result['rows']):.0f} s")
     if not result.get("monotonic", True):
