@@ -214,6 +214,10 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
     are equal, so each fluid-fluid term is antisymmetric: visited once (half list),
     added to i and subtracted from j.  ``buffer``: scratch (N_CHUNKS, n_fluid, 3).
 
+    The lists may be Verlet lists or, as :class:`pfsph.simulation.Simulation` passes
+    them, the interacting-pair lists that :func:`fluid_density` writes (then the
+    r >= h test below is never taken).
+
     ``pair_tables`` (5, N): r^2 nodes, fluid-fluid F/r and its bin increments,
     solid-fluid F/r and increments (:class:`pfsph.forces.PairTable`), with
     ``table_consts`` = (r_in^2, 1/delta); shape (5, 0) selects the analytic F.
