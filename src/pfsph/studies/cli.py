@@ -286,7 +286,8 @@ def _contact_angle(args) -> int:
           + (f", s_ff = {sff:.4g} N)" if sff is not None else ")"))
     if args.no_verify:
         return 0
-    mode = stored.get("model", {}).get("solid_density", "summation")
+    from .common import solid_density_of
+    mode = solid_density_of(stored)
     result = table1.run_study(args.out, strengths=(strength,), gaps=(2,),
                               **({} if mode == "summation" else {"solid_density": mode}),
                               lattice_spacing=stored["lattice_spacing"], workers=args.workers,

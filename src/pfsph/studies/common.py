@@ -80,3 +80,9 @@ def standard_error(values) -> float:
     """Eq. 21: SE = s / sqrt(n), s the sample standard deviation."""
     v = np.asarray(values, float)
     return float(v.std(ddof=1) / math.sqrt(len(v))) if len(v) > 1 else float("nan")
+
+
+def solid_density_of(result: dict) -> str:
+    """The ``[model] solid_density`` a stored study ran with: recorded at the top level
+    (rough studies) or in its ``model`` (Table I studies); "summation" if neither."""
+    return result.get("solid_density") or result.get("model", {}).get("solid_density", "summation")

@@ -25,7 +25,7 @@ import time
 from ..case import case_from_dict
 from ..integrator import sound_speed_limit
 from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, laplace_pressure
-from .common import STUDY_MAX_COMPRESSION, load_result, store_result
+from .common import STUDY_MAX_COMPRESSION, load_result, solid_density_of, store_result
 
 GRADES = ("fine", "medium", "coarse")
 KINDS = ("rectangular", "dual_rectangular", "sinusoidal", "dual_sinusoidal")
@@ -95,7 +95,7 @@ def calibrated_parameters(results_dir=None, source="table1_calibrated_sff") -> d
             sigma = st["sigma"]
     out = {"fluid_fluid_strength": sff, "surface_tension": sigma, "source": source,
            "lattice_spacing": t1["lattice_spacing"],
-           "solid_density": t1.get("model", {}).get("solid_density", "summation")}
+           "solid_density": solid_density_of(t1)}
     for label, target in (("hydrophobic", TARGET_PHOBIC), ("hydrophilic", TARGET_PHILIC)):
         ver = load_result(f"contact_angle_{target:g}deg_{source}", results_dir)
         if ver is not None:
@@ -197,7 +197,7 @@ def _merge_stored(name, results_dir, rows, keys, params, lattice_spacing,
     run in parts."""
     old = load_result(name, results_dir)
     if (old is None or old.get("lattice_spacing") != lattice_spacing
-            or old.get("solid_density", "summation") != solid_density):
+            or solid_density_of(old) != solid_density):
         return rows
     same = all(math.isclose(old["parameters"][w]["solid_fluid_strength"],
                             params[w]["solid_fluid_strength"], rel_tol=1e-9, abs_tol=1e-15)
@@ -260,7 +260,7 @@ def format_table2(result) -> str:
     p = result["parameters"]
     lines = [f"Table II: effective contact angles on rough surfaces, R0 = 0.8 mm, dx = "
              f"{result['lattice_spacing']:g} m, s_ff = {p['fluid_fluid_strength']:.4g} N"
-             + ("" if result.get("solid_density", "summation") == "summation" else
+             + ("" if solid_density_of(result) == "summation" else
                 f", solid density: {result['solid_density']} (rho0, P = 0)"),
              "  surface                  lambda   wett.   theta_x  paper  theta_z  paper   "
              "state (wet fraction)       paper"]
@@ -317,12 +317,13 @@ def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], par
                          "paper_equivalent_radius": None if i is None else PAPER_TABLE3["req_mm"][i] * 1e-3}
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
     rows = _transition_rows(results, keys, params, lambda m: m["grade"])
+    solid_density = case_options.get("solid_density", "summation")
     rows = _merge_stored(name, results_dir, rows, ("grade", "radius"), params, lattice_spacing,
-                         case_options.get("solid_density", "summation"))
+                         solid_density)
     rows.sort(key=lambda r: (GRADES.index(r["grade"]), r["radius"]))
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
                "study_wall_time_s": wall, "summary": transition_summary(rows),
-               "solid_density": case_options.get("solid_density", "summation")}
+               "solid_density": solid_density}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
 
@@ -379,10 +380,11 @@ def run_table4(out_dir, *, radii_mm=(0.7, 1.4), params=None, lattice_spacing=5e-
                              "paper_state": paper and paper[2]}
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
     rows = _transition_rows(results, keys, params, lambda m: "fine")
+    solid_density = case_options.get("solid_density", "summation")
     rows = _merge_stored(name, results_dir, rows, ("radius", "placement", "over"), params,
-                         lattice_spacing, case_options.get("solid_density", "summation"))
+                         lattice_spacing, solid_density)
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
-               "study_wall_time_s": wall, "solid_density": case_options.get("solid_density", "summation"),
+               "study_wall_time_s": wall, "solid_density": solid_density,
                "summary": {"state_matches": sum(r["state"] == r["paper_state"] for r in rows),
                            "runs": len(rows)}}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
