@@ -98,6 +98,19 @@ def test_hot_loop_kernel_forms(kind):
             dW(r, kind), rel=1e-13, abs=1e-300)
 
 
+@pytest.mark.parametrize("kind", KERNELS, ids=KERNEL_NAMES.get)
+def test_squared_distance_kernel_form(kind):
+    """The density pass evaluates W from r^2 (no square root for the quartic kernel);
+    it must equal W inside the support and be exactly 0 on and beyond it."""
+    c = kernels.value_factor(H, kind)
+    for r in np.concatenate((np.linspace(0.0, 0.999 * H, 150), [H, 1.5 * H, 10 * H])):
+        shape = kernels.kernel_shape_r2(r * r, 1.0 / H, 1.0 / H**2, kind)
+        if r >= H:
+            assert shape == 0.0
+        else:
+            assert c * shape == pytest.approx(W(r, kind), rel=1e-12, abs=1e-300)
+
+
 # ----------------------------------------------------------------------------- spline psi
 def psi(r, support):
     return forces.spline_shape(float(r), support)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 WENDLAND_C2 = 0
@@ -111,6 +112,17 @@ def kernel_shape(q, kind):
         b2 = b * b
         return b2 * b2
     return (1.0 + 3.0 * q) * omq * omq * omq
+
+
+@njit(cache=True, inline="always")
+def kernel_shape_r2(r2, inv_h, inv_h2, kind):
+    """kernel_shape at r = sqrt(r2), clamped to q <= 1 (0 beyond the support): the
+    quartic kernel is a polynomial in q^2 and takes no square root."""
+    if kind == QUARTIC:
+        b = 1.0 - min(r2 * inv_h2, 1.0)
+        b2 = b * b
+        return b2 * b2
+    return kernel_shape(min(np.sqrt(r2) * inv_h, 1.0), kind)
 
 
 @njit(cache=True, inline="always")

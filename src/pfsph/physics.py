@@ -20,8 +20,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .kernels import (gradient_factor, kernel_gradient_shape, kernel_shape, kernel_value,
-                      value_factor)
+from .kernels import (gradient_factor, kernel_gradient_shape, kernel_shape, kernel_shape_r2,
+                      kernel_value, value_factor)
 from .forces import table_force_over_r
 from .neighbours import wrap
 
@@ -66,6 +66,7 @@ def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_
     Verlet list with a 0.1 h skin) without testing them.  The order within a row is
     that of the Verlet list, so the sums are the same as over the full list."""
     inv_h = 1.0 / h
+    inv_h2 = inv_h * inv_h
     h2 = h * h
     scale = mass * value_factor(h, kernel)
     periodic_any = _any_periodic(inv_length)
@@ -84,7 +85,7 @@ def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_
                 dx, dy, dz, r2 = _separation(xi, yi, zi, fluid_pos, j, length, inv_length, periodic_any)
                 # branch-free: q is clamped to 1, where both kernels vanish exactly
                 # (a list pair in the skin shell adds 0; 20 % faster than a branch)
-                w = kernel_shape(min(np.sqrt(r2) * inv_h, 1.0), kernel)
+                w = kernel_shape_r2(r2, inv_h, inv_h2, kernel)
                 own += w
                 acc[j] += w
                 ff_near[row + near] = ff_nb[k]           # branch-free append
@@ -95,7 +96,7 @@ def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_
             for k in range(row, row + fs_count[i]):
                 j = np.uint64(fs_nb[k])      # unsigned: no negative-index wraparound code
                 dx, dy, dz, r2 = _separation(xi, yi, zi, solid_pos, j, length, inv_length, periodic_any)
-                own += kernel_shape(min(np.sqrt(r2) * inv_h, 1.0), kernel)
+                own += kernel_shape_r2(r2, inv_h, inv_h2, kernel)
                 fs_near[row + near] = fs_nb[k]
                 near += (r2 < h2) & (r2 > 0.0)
             fs_near_count[i] = near
@@ -113,8 +114,8 @@ def solid_density(solid_pos, fluid_pos, active, sf_start, sf_count, sf_nb, rho_s
                   mass, h, kernel, length, inv_length, rho_out):
     """Eq. 13 for the solid particles with fluid within reach (``active``): the
     constant solid part plus the fluid neighbours.  Others keep their solid part."""
-    h2 = h * h
     inv_h = 1.0 / h
+    inv_h2 = inv_h * inv_h
     scale = mass * value_factor(h, kernel)
     periodic_any = _any_periodic(inv_length)
     for a in prange(active.shape[0]):
@@ -124,8 +125,7 @@ def solid_density(solid_pos, fluid_pos, active, sf_start, sf_count, sf_nb, rho_s
         for k in range(sf_start[a], sf_start[a] + sf_count[a]):
             j = np.uint64(sf_nb[k])      # unsigned: no negative-index wraparound code
             dx, dy, dz, r2 = _separation(xs, ys, zs, fluid_pos, j, length, inv_length, periodic_any)
-            if r2 < h2:
-                acc += kernel_shape(np.sqrt(r2) * inv_h, kernel)
+            acc += kernel_shape_r2(r2, inv_h, inv_h2, kernel)   # 0 for r >= h
         rho_out[s] = rho_solid_part[s] + scale * acc
 
 
