@@ -204,3 +204,18 @@ def test_hot_loop_pair_force_matches_curve(strength, ratio):
     expect = forces.pair_force_curve(r, H, strength, ratio)
     got = np.array([physics._pair_force_over_r(x / H, 1.0 / x, strength, ratio) * x for x in r])
     np.testing.assert_allclose(got, expect, rtol=1e-12, atol=1e-14 * strength)
+
+
+@pytest.mark.parametrize("gamma", [3.0, 7.0, 5.5])
+def test_tait_pressure_eq14(gamma):
+    """Eq. 14-15 (integer exponents are evaluated by multiplication): P(rho0) = 0,
+    P = c^2 rho0 / gamma [(rho/rho0)^gamma - 1] and dP/drho = c^2 at rho0."""
+    rho0, c = 1000.0, 4.5
+    assert physics.pressure_from_density(rho0, rho0, c, gamma) == 0.0
+    for rho in (700.0, 990.0, 1013.0, 1500.0):
+        expected = c * c * rho0 / gamma * (math.pow(rho / rho0, gamma) - 1.0)
+        assert physics.pressure_from_density(rho, rho0, c, gamma) == pytest.approx(expected, rel=1e-13)
+    eps = 1e-4 * rho0
+    slope = (physics.pressure_from_density(rho0 + eps, rho0, c, gamma)
+             - physics.pressure_from_density(rho0 - eps, rho0, c, gamma)) / (2 * eps)
+    assert slope == pytest.approx(c * c, rel=1e-6)

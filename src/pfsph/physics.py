@@ -36,9 +36,20 @@ SOLID_DENSITY_MODES = {"summation": SUMMATION, "reference": REFERENCE}
 
 @njit(cache=True, inline="always")
 def pressure_from_density(rho, reference_density, sound_speed, eos_exponent):
-    """Eq. 14-15: P = P0 [(rho/rho0)^gamma - 1], P0 = c^2 rho0 / gamma (Pa)."""
+    """Eq. 14-15: P = P0 [(rho/rho0)^gamma - 1], P0 = c^2 rho0 / gamma (Pa).
+
+    gamma = 3 (the paper's) and 7 (LAMMPS') are evaluated by multiplication, as
+    LAMMPS' ``sph/taitwater/morris`` does (t^3 t^3 t), other exponents by ``pow``."""
     p0 = sound_speed * sound_speed * reference_density / eos_exponent
-    return p0 * ((rho / reference_density) ** eos_exponent - 1.0)
+    t = rho / reference_density
+    if eos_exponent == 3.0:
+        power = t * t * t
+    elif eos_exponent == 7.0:
+        t3 = t * t * t
+        power = t3 * t3 * t
+    else:
+        power = t ** eos_exponent
+    return p0 * (power - 1.0)
 
 
 # Fluid-fluid pairs are visited once (half Verlet list, j > i): the pair term is added
