@@ -79,7 +79,8 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .case import _SECTIONS, Case, CaseError, case_from_dict, load_case
+from .case import Case, CaseError
+from .case_file import _SECTIONS, case_from_dict, load_case
 from .io.atomic import atomic_write_text
 from .progress import _clock
 
