@@ -256,20 +256,25 @@ def table2_summary(rows) -> dict:
             "droplets_both_within_5deg": int(sum(both))}
 
 
+def _short(wettability: str) -> str:
+    """'phobic' / 'philic' (their first six letters are the same)."""
+    return f"{wettability.removeprefix('hydro'):6s}"
+
+
 def format_table2(result) -> str:
     p = result["parameters"]
     lines = [f"Table II: effective contact angles on rough surfaces, R0 = 0.8 mm, dx = "
              f"{result['lattice_spacing']:g} m, s_ff = {p['fluid_fluid_strength']:.4g} N"
              + ("" if solid_density_of(result) == "summation" else
                 f", solid density: {result['solid_density']} (rho0, P = 0)"),
-             "  surface                  lambda   wett.   theta_x  paper  theta_z  paper   "
+             "  surface                  lambda   wett.    theta_x  paper  theta_z  paper   "
              "state (wet fraction)       paper"]
     for r in result["rows"]:
         if r["theta_x"] is None:
-            lines.append(f"  {r['surface']:24s} {r['roughness_ratio']:.4f}  {r['wettability'][:6]}  "
+            lines.append(f"  {r['surface']:24s} {r['roughness_ratio']:.4f}  {_short(r['wettability'])}  "
                          f"run {r['status']}")
             continue
-        lines.append(f"  {r['surface']:24s} {r['roughness_ratio']:.4f}  {r['wettability'][:6]}  "
+        lines.append(f"  {r['surface']:24s} {r['roughness_ratio']:.4f}  {_short(r['wettability'])}  "
                      f"{r['theta_x']:7.1f} {r['paper_theta_x']:6.1f}  {r['theta_z']:7.1f} "
                      f"{r['paper_theta_z']:6.1f}   {r['state'] or '-':14s} ({r['wet_fraction'] or 0:.2f})"
                      f"   {r['paper_state']}")
