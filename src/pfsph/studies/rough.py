@@ -266,7 +266,7 @@ def format_table2(result) -> str:
     lines = [f"Table II: effective contact angles on rough surfaces, R0 = 0.8 mm, dx = "
              f"{result['lattice_spacing']:g} m, s_ff = {p['fluid_fluid_strength']:.4g} N"
              + ("" if solid_density_of(result) == "summation" else
-                f", solid density: {result['solid_density']} (rho0, P = 0)"),
+                f", solid density: {solid_density_of(result)} (rho0, P = 0)"),
              "  surface                  lambda   wett.    theta_x  paper  theta_z  paper   "
              "state (wet fraction)       paper"]
     for r in result["rows"]:
