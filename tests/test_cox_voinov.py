@@ -91,6 +91,18 @@ def test_two_stage_study_pipeline_on_a_tiny_pool(tmp_path):
     lift = last.positions[plate, 1].min() - first.positions[plate, 1].min()
     assert lift == pytest.approx(speed * (last.time - first.time), rel=1e-9)
     assert case2.relaxation.duration == 0.0
+    # theta_0: a control run from the same start, plate at rest, as long as the moving run
+    control = tmp_path / "cv" / "stage2" / "runs" / "Ca0"
+    case0 = load_case(control / "case.toml")
+    assert case0.time.end_time == pytest.approx(case2.time.end_time)
+    c_first, c_last = (read_snapshot(p) for p in (list_snapshots(control)[0], list_snapshots(control)[-1]))
+    assert np.array_equal(c_first.positions, settled.positions)
+    plate0 = (np.asarray(c_last.fields["kind"]) == 1) & (c_last.positions[:, 1] > 1e-4)
+    assert np.array_equal(c_last.positions[plate0], c_first.positions[plate0])
+    assert result["rows"][0]["theta"] == pytest.approx(
+        cox_voinov.measure_withdrawal(control)["theta"])
+    assert result["settle"]["theta"] == pytest.approx(
+        cox_voinov.measure_withdrawal(tmp_path / "cv" / "stage1" / "runs" / "Ca0")["theta"])
     assert (tmp_path / "cox_voinov.json").exists()
 
 

@@ -7,8 +7,13 @@ Set-up (a slab of the paper's 25 x 10 mm pool, quasi-2-D): periodic in x (the pl
 splits an endless pool) and in z (``depth_z``, a few support radii); a floor; a plate
 ``plate_thickness`` thick, its lower edge well above the floor.  Stage 1 settles the
 pool from the lattice with the plate at rest (4 ms damped, then free, 10 ms in all):
-its last 40 % give theta_0.  Each stage-2 run starts from stage 1's last snapshot
-with the plate moving up at v (a moving solid body) and no damping.
+its last 40 % are kept as ``theta_settle``.  Each stage-2 run starts from stage 1's
+last snapshot with the plate moving up at v (a moving solid body) and no damping.
+theta_0 comes from a stage-2 control run with the plate at rest (v = 0), as long as
+the longest moving run and averaged over the same late window: the pool is still
+relaxing at the end of stage 1 (the angle drifted by about 3 deg over its last 4 ms
+at 30 x water's viscosity), and the control sees the same relaxation as the moving
+runs, so theta_0^3 - theta_r^3 measures the effect of the motion alone.
 
 Angle (per snapshot, on both faces of the plate): for strips one spacing wide in x
 next to the face, the top of the liquid is the median over z-layers of the topmost
@@ -203,9 +208,11 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
                                           fluid_fluid_strength=sff, initial_snapshot=last,
                                           duration=moving_duration, **case_options)
              for ca in capillary_numbers if ca > 0}
+    control_duration = max([c.time.end_time for c in cases.values()] or [moving_duration or 6e-3])
+    cases["Ca0"] = withdrawal_case(0.0, ssf, lattice_spacing=lattice_spacing, fluid_fluid_strength=sff,
+                                   initial_snapshot=last, duration=control_duration, **case_options)
     results = run_sweep(sweep_from_cases(name, cases), out / "stage2", scheduler=scheduler,
                         n_workers=workers, progress=progress, measure=measure_withdrawal)
-    results["Ca0"] = r1
     rows = []
     for ca in (0.0,) + tuple(c for c in capillary_numbers if c > 0):
         r = results[f"Ca{ca:g}"]
@@ -214,6 +221,10 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
                      "theta": m.get("theta"), "theta_std": m.get("theta_std"),
                      "history": {k: m.get(k) for k in ("time", "theta_left", "theta_right")},
                      "wall_time": r.get("wall_time")})
+    m1 = r1.get("measure") or {}
+    settle_row = {"theta": m1.get("theta"), "theta_std": m1.get("theta_std"),
+                  "history": {k: m1.get(k) for k in ("time", "theta_left", "theta_right")},
+                  "wall_time": r1.get("wall_time")}
     static = [r for r in rows if r["capillary_number"] == 0 and r["theta"] is not None]
     moving = [r for r in rows if r["capillary_number"] > 0 and r["theta"] is not None]
     fit = None
@@ -228,7 +239,8 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
         all(t < static[0]["theta"] for t in thetas)
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "wettability": wettability,
                "monotonic": monotonic, "viscosity_factor": viscosity_factor,
-               "viscosity": mu, "rows": rows, "fit": fit, "paper_alpha": PAPER_ALPHA,
+               "viscosity": mu, "rows": rows, "settle": settle_row, "fit": fit,
+               "theta_0_from": "stage-2 control run, plate at rest", "paper_alpha": PAPER_ALPHA,
                "study_wall_time_s": time.perf_counter() - t0}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
@@ -245,11 +257,15 @@ def format_study(result) -> str:
         th = "failed" if r["theta"] is None else f"{r['theta']:.2f} ({r['theta_std']:.2f})"
         lines.append(f"  {r['capillary_number']:<8g}  {r['speed']:.3f}     {th}")
     f = result["fit"]
+    st = result.get("settle") or {}
+    if st.get("theta") is not None:
+        lines.append(f"  (end of the settling run: {st['theta']:.2f} ({st['theta_std']:.2f}); theta_0 "
+                     "above is the control run with the plate at rest over the moving runs' window)")
     lines.append("  alpha = " + ("(not enough runs)" if f is None else
                                 f"{f['alpha']:.3f} (two points, no error bar)" if f["points"] < 3
                                 else f"{f['alpha']:.3f} +- {f['alpha_se']:.3f}") +
                  f" (paper {PAPER_ALPHA}, theory 1); wall time of the runs "
-                 f"{sum(r['wall_time'] or 0 for r in result['rows']):.0f} s")
+                 f"{sum(r['wall_time'] or 0 for r in result['rows']) + (st.get('wall_time') or 0):.0f} s")
     if not result.get("monotonic", True):
         lines.append("  WARNING: theta_r does not fall monotonically below theta_0 with Ca: the "
                      "angles are within their noise of each other, alpha is not meaningful")
