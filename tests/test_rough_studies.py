@@ -110,6 +110,10 @@ def test_table2_pipeline_on_a_tiny_run(tmp_path):
     assert stored["summary"]["finished"] == 1 and stored["rows"][0]["paper_theta_x"] == 130.3
     text = rough.format_table2(result)
     assert "rectangular_coarse" in text and "130.3" in text
+    assert "s_sf = 0 N (hydrophobic), 2e-06 N (hydrophilic)" in text and "NOT calibrated" not in text
+    # a calibration made in another solid-density mode is flagged in the heading
+    mixed = {**result, "solid_density": "reference"}
+    assert "NOT calibrated for this study's reference mode" in rough.format_table2(mixed)
     assert rough_figures.plot_fig12(result, tmp_path / "f12.png").stat().st_size > 10_000
     assert rough_figures.plot_fig13(result, tmp_path / "f13.png").stat().st_size > 5_000
 

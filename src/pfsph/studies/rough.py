@@ -261,12 +261,29 @@ def _short(wettability: str) -> str:
     return f"{wettability.removeprefix('hydro'):6s}"
 
 
+def _strengths_line(result) -> str:
+    """Which s_sf the droplets used and where they come from; flags a calibration made
+    in another solid-density mode than the study's (its theta_0 then does not hold)."""
+    p = result["parameters"]
+    ph, pl = p.get("hydrophobic", {}), p.get("hydrophilic", {})
+    line = (f"  s_sf = {ph.get('solid_fluid_strength', float('nan')):.4g} N (hydrophobic), "
+            f"{pl.get('solid_fluid_strength', float('nan')):.4g} N (hydrophilic), from "
+            f"{p.get('source', 'given parameters')}: theta_0 = {ph.get('theta', float('nan')):.1f} / "
+            f"{pl.get('theta', float('nan')):.1f} deg on the smooth plate")
+    made_in = p.get("solid_density", "summation")
+    if made_in != solid_density_of(result):
+        line += (f" with solid density {made_in}; NOT calibrated for this study's "
+                 f"{solid_density_of(result)} mode")
+    return line
+
+
 def format_table2(result) -> str:
     p = result["parameters"]
     lines = [f"Table II: effective contact angles on rough surfaces, R0 = 0.8 mm, dx = "
              f"{result['lattice_spacing']:g} m, s_ff = {p['fluid_fluid_strength']:.4g} N"
              + ("" if solid_density_of(result) == "summation" else
                 f", solid density: {solid_density_of(result)} (rho0, P = 0)"),
+             _strengths_line(result),
              "  surface                  lambda   wett.    theta_x  paper  theta_z  paper   "
              "state (wet fraction)       paper"]
     for r in result["rows"]:
