@@ -94,6 +94,8 @@ BAD = [
      ["time.steps = 60", "time.end_time = 0.001", "exactly one"]),
     ("unknown_kernel", set_section("model", kernel="cubic_spline"), "case",
      ["model.kernel", "'cubic_spline'", "'wendland_c2'", "'lucy'"]),
+    ("unknown_solid_density", set_section("model", solid_density="mirror"), "case",
+     ["model.solid_density", "'mirror'", "'summation'", "'reference'", "'extrapolated'"]),
     ("body_outside_domain",
      set_section("domain", lower=[-1e-3, -1e-3, -1e-3], upper=[1e-3, 8e-4, 1e-3]), "case",
      ["bodies[0]", "domain box", "axis y", "0.001", "0.0008"]),

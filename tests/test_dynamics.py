@@ -320,6 +320,39 @@ def test_summation_solid_density():
     assert sim.solid_pres[top] < 0.0 and sim.solid_pres[top] < sim.solid_pres[interior]
 
 
+def test_extrapolated_solid_pressure_equals_brute_force_and_inverts_eq14():
+    # Adami et al. 2012, Eq. 27: P_s = [sum_f P_f W + g . sum_f rho_f (r_s - r_f) W] / sum_f W
+    drop = {"kind": "fluid_sphere", "centre": [0.0, 5e-4, 0.0], "radius": 4e-4}
+    sim = Simulation.from_case(_case([PLATE, drop], model={"solid_density": "extrapolated"},
+                                     gravity=9.81))
+    assert sim.solid_mode == physics.EXTRAPOLATED
+    for _ in range(5):
+        sim.step()
+    r = sim.solid_pos[:, None, :] - sim.fluid_pos[None, :, :]
+    q = np.linalg.norm(r, axis=2) / sim.h
+    w = np.clip(1.0 - q, 0.0, None) ** 4 * (1.0 + 4.0 * q)       # Wendland C2 shape
+    wsum = w.sum(axis=1)
+    hydro = sim.fluid_rho[None, :] * (r @ sim.gravity)
+    wet = wsum > 0
+    assert 0 < wet.sum() < sim.n_solid
+    expect = (w * (sim.fluid_pres[None, :] + hydro)).sum(axis=1)[wet] / wsum[wet]
+    np.testing.assert_allclose(sim.solid_pres[wet], expect, rtol=1e-9, atol=1e-9)
+    # a weighted mean: within the range of the fluid pressures it averages (up to the
+    # hydrostatic term), and the solid nearest the droplet's foot follows its closest fluid
+    touching = w > 0
+    for s_ in np.flatnonzero(wet):
+        pf = (sim.fluid_pres + hydro[s_])[touching[s_]]
+        assert pf.min() - 1e-9 <= sim.solid_pres[s_] <= pf.max() + 1e-9
+    assert np.ptp(sim.solid_pres[wet]) > 0.0
+    # rho_s from the inverse of Eq. 14, and P/rho^2, 1/rho consistent
+    p_back = physics.pressure_from_density(sim.solid_rho[wet], sim.rho0, sim.c, sim.gamma)
+    np.testing.assert_allclose(p_back, sim.solid_pres[wet], rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(sim.solid_q[wet], sim.solid_pres[wet] / sim.solid_rho[wet] ** 2,
+                               rtol=1e-12)
+    # solids with no fluid within h: rho0 and P = 0 (no pull from uncovered edges)
+    assert np.all(sim.solid_rho[~wet] == sim.rho0) and np.all(sim.solid_pres[~wet] == 0.0)
+
+
 @pytest.mark.parametrize("kernel", ["wendland_c2", "lucy"])
 def test_fluid_and_solid_density_equal_brute_force_sum(kernel):
     # droplet one lattice spacing above the plate: the lowest fluid particles have

@@ -152,7 +152,7 @@ def case_from_dict(data: dict, default_name: str = "case", base_dir=None) -> Cas
     m_s = _Section(data.get("model", {}), "model")
     model = Model(
         kernel=m_s.get("kernel", str, "wendland_c2", allowed=tuple(KERNEL_IDS)),
-        solid_density=m_s.get("solid_density", str, "summation", allowed=("summation", "reference")),
+        solid_density=m_s.get("solid_density", str, "summation", allowed=("summation", "reference", "extrapolated")),
         neighbour_skin=m_s.get("neighbour_skin", float, 0.1,
                                check=(lambda v: 0 < v <= 1, "must be in (0, 1] (fraction of support_radius)")),
     )

@@ -14,6 +14,13 @@ a solid body, no-slip in the viscous term).  Their density is chosen by ``solid_
   Uncovered surface and edge solid particles then have rho < rho0 and a negative
   pressure (Eq. 14).
 * ``REFERENCE``: rho_s = rho0 and P_s = 0 at all times.
+* ``EXTRAPOLATED``: the solid takes the pressure of the fluid around it, the wall
+  boundary condition of Adami, Hu & Adams, J. Comput. Phys. 231, 7057 (2012), Eq. 27:
+  P_s = [sum_f P_f W_sf + g . sum_f rho_f (r_s - r_f) W_sf] / sum_f W_sf over the fluid
+  within the support radius (walls do not accelerate), and rho_s from the inverse of
+  Eq. 14.  A solid with no fluid within h has rho0 and P = 0.  Uncovered edges then
+  exert no pull (unlike ``SUMMATION``) and covered walls push back as the liquid does
+  (unlike ``REFERENCE``); adhesion comes from the pair force (s_sf) alone.
 """
 from __future__ import annotations
 
@@ -31,7 +38,8 @@ FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 SUMMATION = 0
 REFERENCE = 1
-SOLID_DENSITY_MODES = {"summation": SUMMATION, "reference": REFERENCE}
+EXTRAPOLATED = 2
+SOLID_DENSITY_MODES = {"summation": SUMMATION, "reference": REFERENCE, "extrapolated": EXTRAPOLATED}
 
 
 @njit(cache=True, inline="always")
@@ -138,6 +146,49 @@ def solid_density(solid_pos, fluid_pos, active, sf_start, sf_count, sf_nb, rho_s
             dx, dy, dz, r2 = _separation(xs, ys, zs, fluid_pos, j, length, inv_length, periodic_any)
             acc += kernel_shape_r2(r2, inv_h, inv_h2, kernel)   # 0 for r >= h
         rho_out[s] = rho_solid_part[s] + scale * acc
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def solid_extrapolated_pressure(solid_pos, fluid_pos, fluid_rho, fluid_pres, active, sf_start,
+                                sf_count, sf_nb, h, kernel, gravity, reference_density,
+                                sound_speed, eos_exponent, length, inv_length,
+                                rho_out, p_out, q_out, inv_rho_out):
+    """``EXTRAPOLATED`` solid density mode (module doc; Adami et al. 2012, Eq. 27):
+    P_s = [sum_f P_f W_sf + g . sum_f rho_f (r_s - r_f) W_sf] / sum_f W_sf for the
+    ``active`` solid particles, rho_s = rho0 (P_s / P0 + 1)^(1/gamma) (Eq. 14
+    inverted), and P / rho^2, 1 / rho.  No fluid within h: rho0 and P = 0.  The
+    kernel's constant factor cancels, so the kernel shape is enough."""
+    inv_h = 1.0 / h
+    inv_h2 = inv_h * inv_h
+    p0 = sound_speed * sound_speed * reference_density / eos_exponent
+    inv_gamma = 1.0 / eos_exponent
+    periodic_any = _any_periodic(inv_length)
+    for a in prange(active.shape[0]):
+        s = active[a]
+        xs, ys, zs = solid_pos[s, 0], solid_pos[s, 1], solid_pos[s, 2]
+        wsum = 0.0
+        psum = 0.0
+        for k in range(sf_start[a], sf_start[a] + sf_count[a]):
+            j = np.uint64(sf_nb[k])      # unsigned: no negative-index wraparound code
+            dx, dy, dz, r2 = _separation(xs, ys, zs, fluid_pos, j, length, inv_length, periodic_any)
+            w = kernel_shape_r2(r2, inv_h, inv_h2, kernel)   # 0 for r >= h
+            wsum += w
+            psum += w * (fluid_pres[j] + fluid_rho[j] * (gravity[0] * dx + gravity[1] * dy
+                                                         + gravity[2] * dz))
+        if wsum > 0.0:
+            p = psum / wsum
+            # the weighted mean of Eq. 14 pressures is >= -P0; only the (Pa-sized)
+            # hydrostatic term could cross it: keep rho > 0
+            ratio = max(p / p0 + 1.0, 1e-12)
+            rho = reference_density * ratio ** inv_gamma
+        else:
+            p = 0.0
+            rho = reference_density
+        inv_rho = 1.0 / rho
+        rho_out[s] = rho
+        p_out[s] = p
+        q_out[s] = p * inv_rho * inv_rho
+        inv_rho_out[s] = inv_rho
 
 
 @njit(cache=True, parallel=True)

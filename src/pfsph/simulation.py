@@ -240,6 +240,10 @@ class Simulation:
         self._near_fs = _near_list(self.fs, getattr(self, "_near_fs", None))
         self._capacity = {"ff": self.ff.capacity, "fs": self.fs.capacity}
         self.solid_rho[:] = self.solid_part
+        if self.solid_mode == physics.EXTRAPOLATED:     # solids that lost their fluid
+            self.solid_pres[:] = 0.0
+            self.solid_q[:] = 0.0
+            self.solid_inv_rho[:] = 1.0 / self.rho0
         self.ref_pos = self.fluid_pos.copy()
         self.n_rebuilds += 1
 
@@ -262,6 +266,12 @@ class Simulation:
                                   self.length, self.inv_length, self.solid_rho)
             physics.pressure_terms(self.solid_rho, self.rho0, self.c, self.gamma,
                                    self.solid_pres, self.solid_q, self.solid_inv_rho)
+        elif self.n_solid and self.solid_mode == physics.EXTRAPOLATED:
+            physics.solid_extrapolated_pressure(
+                self.solid_pos, self.fluid_pos, self.fluid_rho, self.fluid_pres, self.active_solid,
+                sf.start, sf.count, sf.index, self.h, self.density_kernel, self.gravity, self.rho0,
+                self.c, self.gamma, self.length, self.inv_length, self.solid_rho, self.solid_pres,
+                self.solid_q, self.solid_inv_rho)
         physics.fluid_acceleration(
             self.fluid_pos, velocity_for_viscosity, self.fluid_inv_rho, self.fluid_q, self.solid_pos,
             self.solid_vel, self.solid_inv_rho, self.solid_q, near_ff.start, near_ff.count,

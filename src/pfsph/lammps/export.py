@@ -82,7 +82,7 @@ def model_differences(case: Case) -> list[str]:
         notes.append("pair force: case analytic Eq. 11-12, LAMMPS the table (linear in r^2, "
                      f"{m.table_points} points)")
     if m.solid_density != "summation":
-        notes.append("solid density: case reference (rho0, P = 0), LAMMPS summation over "
+        notes.append(f"solid density: case {m.solid_density}, LAMMPS summation over "
                      "fluid and solid neighbours")
     if case.relaxation.duration > 0:
         notes.append("relaxation: LAMMPS damps with fix viscous on v(t + dt/2), pfsph on "

@@ -47,7 +47,7 @@ def add_cli(sub) -> None:
                     help="s_ff in N (default: the paper's 3.5e-6 x dx / 5e-5)")
     t1.add_argument("--name", default="table1",
                     help="name of the stored result (results/NAME.json; default table1)")
-    t1.add_argument("--solid-density", default="summation", choices=("summation", "reference"),
+    t1.add_argument("--solid-density", default="summation", choices=("summation", "reference", "extrapolated"),
                     help="[model] solid_density of the cases (default summation)")
     _common(t1)
 
@@ -64,7 +64,7 @@ def add_cli(sub) -> None:
                        help="stored Table I study at the calibrated s_ff whose interpolated / "
                             "verified s_sf for 122.7 and 84.7 deg are used")
         if which != "table4":
-            q.add_argument("--solid-density", default=None, choices=("summation", "reference"),
+            q.add_argument("--solid-density", default=None, choices=("summation", "reference", "extrapolated"),
                            help="[model] solid_density of the cases (default: that of the "
                                 "calibration's Table I study)")
         if which == "table2":

@@ -86,3 +86,14 @@ def solid_density_of(result: dict) -> str:
     """The ``[model] solid_density`` a stored study ran with: recorded at the top level
     (rough studies) or in its ``model`` (Table I studies); "summation" if neither."""
     return result.get("solid_density") or result.get("model", {}).get("solid_density", "summation")
+
+
+SOLID_DENSITY_LABELS = {"summation": "summation over fluid and solid",
+                        "reference": "reference (rho0, P = 0)",
+                        "extrapolated": "extrapolated (the fluid's pressure, Adami et al. 2012)"}
+
+
+def solid_density_label(result: dict) -> str:
+    """The solid-density mode of a stored study, for headings."""
+    mode = solid_density_of(result)
+    return SOLID_DENSITY_LABELS.get(mode, mode)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .common import DEFAULT_RESULTS_DIR, load_result, solid_density_of
+from .common import DEFAULT_RESULTS_DIR, load_result, solid_density_label, solid_density_of
 
 
 def _surface_tension_section(r, fig_dir) -> list[str]:
@@ -38,7 +38,7 @@ def _table1_section(r, fig_dir, results_dir=DEFAULT_RESULTS_DIR) -> list[str]:
              + (f"s_ff = {sff:.4g} N, " if sff is not None else "s_ff = 3.5e-6 N (the paper's), ")
              + f"release gaps {r['gaps_in_spacings']} × dx, "
              + ("" if solid_density_of(r) == "summation"
-                else f"solid density {solid_density_of(r)} (ρ0, P = 0), ")
+                else f"solid density {solid_density_label(r)}, ")
              + f"commit `{(r.get('git_commit') or 'unknown')[:10]}`, {r['date']}, "
              f"wall time of the runs "
              f"{sum(w or 0.0 for row in r['rows'] for w in row['wall_times']):.0f} s (2 cores).", "",

@@ -25,7 +25,7 @@ import time
 from ..case import case_from_dict
 from ..integrator import sound_speed_limit
 from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, laplace_pressure
-from .common import STUDY_MAX_COMPRESSION, load_result, solid_density_of, store_result
+from .common import STUDY_MAX_COMPRESSION, load_result, solid_density_label, solid_density_of, store_result
 
 GRADES = ("fine", "medium", "coarse")
 KINDS = ("rectangular", "dual_rectangular", "sinusoidal", "dual_sinusoidal")
@@ -282,7 +282,7 @@ def format_table2(result) -> str:
     lines = [f"Table II: effective contact angles on rough surfaces, R0 = 0.8 mm, dx = "
              f"{result['lattice_spacing']:g} m, s_ff = {p['fluid_fluid_strength']:.4g} N"
              + ("" if solid_density_of(result) == "summation" else
-                f", solid density: {solid_density_of(result)} (rho0, P = 0)"),
+                f", solid density: {solid_density_label(result)}"),
              _strengths_line(result),
              "  surface                  lambda   wett.    theta_x  paper  theta_z  paper   "
              "state (wet fraction)       paper"]

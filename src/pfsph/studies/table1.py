@@ -20,7 +20,7 @@ import numpy as np
 from ..case import case_from_dict
 from ..integrator import sound_speed_limit
 from ..measure.snapshot import measure_state
-from .common import PAPER, new_figure, save_figure, solid_density_of, standard_error, store_result
+from .common import PAPER, new_figure, save_figure, solid_density_label, solid_density_of, standard_error, store_result
 
 STRENGTHS = (0.0, 1e-6, 1.3e-6, 1.8e-6, 2.2e-6, 2.8e-6)
 GAPS_IN_SPACINGS = (1, 2, 3, 4, 5)
@@ -131,7 +131,7 @@ def format_study(result: dict) -> str:
              + (f"s_ff = {sff:.4g} N, " if sff is not None else "")
              + f"release gaps {result['gaps_in_spacings']} dx"
              + ("" if solid_density_of(result) == "summation"
-                else f", solid density {solid_density_of(result)} (rho0, P = 0)"),
+                else f", solid density {solid_density_label(result)}"),
              "  s_sf [N]    theta_0 (SE)        eps    paper theta_0  eps   diff   runs"]
     for r in result["rows"]:
         if r["theta"] is None:
