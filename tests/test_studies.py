@@ -187,4 +187,29 @@ def test_table1_text_and_report_handle_strengths_the_paper_lacks(tmp_path):
     assert "solid density reference" in format_study(dict(result, model={"solid_density": "reference"}))
     report = write_report(tmp_path / "report" / "REPORT.md", tmp_path / "results").read_text()
     assert "`table1_solid_reference`" in report and report.count("| 3.2e-06 | 77.8 |") == 2
-    assert report.count("solid density reference (ρ0, P = 0)") == 1
+    assert report.count("solid density reference (rho0, P = 0)") == 1
+
+
+def test_model_options_reach_the_study_cases():
+    # --kernel / --density-kernel / --eos-exponent of `calibrate surface-tension` and
+    # `study table1` become the cases' [model] and [material] entries (LAMMPS' model)
+    import argparse
+    from pfsph.studies import cli as scli
+    from pfsph.studies.surface_tension import free_droplet_case
+    from pfsph.studies.table1 import model_label, sessile_case
+    parser = argparse.ArgumentParser()
+    scli.add_cli(parser.add_subparsers(dest="command"))
+    for argv in (["calibrate", "surface-tension"], ["study", "table1"]):
+        args = parser.parse_args(argv + ["--kernel", "lucy", "--density-kernel", "quartic",
+                                         "--eos-exponent", "7"])
+        kw = scli._model_kwargs(args)
+        assert kw == {"kernel": "lucy", "density_kernel": "quartic",
+                      "material": {"eos_exponent": 7.0}}
+        assert scli._model_kwargs(parser.parse_args(argv)) == {}
+    for case in (free_droplet_case(5e-4, **kw), sessile_case(0.0, 2, **kw)):
+        assert case.model.kernel == "lucy" and case.model.density_kernel == "quartic"
+        assert case.material.eos_exponent == 7.0
+        assert case.material.sound_speed == 4.5          # the rest stays the paper's
+    assert model_label({"model": {"kernel": "lucy", "density_kernel": "quartic"},
+                        "eos_exponent": 7.0}) == ", kernel lucy (density sum: quartic), gamma = 7"
+    assert model_label({"model": {"kernel": "wendland_c2"}, "eos_exponent": 3.0}) == ""

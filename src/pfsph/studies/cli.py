@@ -25,6 +25,10 @@ def add_cli(sub) -> None:
     st.add_argument("--tolerance", type=float, default=0.05,
                     help="relative tolerance on sigma (with --target; default 5 %%)")
     st.add_argument("--radii", type=float, nargs="+", default=None, help="R0 values in mm")
+    st.add_argument("--name", default=None,
+                    help="stored result name (default surface_tension, or "
+                         "surface_tension_before_calibration with --target)")
+    _model_options(st)
     _common(st)
     ca = csub.add_parser("contact-angle", help="s_sf for a target static contact angle")
     ca.add_argument("--target", type=float, required=True, help="contact angle in degrees")
@@ -49,6 +53,7 @@ def add_cli(sub) -> None:
                     help="name of the stored result (results/NAME.json; default table1)")
     t1.add_argument("--solid-density", default="summation", choices=("summation", "reference", "extrapolated"),
                     help="[model] solid_density of the cases (default summation)")
+    _model_options(t1)
     _common(t1)
 
     for which, helptext in (("table2", "Table II / Fig. 12-13: 12 rough surfaces, hydrophobic "
@@ -115,6 +120,28 @@ def add_cli(sub) -> None:
     r = sub.add_parser("report", help="Markdown page of every stored study beside the paper")
     r.add_argument("-o", "--out", default="report/REPORT.md")
     r.add_argument("--results", default=None, help="results directory (default: results/)")
+
+
+def _model_options(p) -> None:
+    p.add_argument("--kernel", default=None, choices=("wendland_c2", "lucy", "quartic"),
+                   help="[model] kernel of the pressure and viscosity terms (default wendland_c2)")
+    p.add_argument("--density-kernel", default=None, choices=("wendland_c2", "lucy", "quartic"),
+                   help="[model] density_kernel of Eq. 13 (default: --kernel)")
+    p.add_argument("--eos-exponent", type=float, default=None,
+                   help="[material] eos_exponent gamma of Eq. 14 (default 3; LAMMPS' "
+                        "sph/taitwater: 7)")
+
+
+def _model_kwargs(args) -> dict:
+    """The --kernel / --density-kernel / --eos-exponent options as study keywords."""
+    kw = {}
+    if args.kernel:
+        kw["kernel"] = args.kernel
+    if args.density_kernel:
+        kw["density_kernel"] = args.density_kernel
+    if args.eos_exponent is not None:
+        kw["material"] = {"eos_exponent": args.eos_exponent}
+    return kw
 
 
 def _common(p) -> None:
@@ -191,6 +218,7 @@ def main(args) -> int:
             kw["gaps"] = tuple(args.gaps)
         if args.solid_density != "summation":
             kw["solid_density"] = args.solid_density
+        kw.update(_model_kwargs(args))
         result = table1.run_study(args.out, lattice_spacing=args.lattice_spacing,
                                   workers=args.workers, scheduler=args.scheduler,
                                   progress=not args.quiet, results_dir=args.results,
@@ -216,12 +244,13 @@ def main(args) -> int:
 def _surface_tension(args) -> int:
     from . import surface_tension as st
     kw = {"radii": tuple(r * 1e-3 for r in args.radii)} if args.radii else {}
+    kw.update(_model_kwargs(args))
     result = st.run_study(args.out, lattice_spacing=args.lattice_spacing,
                           fluid_fluid_strength=args.strength, workers=args.workers,
                           scheduler=args.scheduler, progress=not args.quiet,
                           results_dir=args.results,
-                          name="surface_tension" if args.target is None else
-                          "surface_tension_before_calibration", **kw)
+                          name=args.name or ("surface_tension" if args.target is None else
+                                             "surface_tension_before_calibration"), **kw)
     print(st.format_study(result))
     print(f"figure: {st.plot_study(result, Path(args.out) / 'fig1_pressure_vs_inverse_radius.png')}")
     if args.target is None:
@@ -236,7 +265,8 @@ def _surface_tension(args) -> int:
         check = st.run_study(Path(args.out) / f"verify_{it}", lattice_spacing=args.lattice_spacing,
                              fluid_fluid_strength=strength, workers=args.workers,
                              scheduler=args.scheduler, progress=not args.quiet,
-                             results_dir=args.results, name=f"surface_tension_calibration_{it}",
+                             results_dir=args.results,
+                             name=f"{args.name or 'surface_tension'}_calibration_{it}",
                              max_compression=STUDY_MAX_COMPRESSION, **kw)
         print(st.format_study(check))
         history.append((strength, check["sigma"]))

@@ -30,7 +30,7 @@ def _surface_tension_section(r, fig_dir) -> list[str]:
 
 
 def _table1_section(r, fig_dir, results_dir=DEFAULT_RESULTS_DIR) -> list[str]:
-    from .table1 import plot_angles
+    from .table1 import model_label, plot_angles
     png = plot_angles(r, fig_dir / f"{r['study']}.png")
     sff = r.get("fluid_fluid_strength")
     lines = [f"## Contact angle on a smooth plate (Table I, Fig. 3) — `{r['study']}`", "",
@@ -39,6 +39,7 @@ def _table1_section(r, fig_dir, results_dir=DEFAULT_RESULTS_DIR) -> list[str]:
              + f"release gaps {r['gaps_in_spacings']} × dx, "
              + ("" if solid_density_of(r) == "summation"
                 else f"solid density {solid_density_label(r)}, ")
+             + (model_label(r)[2:] + ", " if model_label(r) else "")
              + f"commit `{(r.get('git_commit') or 'unknown')[:10]}`, {r['date']}, "
              f"wall time of the runs "
              f"{sum(w or 0.0 for row in r['rows'] for w in row['wall_times']):.0f} s (2 cores).", "",

@@ -23,7 +23,7 @@ RADII = (0.5e-3, 0.6e-3, 0.7e-3, 0.8e-3, 0.9e-3, 1.0e-3)
 
 def free_droplet_case(radius, *, lattice_spacing=5e-5, fluid_fluid_strength=None,
                       settle_time=4e-3, end_time=7e-3, average_window=2e-3, max_compression=0.5,
-                      **model):
+                      material=None, **model):
     """A zero-gravity droplet of ``radius`` settling from the lattice start.  A stronger
     s_ff compresses the lattice start's focus past the default guard (rho/rho0 - 1 =
     0.5) for a few steps; the calibration passes a looser ``max_compression``."""
@@ -47,6 +47,8 @@ def free_droplet_case(radius, *, lattice_spacing=5e-5, fluid_fluid_strength=None
     }
     if model:
         d["model"] = dict(model)
+    if material:
+        d["material"] = dict(material)
     return case_from_dict(d)
 
 
@@ -87,12 +89,14 @@ def fit_surface_tension(points, key="pressure") -> dict:
 
 def run_study(out_dir, *, radii=RADII, lattice_spacing=5e-5, fluid_fluid_strength=None,
               workers=1, scheduler=None, progress=True, results_dir=None, store=True,
-              name="surface_tension", max_compression=0.5, **model) -> dict:
-    """Run the free droplets through the sweep runner, fit sigma, store the result."""
+              name="surface_tension", max_compression=0.5, material=None, **model) -> dict:
+    """Run the free droplets through the sweep runner, fit sigma, store the result.
+    ``material`` / ``model``: entries of the cases' [material] / [model] sections."""
     from ..sweep import run_sweep, sweep_from_cases
     cases = {f"R{r * 1e3:.2f}mm": free_droplet_case(r, lattice_spacing=lattice_spacing,
                                                      fluid_fluid_strength=fluid_fluid_strength,
-                                                     max_compression=max_compression, **model)
+                                                     max_compression=max_compression,
+                                                     material=material, **model)
              for r in radii}
     sweep = sweep_from_cases(name, cases)
     t0 = time.perf_counter()
@@ -114,7 +118,9 @@ def run_study(out_dir, *, radii=RADII, lattice_spacing=5e-5, fluid_fluid_strengt
     case0 = cases[next(iter(cases))]
     payload = {"lattice_spacing": lattice_spacing,
                "fluid_fluid_strength": case0.forces.fluid_fluid_strength,
-               "model": {"kernel": case0.model.kernel, "eos_exponent": case0.material.eos_exponent},
+               "model": {"kernel": case0.model.kernel,
+                         "density_kernel": case0.model.density_kernel or case0.model.kernel,
+                         "eos_exponent": case0.material.eos_exponent},
                "points": points, **fit, "paper_sigma": PAPER["surface_tension"],
                "study_wall_time_s": wall,
                "run_wall_time_s": float(sum(p["wall_time"] or 0.0 for p in points))}
@@ -124,8 +130,12 @@ def run_study(out_dir, *, radii=RADII, lattice_spacing=5e-5, fluid_fluid_strengt
 
 
 def format_study(result: dict) -> str:
+    m = result.get("model", {})
     lines = [f"surface tension at dx = {result['lattice_spacing']:g} m, s_ff = "
-             f"{result['fluid_fluid_strength']:g} N",
+             f"{result['fluid_fluid_strength']:g} N, kernel {m.get('kernel', 'wendland_c2')}"
+             + (f" (density sum: {m['density_kernel']})"
+                if m.get("density_kernel", m.get("kernel")) != m.get("kernel") else "")
+             + f", gamma = {m.get('eos_exponent', 3.0):g}",
              "  R0 [mm]   R_eq [mm]   P_T [Pa]   (std)   mean rho   strays"]
     for p in result["points"]:
         lines.append(f"  {p['radius'] * 1e3:6.2f}   {p['equivalent_radius'] * 1e3:8.4f}   "

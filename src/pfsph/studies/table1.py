@@ -28,7 +28,7 @@ GAPS_IN_SPACINGS = (1, 2, 3, 4, 5)
 
 def sessile_case(solid_fluid_strength, gap_spacings=2, *, radius=0.8e-3, lattice_spacing=5e-5,
                  end_time=0.04, min_time=0.012, plate_half_width=2e-3,
-                 fluid_fluid_strength=None, **model):
+                 fluid_fluid_strength=None, material=None, **model):
     dx = lattice_spacing
     snapshot_dt = 5e-4
     step_guess = 0.8 * sound_speed_limit(3.42 * dx, 4.5)   # the "auto" step at the start
@@ -53,6 +53,8 @@ def sessile_case(solid_fluid_strength, gap_spacings=2, *, radius=0.8e-3, lattice
         d["forces"]["fluid_fluid_strength"] = fluid_fluid_strength
     if model:
         d["model"] = dict(model)
+    if material:
+        d["material"] = dict(material)
     return case_from_dict(d)
 
 
@@ -91,10 +93,11 @@ def measure_sessile_run(run_dir, window=1e-3) -> dict:
 
 def run_study(out_dir, *, strengths=STRENGTHS, gaps=GAPS_IN_SPACINGS, lattice_spacing=5e-5,
               workers=1, scheduler=None, progress=True, results_dir=None, store=True,
-              name="table1", fluid_fluid_strength=None, **model) -> dict:
+              name="table1", fluid_fluid_strength=None, material=None, **model) -> dict:
     from ..sweep import run_sweep, sweep_from_cases
     cases = {f"ssf{s:g}_gap{g}": sessile_case(s, g, lattice_spacing=lattice_spacing,
-                                              fluid_fluid_strength=fluid_fluid_strength, **model)
+                                              fluid_fluid_strength=fluid_fluid_strength,
+                                              material=material, **model)
              for s in strengths for g in gaps}
     t0 = time.perf_counter()
     results = run_sweep(sweep_from_cases(name, cases), out_dir, scheduler=scheduler,
@@ -119,10 +122,24 @@ def run_study(out_dir, *, strengths=STRENGTHS, gaps=GAPS_IN_SPACINGS, lattice_sp
     payload = {"lattice_spacing": lattice_spacing, "gaps_in_spacings": list(gaps),
                "fluid_fluid_strength": next(iter(cases.values())).forces.fluid_fluid_strength,
                "model": asdict(next(iter(cases.values())).model),
+               "eos_exponent": next(iter(cases.values())).material.eos_exponent,
                "rows": rows, "study_wall_time_s": wall}
     if store:
         payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
+
+
+def model_label(result: dict) -> str:
+    """', kernel K (density sum: D), gamma = G' when a study did not use the paper's
+    Wendland C2 kernel and gamma = 3; '' otherwise."""
+    m = result.get("model", {})
+    kernel = m.get("kernel", "wendland_c2")
+    density = m.get("density_kernel") or kernel
+    gamma = result.get("eos_exponent", m.get("eos_exponent", 3.0))
+    if kernel == "wendland_c2" and density == kernel and gamma == 3.0:
+        return ""
+    return (f", kernel {kernel}" + (f" (density sum: {density})" if density != kernel else "")
+            + f", gamma = {gamma:g}")
 
 
 def format_study(result: dict) -> str:
@@ -131,7 +148,7 @@ def format_study(result: dict) -> str:
              + (f"s_ff = {sff:.4g} N, " if sff is not None else "")
              + f"release gaps {result['gaps_in_spacings']} dx"
              + ("" if solid_density_of(result) == "summation"
-                else f", solid density {solid_density_label(result)}"),
+                else f", solid density {solid_density_label(result)}") + model_label(result),
              "  s_sf [N]    theta_0 (SE)        eps    paper theta_0  eps   diff   runs"]
     for r in result["rows"]:
         if r["theta"] is None:
