@@ -10,11 +10,13 @@ from .common import DEFAULT_RESULTS_DIR, load_result, solid_density_label, solid
 
 def _surface_tension_section(r, fig_dir) -> list[str]:
     from .surface_tension import plot_study
+    from .table1 import model_label
     png = plot_study(r, fig_dir / f"{r['study']}.png")
     dev = (r["sigma"] / r["paper_sigma"] - 1) * 100
     lines = [f"## Surface tension (Fig. 1) — `{r['study']}`", "",
              f"dx = {r['lattice_spacing']:g} m, s_ff = {r['fluid_fluid_strength']:g} N, "
-             f"commit `{(r.get('git_commit') or 'unknown')[:10]}`, {r['date']}, "
+             + (model_label(r)[2:] + ", " if model_label(r) else "")
+             + f"commit `{(r.get('git_commit') or 'unknown')[:10]}`, {r['date']}, "
              f"wall time of the runs {r.get('run_wall_time_s', r['study_wall_time_s']):.0f} s "
              "(2 cores).", "",
              "| R0 (mm) | R_eq (mm) | P_T (Pa) | std (Pa) | mean ρ (kg/m³) |",
@@ -140,9 +142,10 @@ def write_report(path="report/REPORT.md", results_dir=None) -> Path:
         if p.stem not in named:
             lines += _table1_section(load_result(p.stem, results_dir), fig_dir, results_dir)
             found += 1
-    for p in sorted(results_dir.glob("surface_tension_calibration_*.json")):
-        lines += _surface_tension_section(load_result(p.stem, results_dir), fig_dir)
-        found += 1
+    for p in sorted(results_dir.glob("surface_tension_*.json")):       # calibrations, other models
+        if p.stem not in named:
+            lines += _surface_tension_section(load_result(p.stem, results_dir), fig_dir)
+            found += 1
     for p in sorted(results_dir.glob("contact_angle_*deg*.json")):
         r = load_result(p.stem, results_dir)
         lines += _table1_section(r, fig_dir, results_dir)
