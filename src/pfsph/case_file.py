@@ -16,6 +16,7 @@ from .case import (REFERENCE_FF_STRENGTH, REFERENCE_LATTICE_SPACING, SUPPORT_RAD
                    Case, CaseError, Domain, Equilibrium, Guard, Material, Model, Output,
                    PairForces, Relaxation, Resolution, TimeControl, body_bounds)
 from .kernels import KERNEL_IDS
+from .physics import SOLID_DENSITY_MODES
 
 
 class _Section:
@@ -152,7 +153,7 @@ def case_from_dict(data: dict, default_name: str = "case", base_dir=None) -> Cas
     m_s = _Section(data.get("model", {}), "model")
     model = Model(
         kernel=m_s.get("kernel", str, "wendland_c2", allowed=tuple(KERNEL_IDS)),
-        solid_density=m_s.get("solid_density", str, "summation", allowed=("summation", "reference", "extrapolated")),
+        solid_density=m_s.get("solid_density", str, "summation", allowed=tuple(SOLID_DENSITY_MODES)),
         neighbour_skin=m_s.get("neighbour_skin", float, 0.1,
                                check=(lambda v: 0 < v <= 1, "must be in (0, 1] (fraction of support_radius)")),
     )

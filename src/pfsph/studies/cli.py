@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..kernels import KERNEL_IDS
+from ..physics import SOLID_DENSITY_MODES
 from .common import STUDY_MAX_COMPRESSION, load_result
 
 
@@ -51,7 +53,7 @@ def add_cli(sub) -> None:
                     help="s_ff in N (default: the paper's 3.5e-6 x dx / 5e-5)")
     t1.add_argument("--name", default="table1",
                     help="name of the stored result (results/NAME.json; default table1)")
-    t1.add_argument("--solid-density", default="summation", choices=("summation", "reference", "extrapolated"),
+    t1.add_argument("--solid-density", default="summation", choices=tuple(SOLID_DENSITY_MODES),
                     help="[model] solid_density of the cases (default summation)")
     _model_options(t1)
     _common(t1)
@@ -69,7 +71,7 @@ def add_cli(sub) -> None:
                        help="stored Table I study at the calibrated s_ff whose interpolated / "
                             "verified s_sf for 122.7 and 84.7 deg are used")
         if which != "table4":
-            q.add_argument("--solid-density", default=None, choices=("summation", "reference", "extrapolated"),
+            q.add_argument("--solid-density", default=None, choices=tuple(SOLID_DENSITY_MODES),
                            help="[model] solid_density of the cases (default: that of the "
                                 "calibration's Table I study)")
         if which == "table2":
@@ -123,9 +125,9 @@ def add_cli(sub) -> None:
 
 
 def _model_options(p) -> None:
-    p.add_argument("--kernel", default=None, choices=("wendland_c2", "lucy", "quartic"),
+    p.add_argument("--kernel", default=None, choices=tuple(KERNEL_IDS),
                    help="[model] kernel of the pressure and viscosity terms (default wendland_c2)")
-    p.add_argument("--density-kernel", default=None, choices=("wendland_c2", "lucy", "quartic"),
+    p.add_argument("--density-kernel", default=None, choices=tuple(KERNEL_IDS),
                    help="[model] density_kernel of Eq. 13 (default: --kernel)")
     p.add_argument("--eos-exponent", type=float, default=None,
                    help="[material] eos_exponent gamma of Eq. 14 (default 3; LAMMPS' "

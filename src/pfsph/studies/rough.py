@@ -121,8 +121,9 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
     y = 0), centred ``over`` a block (crest) or a pit (trough), brought into contact
     (``placement="contact"``: released 2 dx above the tops) or ``"dropped"`` (centre at
     ``drop_height``).  ``solid_density``: the ``[model]`` option of the same name
-    (``"reference"`` gives every solid particle rho0 and P = 0, to test how much the
-    summation density of the roughness edges matters)."""
+    (``"reference"`` gives every solid particle rho0 and P = 0, ``"extrapolated"`` the
+    pressure of the fluid around it; both test how much the summation density of the
+    roughness edges matters)."""
     dx = lattice_spacing
     geo = RoughSurface(**PAPER_SURFACES[surface]) if isinstance(surface, str) else surface
     if over not in ("block", "pit"):
