@@ -196,7 +196,8 @@ def test_model_options_reach_the_study_cases():
     import argparse
     from pfsph.studies import cli as scli
     from pfsph.studies.surface_tension import free_droplet_case
-    from pfsph.studies.table1 import model_label, sessile_case
+    from pfsph.studies.common import model_label
+    from pfsph.studies.table1 import sessile_case
     parser = argparse.ArgumentParser()
     scli.add_cli(parser.add_subparsers(dest="command"))
     for argv in (["calibrate", "surface-tension"], ["study", "table1"]):

@@ -97,3 +97,16 @@ def solid_density_label(result: dict) -> str:
     """The solid-density mode of a stored study, for headings."""
     mode = solid_density_of(result)
     return SOLID_DENSITY_LABELS.get(mode, mode)
+
+
+def model_label(result: dict) -> str:
+    """', kernel K (density sum: D), gamma = G' when a study did not use the paper's
+    Wendland C2 kernel and gamma = 3; '' otherwise."""
+    m = result.get("model", {})
+    kernel = m.get("kernel", "wendland_c2")
+    density = m.get("density_kernel") or kernel
+    gamma = result.get("eos_exponent", m.get("eos_exponent", 3.0))
+    if kernel == "wendland_c2" and density == kernel and gamma == 3.0:
+        return ""
+    return (f", kernel {kernel}" + (f" (density sum: {density})" if density != kernel else "")
+            + f", gamma = {gamma:g}")

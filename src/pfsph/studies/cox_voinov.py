@@ -213,18 +213,16 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
                                    initial_snapshot=last, duration=control_duration, **case_options)
     results = run_sweep(sweep_from_cases(name, cases), out / "stage2", scheduler=scheduler,
                         n_workers=workers, progress=progress, measure=measure_withdrawal)
-    rows = []
-    for ca in (0.0,) + tuple(c for c in capillary_numbers if c > 0):
-        r = results[f"Ca{ca:g}"]
+    def angle_fields(r):
         m = r.get("measure") or {}
-        rows.append({"capillary_number": ca, "speed": ca * sigma / mu, "status": r["status"],
-                     "theta": m.get("theta"), "theta_std": m.get("theta_std"),
-                     "history": {k: m.get(k) for k in ("time", "theta_left", "theta_right")},
-                     "wall_time": r.get("wall_time")})
-    m1 = r1.get("measure") or {}
-    settle_row = {"theta": m1.get("theta"), "theta_std": m1.get("theta_std"),
-                  "history": {k: m1.get(k) for k in ("time", "theta_left", "theta_right")},
-                  "wall_time": r1.get("wall_time")}
+        return {"theta": m.get("theta"), "theta_std": m.get("theta_std"),
+                "history": {k: m.get(k) for k in ("time", "theta_left", "theta_right")},
+                "wall_time": r.get("wall_time")}
+
+    rows = [{"capillary_number": ca, "speed": ca * sigma / mu, "status": results[f"Ca{ca:g}"]["status"],
+             **angle_fields(results[f"Ca{ca:g}"])}
+            for ca in (0.0,) + tuple(c for c in capillary_numbers if c > 0)]
+    settle_row = angle_fields(r1)
     static = [r for r in rows if r["capillary_number"] == 0 and r["theta"] is not None]
     moving = [r for r in rows if r["capillary_number"] > 0 and r["theta"] is not None]
     fit = None

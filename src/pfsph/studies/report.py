@@ -5,17 +5,22 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .common import DEFAULT_RESULTS_DIR, load_result, solid_density_label, solid_density_of
+from .common import DEFAULT_RESULTS_DIR, load_result, model_label, solid_density_label, solid_density_of
+
+
+def _model_clause(r) -> str:
+    """'kernel K ..., gamma = G, ' for a study run with another model than the paper's."""
+    label = model_label(r)
+    return label[2:] + ", " if label else ""
 
 
 def _surface_tension_section(r, fig_dir) -> list[str]:
     from .surface_tension import plot_study
-    from .table1 import model_label
     png = plot_study(r, fig_dir / f"{r['study']}.png")
     dev = (r["sigma"] / r["paper_sigma"] - 1) * 100
     lines = [f"## Surface tension (Fig. 1) — `{r['study']}`", "",
              f"dx = {r['lattice_spacing']:g} m, s_ff = {r['fluid_fluid_strength']:g} N, "
-             + (model_label(r)[2:] + ", " if model_label(r) else "")
+             + _model_clause(r)
              + f"commit `{(r.get('git_commit') or 'unknown')[:10]}`, {r['date']}, "
              f"wall time of the runs {r.get('run_wall_time_s', r['study_wall_time_s']):.0f} s "
              "(2 cores).", "",
@@ -32,7 +37,7 @@ def _surface_tension_section(r, fig_dir) -> list[str]:
 
 
 def _table1_section(r, fig_dir, results_dir=DEFAULT_RESULTS_DIR) -> list[str]:
-    from .table1 import model_label, plot_angles
+    from .table1 import plot_angles
     png = plot_angles(r, fig_dir / f"{r['study']}.png")
     sff = r.get("fluid_fluid_strength")
     lines = [f"## Contact angle on a smooth plate (Table I, Fig. 3) — `{r['study']}`", "",
@@ -41,7 +46,7 @@ def _table1_section(r, fig_dir, results_dir=DEFAULT_RESULTS_DIR) -> list[str]:
              + f"release gaps {r['gaps_in_spacings']} × dx, "
              + ("" if solid_density_of(r) == "summation"
                 else f"solid density {solid_density_label(r)}, ")
-             + (model_label(r)[2:] + ", " if model_label(r) else "")
+             + _model_clause(r)
              + f"commit `{(r.get('git_commit') or 'unknown')[:10]}`, {r['date']}, "
              f"wall time of the runs "
              f"{sum(w or 0.0 for row in r['rows'] for w in row['wall_times']):.0f} s (2 cores).", "",

@@ -16,7 +16,7 @@ import numpy as np
 from ..case import case_from_dict
 from ..integrator import sound_speed_limit
 from ..measure.snapshot import measure_state
-from .common import PAPER, linear_fit, new_figure, save_figure, store_result
+from .common import PAPER, linear_fit, model_label, new_figure, save_figure, store_result
 
 RADII = (0.5e-3, 0.6e-3, 0.7e-3, 0.8e-3, 0.9e-3, 1.0e-3)
 
@@ -130,12 +130,8 @@ def run_study(out_dir, *, radii=RADII, lattice_spacing=5e-5, fluid_fluid_strengt
 
 
 def format_study(result: dict) -> str:
-    m = result.get("model", {})
     lines = [f"surface tension at dx = {result['lattice_spacing']:g} m, s_ff = "
-             f"{result['fluid_fluid_strength']:g} N, kernel {m.get('kernel', 'wendland_c2')}"
-             + (f" (density sum: {m['density_kernel']})"
-                if m.get("density_kernel", m.get("kernel")) != m.get("kernel") else "")
-             + f", gamma = {m.get('eos_exponent', 3.0):g}",
+             f"{result['fluid_fluid_strength']:g} N" + model_label(result),
              "  R0 [mm]   R_eq [mm]   P_T [Pa]   (std)   mean rho   strays"]
     for p in result["points"]:
         lines.append(f"  {p['radius'] * 1e3:6.2f}   {p['equivalent_radius'] * 1e3:8.4f}   "

@@ -20,7 +20,8 @@ import numpy as np
 from ..case import case_from_dict
 from ..integrator import sound_speed_limit
 from ..measure.snapshot import measure_state
-from .common import PAPER, new_figure, save_figure, solid_density_label, solid_density_of, standard_error, store_result
+from .common import (PAPER, model_label, new_figure, save_figure, solid_density_label, solid_density_of,
+                     standard_error, store_result)
 
 STRENGTHS = (0.0, 1e-6, 1.3e-6, 1.8e-6, 2.2e-6, 2.8e-6)
 GAPS_IN_SPACINGS = (1, 2, 3, 4, 5)
@@ -127,19 +128,6 @@ def run_study(out_dir, *, strengths=STRENGTHS, gaps=GAPS_IN_SPACINGS, lattice_sp
     if store:
         payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
-
-
-def model_label(result: dict) -> str:
-    """', kernel K (density sum: D), gamma = G' when a study did not use the paper's
-    Wendland C2 kernel and gamma = 3; '' otherwise."""
-    m = result.get("model", {})
-    kernel = m.get("kernel", "wendland_c2")
-    density = m.get("density_kernel") or kernel
-    gamma = result.get("eos_exponent", m.get("eos_exponent", 3.0))
-    if kernel == "wendland_c2" and density == kernel and gamma == 3.0:
-        return ""
-    return (f", kernel {kernel}" + (f" (density sum: {density})" if density != kernel else "")
-            + f", gamma = {gamma:g}")
 
 
 def format_study(result: dict) -> str:
