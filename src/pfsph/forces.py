@@ -97,3 +97,24 @@ def table_force_over_r(r2, rsq, force_over_r, delta_force_over_r, inner_sq, inv_
         k = rsq.shape[0] - 2
     fraction = (r2 - rsq[k]) * inv_delta
     return force_over_r[k] + fraction * delta_force_over_r[k]
+
+
+# ---------------------------------------------------------------- cohesive pressure
+def cohesive_pressure(number_density, support_radius, strength, ratio):
+    """Virial pressure of the pair forces alone in a uniform fluid (Pa; < 0 when the
+    forces are cohesive): the pair-force part of Eq. 19 for a pair distribution
+    g(r) = 1,
+
+        P_F = (2 pi / 3) n^2 int_0^h F(r) r^3 dr,
+
+    with F of Eq. 11.  Eq. 11 is piecewise cubic in r with breaks at h/4, h/2, so a
+    5-point Gauss-Legendre rule on each piece is exact.  At fixed h/dx, P_F ~ s n^2 h^4
+    while sigma ~ s n^2 h^5 (SPEC.md §1): holding sigma while refining dx makes the
+    cohesive pressure grow as 1/dx."""
+    h = float(support_radius)
+    nodes, weights = np.polynomial.legendre.leggauss(5)
+    total = 0.0
+    for a, b in ((0.0, 0.25 * h), (0.25 * h, 0.5 * h), (0.5 * h, h)):
+        r = 0.5 * (b - a) * nodes + 0.5 * (a + b)
+        total += 0.5 * (b - a) * float(np.sum(weights * pair_force_curve(r, h, strength, ratio) * r**3))
+    return 2.0 * np.pi / 3.0 * float(number_density) ** 2 * total

@@ -4,9 +4,45 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from scipy.optimize import brentq
 
 from .case import Case
+from .forces import cohesive_pressure
+from .physics import pressure_from_density
 from .simulation import Simulation
+
+
+def cohesion_estimate(case: Case) -> dict:
+    """How far the fluid-fluid pair forces compress the bulk liquid: the density at
+    which the EOS pressure (Eq. 14) balances the cohesive pressure of the pair forces
+    (:func:`pfsph.forces.cohesive_pressure`, g(r) = 1), P(rho) + P_F(rho / m) = 0,
+    the Laplace pressure neglected.  With ``sound_speed`` fixed this grows with
+    resolution at fixed sigma (P_F ~ 1/dx); a sound speed ~ dx^(-1/2) keeps it.
+
+    Returns ``cohesive_pressure`` (Pa, at rho0), ``bulk_density`` (kg/m^3; inf when
+    the EOS cannot balance it, eos_exponent <= 2) and ``bulk_compression``
+    (rho/rho0 - 1).  On the paper's droplet (dx = 5e-5 m, s_ff = 5.338e-6 N) it gives
+    1259 kg/m^3 against a measured mean summation density of 1281."""
+    mat, res, f = case.material, case.resolution, case.forces
+    rho0, m = mat.reference_density, res.particle_mass
+
+    def p_f(rho):
+        return cohesive_pressure(rho / m, res.support_radius, f.fluid_fluid_strength,
+                                 f.fluid_fluid_ratio)
+
+    def balance(rho):
+        return pressure_from_density(rho, rho0, mat.sound_speed, mat.eos_exponent) + p_f(rho)
+
+    rho = float("inf")
+    if balance(rho0) >= 0.0:
+        rho = rho0
+    else:
+        hi = 2.0 * rho0
+        while balance(hi) < 0.0 and hi < 100.0 * rho0:
+            hi *= 2.0
+        if balance(hi) >= 0.0:
+            rho = brentq(balance, rho0, hi, xtol=1e-9 * rho0)
+    return {"cohesive_pressure": p_f(rho0), "bulk_density": rho, "bulk_compression": rho / rho0 - 1.0}
 
 
 def neighbours_within_support(sim: Simulation) -> tuple[float, float]:
@@ -20,6 +56,22 @@ def neighbours_within_support(sim: Simulation) -> tuple[float, float]:
         d -= sim.length * np.rint(d * sim.inv_length)
         return float(np.count_nonzero(np.einsum("ij,ij->i", d, d) < sim.h**2)) / sim.n_fluid
     return 2.0 * mean_inside(sim.ff, sim.fluid_pos), mean_inside(sim.fs, sim.solid_pos)
+
+
+def sound_speed_for_compression(case: Case, compression: float) -> float:
+    """The sound speed (m/s) at which the bulk compression of :func:`cohesion_estimate`
+    equals ``compression`` (rho/rho0 - 1 > 0): Eq. 14 solved for c at that density,
+    c^2 = -P_F(rho) gamma / (rho0 [(rho/rho0)^gamma - 1])."""
+    if not compression > 0.0:
+        raise ValueError(f"compression = {compression!r}: must be > 0")
+    mat, res, f = case.material, case.resolution, case.forces
+    rho = mat.reference_density * (1.0 + compression)
+    p_f = cohesive_pressure(rho / res.particle_mass, res.support_radius, f.fluid_fluid_strength,
+                            f.fluid_fluid_ratio)
+    if p_f >= 0.0:
+        return 0.0
+    return float(np.sqrt(-p_f * mat.eos_exponent
+                         / (mat.reference_density * ((1.0 + compression) ** mat.eos_exponent - 1.0))))
 
 
 def case_info(case: Case, timing_steps: int = 10) -> dict:
@@ -59,6 +111,7 @@ def case_info(case: Case, timing_steps: int = 10) -> dict:
         "seconds_per_step": per_step,
         "estimated_run_time": per_step * case.time.n_steps,
         "setup_time": setup,
+        **cohesion_estimate(case),
     }
 
 
@@ -75,6 +128,8 @@ def format_info(info: dict) -> str:
         f"{lim['sound_speed']:.4g} s, acceleration {lim['acceleration']:.4g} s, "
         f"viscous {lim['viscous']:.4g} s",
         f"  run              {info['steps']} steps, {info['simulated_time'] * 1e3:.4g} ms simulated",
+        f"  cohesion         pair-force pressure {info['cohesive_pressure']:.4g} Pa at rho0; bulk "
+        f"density {info['bulk_density']:.4g} kg/m^3 (rho/rho0 - 1 = {info['bulk_compression']:.3g})",
         f"  memory           {info['memory_bytes'] / 2**20:.1f} MiB for particles and neighbour lists",
         f"  cost             {info['seconds_per_step'] * 1e3:.2f} ms/step now (lattice start), "
         f"estimated run time {info['estimated_run_time']:.0f} s",

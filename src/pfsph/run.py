@@ -24,6 +24,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import sys
+
 import numba
 import numpy as np
 import tomli_w
@@ -142,6 +144,30 @@ def latest_checkpoint(out_dir) -> Path | None:
 
 
 # ------------------------------------------------------------------ public API
+# the largest particle compression exceeds the bulk estimate of info.cohesion_estimate by
+# up to ~1.7x (interior of the droplet, lattice-start transient; 0.44 against 0.26 on the
+# paper's droplet), so a bulk estimate above 0.6 guard.max_compression will likely trip it
+COHESION_WARNING_FRACTION = 0.6
+
+
+def warn_cohesion(case: Case) -> bool:
+    """Warn on stderr when the pair forces alone compress the bulk liquid so far that the
+    compression guard will likely stop the run (:func:`pfsph.info.cohesion_estimate`)."""
+    from .info import cohesion_estimate, sound_speed_for_compression
+    est = cohesion_estimate(case)
+    limit = case.guard.max_compression
+    if est["bulk_compression"] <= COHESION_WARNING_FRACTION * limit:
+        return False
+    c_needed = sound_speed_for_compression(case, 0.5 * COHESION_WARNING_FRACTION * limit)
+    print(f"pfsph: warning: case {case.name}: the fluid-fluid pair forces (cohesive pressure "
+          f"{est['cohesive_pressure']:.4g} Pa) compress the bulk liquid to rho/rho0 - 1 = "
+          f"{est['bulk_compression']:.3g} at sound_speed = {case.material.sound_speed:g} m/s; "
+          f"the run will likely stop on guard.max_compression = {limit:g}.  A sound speed of "
+          f"{c_needed:.3g} m/s (bulk rho/rho0 - 1 = {0.5 * COHESION_WARNING_FRACTION * limit:.3g}) or a smaller fluid_fluid_strength avoids that "
+          "(s_ff ~ dx keeps sigma, c ~ dx^-1/2 keeps the compression)", file=sys.stderr)
+    return True
+
+
 def run_case(case: Case | str | os.PathLike, out_dir, *, threads: int | None = None,
              progress: bool = True, overwrite: bool = False) -> RunResult:
     """Run a case (a :class:`Case` or a TOML path) and write its output to ``out_dir``.
@@ -156,6 +182,7 @@ def run_case(case: Case | str | os.PathLike, out_dir, *, threads: int | None = N
                         "(use 'pfsph resume' to continue it, or --overwrite)")
     _set_threads(threads)
     sim = Simulation.from_case(case)          # CaseError here leaves nothing behind
+    warn_cohesion(case)
     out.mkdir(parents=True, exist_ok=True)
     for stale in (list(out.glob("checkpoints/*.npz")) + list_snapshots(out)
                   + [p for p in (out / "meta.json", out / "diagnostics.npz") if p.exists()]):

@@ -86,6 +86,9 @@ def add_cli(sub) -> None:
             q.add_argument("--radii", type=float, nargs="+", default=None, help="R0 in mm")
         if which == "resolution":
             q.add_argument("--spacings", type=float, nargs="+", default=None)
+            q.add_argument("--sound-speed-scaling", default="fixed", choices=("fixed", "compression"),
+                           help="fixed: c = 4.5 m/s at every dx (the paper); compression: "
+                                "c ~ dx^-1/2, which keeps the pair forces' bulk compression")
         _common(q)
 
     tn = ssub.add_parser("tanner", help="Fig. 4: Tanner spreading after raising s_sf")
@@ -410,6 +413,7 @@ def _rough(args) -> int:
         print(rough.format_table4(result))
     else:
         kw = {"spacings": tuple(args.spacings)} if args.spacings else {}
+        kw["sound_speed_scaling"] = args.sound_speed_scaling
         result = rough.run_resolution(args.out, **common, **kw)
         print(rough.format_resolution(result))
     return 0

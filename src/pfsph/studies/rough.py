@@ -116,14 +116,14 @@ def calibrated_parameters(results_dir=None, source="table1_calibrated_sff") -> d
 def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e-3,
                lattice_spacing=5e-5, fluid_fluid_strength=None, placement="contact",
                over="block", drop_height=DROP_HEIGHT, gap_spacings=2, plate_half_width=None,
-               name=None, end_time=None, solid_density="summation"):
+               name=None, end_time=None, solid_density="summation", sound_speed=None):
     """A droplet of radius ``radius`` above a rough surface (top of the roughness at
     y = 0), centred ``over`` a block (crest) or a pit (trough), brought into contact
     (``placement="contact"``: released 2 dx above the tops) or ``"dropped"`` (centre at
     ``drop_height``).  ``solid_density``: the ``[model]`` option of the same name
     (``"reference"`` gives every solid particle rho0 and P = 0, ``"extrapolated"`` the
     pressure of the fluid around it; both test how much the summation density of the
-    roughness edges matters)."""
+    roughness edges matters).  ``sound_speed``: [material] sound_speed (default 4.5 m/s)."""
     dx = lattice_spacing
     geo = RoughSurface(**PAPER_SURFACES[surface]) if isinstance(surface, str) else surface
     if over not in ("block", "pit"):
@@ -164,6 +164,8 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
     }
     if fluid_fluid_strength is not None:
         d["forces"]["fluid_fluid_strength"] = fluid_fluid_strength
+    if sound_speed is not None:
+        d["material"] = {"sound_speed": sound_speed}
     if solid_density != "summation":
         d["model"] = {"solid_density": solid_density}
     return case_from_dict(d)
@@ -431,35 +433,61 @@ def format_table4(result) -> str:
 
 # ------------------------------------------------------------------ resolution
 def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, scheduler=None,
-                   progress=True, results_dir=None, name="resolution", **case_options) -> dict:
+                   progress=True, results_dir=None, name="resolution", sound_speed_scaling="fixed",
+                   **case_options) -> dict:
     """Fig. 14: the fine dual-rectangular hydrophobic droplet at two resolutions.  The
     strengths scale with dx (sigma ~ s n^2 h^5 at fixed h/dx, SPEC.md §4; the paper's
-    2.5e-5 m run used s_ff = 1.9e-6 N, i.e. 0.54 x 3.5e-6)."""
+    2.5e-5 m run used s_ff = 1.9e-6 N, i.e. 0.54 x 3.5e-6).
+
+    ``sound_speed_scaling``: ``"fixed"`` keeps c = 4.5 m/s (the paper); then the
+    cohesive pressure of the pair forces, ~ s n^2 h^4 ~ 1/dx at fixed sigma, compresses
+    the liquid more on the finer lattice (bulk rho/rho0 - 1 = 0.26 at 5e-5 m, 0.63 at
+    2.5e-5 m with s_ff = 5.338e-6 x dx / 5e-5; :func:`pfsph.info.cohesion_estimate`).
+    ``"compression"`` scales c ~ (dx0/dx)^(1/2), which keeps P_F / (rho0 c^2) and hence
+    the compression of the coarse run (the time step then shrinks as dx^1.5)."""
+    if sound_speed_scaling not in ("fixed", "compression"):
+        raise ValueError(f"sound_speed_scaling = {sound_speed_scaling!r}: 'fixed' or 'compression'")
     params = params or calibrated_parameters(results_dir)
     dx0 = params["lattice_spacing"]
-    cases = {f"dx{dx:g}": rough_case("dual_rectangular_fine",
-                                     params["hydrophobic"]["solid_fluid_strength"] * dx / dx0,
-                                     lattice_spacing=dx,
-                                     fluid_fluid_strength=params["fluid_fluid_strength"] * dx / dx0,
-                                     **case_options)
+    c0 = 4.5
+
+    def speed(dx):
+        return c0 * math.sqrt(dx0 / dx) if sound_speed_scaling == "compression" else c0
+
+    def run_name(dx):
+        return f"dx{dx:g}" if math.isclose(speed(dx), c0) else f"dx{dx:g}_c{speed(dx):.4g}"
+
+    cases = {run_name(dx): rough_case("dual_rectangular_fine",
+                                      params["hydrophobic"]["solid_fluid_strength"] * dx / dx0,
+                                      lattice_spacing=dx,
+                                      fluid_fluid_strength=params["fluid_fluid_strength"] * dx / dx0,
+                                      sound_speed=None if math.isclose(speed(dx), c0) else speed(dx),
+                                      **case_options)
              for dx in spacings}
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
-    rows = [{"lattice_spacing": dx, "paper": PAPER_RESOLUTION.get(dx), **_row(results[f"dx{dx:g}"])}
+    from ..info import cohesion_estimate
+    rows = [{"lattice_spacing": dx, "sound_speed": speed(dx), "paper": PAPER_RESOLUTION.get(dx),
+             "bulk_compression_estimate": cohesion_estimate(cases[run_name(dx)])["bulk_compression"],
+             **_row(results[run_name(dx)])}
             for dx in spacings]
     payload = {"parameters": params, "rows": rows, "study_wall_time_s": wall,
+               "sound_speed_scaling": sound_speed_scaling,
                "solid_density": case_options.get("solid_density", "summation")}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
 
 
 def format_resolution(result) -> str:
-    lines = ["Fig. 14: fine dual-rectangular hydrophobic droplet at two resolutions",
-             "  dx [m]    theta_x  theta_z  state    paper theta_x / theta_z"]
+    lines = ["Fig. 14: fine dual-rectangular hydrophobic droplet at two resolutions "
+             f"(sound speed {result.get('sound_speed_scaling', 'fixed')})",
+             "  dx [m]    c [m/s]  bulk comp.  theta_x  theta_z  state    paper theta_x / theta_z"]
     for r in result["rows"]:
         paper = r["paper"] or (float("nan"), float("nan"))
+        head = (f"  {r['lattice_spacing']:<8.3g}  {r.get('sound_speed', 4.5):<7.3g}  "
+                f"{r.get('bulk_compression_estimate', float('nan')):<10.3g}")
         if r["theta_x"] is None:
-            lines.append(f"  {r['lattice_spacing']:.3g}  run {r['status']}")
+            lines.append(f"{head}  run {r['status']}")
             continue
-        lines.append(f"  {r['lattice_spacing']:.3g}   {r['theta_x']:7.2f}  {r['theta_z']:7.2f}  "
+        lines.append(f"{head}  {r['theta_x']:7.2f}  {r['theta_z']:7.2f}  "
                      f"{r['state']:8s} {paper[0]:.2f} / {paper[1]:.2f}")
     return "\n".join(lines)
