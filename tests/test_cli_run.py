@@ -334,6 +334,17 @@ def test_info_counts_and_time_step_limits(tmp_path):
     m = re.search(r"neighbours\s+(\S+) fluid", text)
     assert m and m.group(1) == f"{nb.mean():.1f}", text
 
+    # the cohesion line: the bulk density balances Eq. 14 against the pair forces
+    from pfsph.forces import cohesive_pressure
+    from pfsph.physics import pressure_from_density
+    m = re.search(r"bulk density (\S+) kg/m\^3", text)
+    assert m, text
+    rho, f, mat = float(m.group(1)), case.forces, case.material
+    p_f = cohesive_pressure(rho / case.resolution.particle_mass, h, f.fluid_fluid_strength,
+                            f.fluid_fluid_ratio)
+    eos = pressure_from_density(rho, mat.reference_density, c, mat.eos_exponent)
+    assert rho > mat.reference_density and abs(eos + p_f) < 0.01 * abs(p_f)   # rho printed to 4 digits
+
 
 # ------------------------------------------------------------------ show
 def test_show_writes_png_and_rejects_missing_step(reference_run, tmp_path):
