@@ -278,8 +278,13 @@ def test_blow_up_guard_stops_the_run(tmp_path, change):
     proc = pfsph_cli("run", "case.toml", "-o", "out", "--quiet", cwd=tmp_path)
     assert proc.returncode == 1, proc.stderr
     assert "Traceback" not in proc.stdout + proc.stderr
-    first = proc.stderr.strip().splitlines()[0]
-    assert first.startswith("pfsph: run failed:")
+    lines = [line for line in proc.stderr.strip().splitlines() if line.startswith("pfsph: ")]
+    # the huge s_ff is predicted to trip the compression guard before the run starts
+    warned = [line for line in lines if line.startswith("pfsph: warning:")]
+    assert bool(warned) == (change is _strong_cohesion), proc.stderr
+    failed = [line for line in lines if line.startswith("pfsph: run failed:")]
+    assert len(failed) == 1, proc.stderr
+    first = failed[0]
     step = int(re.search(r"\bstep (\d+)\b", first).group(1))
     particle = int(re.search(r"\bparticle (\d+)\b", first).group(1))
 
