@@ -12,6 +12,13 @@ from .physics import pressure_from_density
 from .simulation import Simulation
 
 
+def _fluid_cohesive_pressure(case: Case, rho) -> float:
+    """The fluid-fluid pair forces' cohesive pressure (Pa) of the case's liquid at density rho."""
+    f = case.forces
+    return cohesive_pressure(rho / case.resolution.particle_mass, case.resolution.support_radius,
+                             f.fluid_fluid_strength, f.fluid_fluid_ratio)
+
+
 def cohesion_estimate(case: Case) -> dict:
     """How far the fluid-fluid pair forces compress the bulk liquid: the density at
     which the EOS pressure (Eq. 14) balances the cohesive pressure of the pair forces
@@ -21,17 +28,14 @@ def cohesion_estimate(case: Case) -> dict:
 
     Returns ``cohesive_pressure`` (Pa, at rho0), ``bulk_density`` (kg/m^3; inf when
     the EOS cannot balance it, eos_exponent <= 2) and ``bulk_compression``
-    (rho/rho0 - 1).  On the paper's droplet (dx = 5e-5 m, s_ff = 5.338e-6 N) it gives
-    1259 kg/m^3 against a measured mean summation density of 1281."""
-    mat, res, f = case.material, case.resolution, case.forces
-    rho0, m = mat.reference_density, res.particle_mass
-
-    def p_f(rho):
-        return cohesive_pressure(rho / m, res.support_radius, f.fluid_fluid_strength,
-                                 f.fluid_fluid_ratio)
+    (rho/rho0 - 1).  On the Table I droplet (dx = 5e-5 m) at the calibrated s_ff =
+    5.338e-6 N it gives 1259 kg/m^3 against a measured mean summation density of 1281."""
+    mat = case.material
+    rho0 = mat.reference_density
 
     def balance(rho):
-        return pressure_from_density(rho, rho0, mat.sound_speed, mat.eos_exponent) + p_f(rho)
+        return (pressure_from_density(rho, rho0, mat.sound_speed, mat.eos_exponent)
+                + _fluid_cohesive_pressure(case, rho))
 
     rho = float("inf")
     if balance(rho0) >= 0.0:
@@ -42,7 +46,8 @@ def cohesion_estimate(case: Case) -> dict:
             hi *= 2.0
         if balance(hi) >= 0.0:
             rho = brentq(balance, rho0, hi, xtol=1e-9 * rho0)
-    return {"cohesive_pressure": p_f(rho0), "bulk_density": rho, "bulk_compression": rho / rho0 - 1.0}
+    return {"cohesive_pressure": _fluid_cohesive_pressure(case, rho0), "bulk_density": rho,
+            "bulk_compression": rho / rho0 - 1.0}
 
 
 def neighbours_within_support(sim: Simulation) -> tuple[float, float]:
@@ -64,10 +69,8 @@ def sound_speed_for_compression(case: Case, compression: float) -> float:
     c^2 = -P_F(rho) gamma / (rho0 [(rho/rho0)^gamma - 1])."""
     if not compression > 0.0:
         raise ValueError(f"compression = {compression!r}: must be > 0")
-    mat, res, f = case.material, case.resolution, case.forces
-    rho = mat.reference_density * (1.0 + compression)
-    p_f = cohesive_pressure(rho / res.particle_mass, res.support_radius, f.fluid_fluid_strength,
-                            f.fluid_fluid_ratio)
+    mat = case.material
+    p_f = _fluid_cohesive_pressure(case, mat.reference_density * (1.0 + compression))
     if p_f >= 0.0:
         return 0.0
     return float(np.sqrt(-p_f * mat.eos_exponent

@@ -32,6 +32,7 @@ import tomli_w
 
 from . import __version__
 from .case import Case, CaseError, load_case
+from .info import cohesion_estimate, sound_speed_for_compression
 from .io.atomic import atomic_save_npz, atomic_write_text
 from .io.vtk import read_snapshot, write_pvd, write_snapshot
 from .progress import Progress
@@ -153,7 +154,6 @@ COHESION_WARNING_FRACTION = 0.6
 def warn_cohesion(case: Case) -> bool:
     """Warn on stderr when the pair forces alone compress the bulk liquid so far that the
     compression guard will likely stop the run (:func:`pfsph.info.cohesion_estimate`)."""
-    from .info import cohesion_estimate, sound_speed_for_compression
     est = cohesion_estimate(case)
     limit = case.guard.max_compression
     if est["bulk_compression"] <= COHESION_WARNING_FRACTION * limit:

@@ -22,7 +22,8 @@ import math
 import time
 
 
-from ..case import case_from_dict
+from ..case import Material, case_from_dict
+from ..info import cohesion_estimate
 from ..integrator import sound_speed_limit
 from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, laplace_pressure
 from .common import STUDY_MAX_COMPRESSION, load_result, solid_density_label, solid_density_of, store_result
@@ -449,23 +450,21 @@ def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, 
         raise ValueError(f"sound_speed_scaling = {sound_speed_scaling!r}: 'fixed' or 'compression'")
     params = params or calibrated_parameters(results_dir)
     dx0 = params["lattice_spacing"]
-    c0 = 4.5
+    c0 = Material().sound_speed
 
     def speed(dx):
         return c0 * math.sqrt(dx0 / dx) if sound_speed_scaling == "compression" else c0
 
-    def run_name(dx):
+    def run_name(dx):        # the paper's c keeps the name (and the stored run) of old calls
         return f"dx{dx:g}" if math.isclose(speed(dx), c0) else f"dx{dx:g}_c{speed(dx):.4g}"
 
     cases = {run_name(dx): rough_case("dual_rectangular_fine",
                                       params["hydrophobic"]["solid_fluid_strength"] * dx / dx0,
                                       lattice_spacing=dx,
                                       fluid_fluid_strength=params["fluid_fluid_strength"] * dx / dx0,
-                                      sound_speed=None if math.isclose(speed(dx), c0) else speed(dx),
-                                      **case_options)
+                                      sound_speed=speed(dx), **case_options)
              for dx in spacings}
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
-    from ..info import cohesion_estimate
     rows = [{"lattice_spacing": dx, "sound_speed": speed(dx), "paper": PAPER_RESOLUTION.get(dx),
              "bulk_compression_estimate": cohesion_estimate(cases[run_name(dx)])["bulk_compression"],
              **_row(results[run_name(dx)])}
