@@ -20,11 +20,10 @@ import json
 import math
 import os
 import signal
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-
-import sys
 
 import numba
 import numpy as np
@@ -158,12 +157,14 @@ def warn_cohesion(case: Case) -> bool:
     limit = case.guard.max_compression
     if est["bulk_compression"] <= COHESION_WARNING_FRACTION * limit:
         return False
-    c_needed = sound_speed_for_compression(case, 0.5 * COHESION_WARNING_FRACTION * limit)
+    target = 0.5 * COHESION_WARNING_FRACTION * limit
+    c_needed = sound_speed_for_compression(case, target)
     print(f"pfsph: warning: case {case.name}: the fluid-fluid pair forces (cohesive pressure "
           f"{est['cohesive_pressure']:.4g} Pa) compress the bulk liquid to rho/rho0 - 1 = "
           f"{est['bulk_compression']:.3g} at sound_speed = {case.material.sound_speed:g} m/s; "
           f"the run will likely stop on guard.max_compression = {limit:g}.  A sound speed of "
-          f"{c_needed:.3g} m/s (bulk rho/rho0 - 1 = {0.5 * COHESION_WARNING_FRACTION * limit:.3g}) or a smaller fluid_fluid_strength avoids that "
+          f"{c_needed:.3g} m/s (bulk rho/rho0 - 1 = {target:.3g}) or a smaller "
+          "fluid_fluid_strength avoids that "
           "(s_ff ~ dx keeps sigma, c ~ dx^-1/2 keeps the compression)", file=sys.stderr)
     return True
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..kernels import KERNEL_IDS
 from ..physics import SOLID_DENSITY_MODES
-from .common import STUDY_MAX_COMPRESSION, load_result
+from .common import SOUND_SPEED_SCALINGS, STUDY_MAX_COMPRESSION, load_result
 
 
 def add_cli(sub) -> None:
@@ -86,7 +86,7 @@ def add_cli(sub) -> None:
             q.add_argument("--radii", type=float, nargs="+", default=None, help="R0 in mm")
         if which == "resolution":
             q.add_argument("--spacings", type=float, nargs="+", default=None)
-            q.add_argument("--sound-speed-scaling", default="fixed", choices=("fixed", "compression"),
+            q.add_argument("--sound-speed-scaling", default="fixed", choices=SOUND_SPEED_SCALINGS,
                            help="fixed: c = 4.5 m/s at every dx (the paper); compression: "
                                 "c ~ dx^-1/2, which keeps the pair forces' bulk compression")
         _common(q)

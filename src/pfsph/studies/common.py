@@ -22,6 +22,8 @@ DEFAULT_RESULTS_DIR = Path("results")
 #: rho/rho0 - 1 = 0.35 (SPEC.md §4) and lattice starts, landings on block edges and
 #: sudden wall attraction pass the default 0.5 for a few steps
 STUDY_MAX_COMPRESSION = 1.0
+# the resolution study's sound speed at each dx: the paper's fixed c, or c ~ dx^-1/2
+SOUND_SPEED_SCALINGS = ("fixed", "compression")
 
 PAPER = {
     "surface_tension": 73.14e-3,                       # N/m at s_ff = 3.5e-6 (S1)

@@ -26,7 +26,8 @@ from ..case import Material, case_from_dict
 from ..info import cohesion_estimate
 from ..integrator import sound_speed_limit
 from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, laplace_pressure
-from .common import STUDY_MAX_COMPRESSION, load_result, solid_density_label, solid_density_of, store_result
+from .common import (SOUND_SPEED_SCALINGS, STUDY_MAX_COMPRESSION, load_result, solid_density_label,
+                     solid_density_of, store_result)
 
 GRADES = ("fine", "medium", "coarse")
 KINDS = ("rectangular", "dual_rectangular", "sinusoidal", "dual_sinusoidal")
@@ -446,7 +447,7 @@ def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, 
     2.5e-5 m with s_ff = 5.338e-6 x dx / 5e-5; :func:`pfsph.info.cohesion_estimate`).
     ``"compression"`` scales c ~ (dx0/dx)^(1/2), which keeps P_F / (rho0 c^2) and hence
     the compression of the coarse run (the time step then shrinks as dx^1.5)."""
-    if sound_speed_scaling not in ("fixed", "compression"):
+    if sound_speed_scaling not in SOUND_SPEED_SCALINGS:
         raise ValueError(f"sound_speed_scaling = {sound_speed_scaling!r}: 'fixed' or 'compression'")
     params = params or calibrated_parameters(results_dir)
     dx0 = params["lattice_spacing"]
