@@ -470,11 +470,38 @@ def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, 
              "bulk_compression_estimate": cohesion_estimate(cases[run_name(dx)])["bulk_compression"],
              **_row(results[run_name(dx)])}
             for dx in spacings]
+    solid_density = case_options.get("solid_density", "summation")
+    rows = _merge_stored_resolution(name, results_dir, rows, params, solid_density)
     payload = {"parameters": params, "rows": rows, "study_wall_time_s": wall,
-               "sound_speed_scaling": sound_speed_scaling,
-               "solid_density": case_options.get("solid_density", "summation")}
+               "sound_speed_scaling": sound_speed_scaling, "solid_density": solid_density}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
+
+
+def _merge_stored_resolution(name, results_dir, rows, params, solid_density):
+    """This call's rows plus those of an earlier call under the same name whose
+    (dx, c) this call did not redo, if both used the same strengths at dx0 and the
+    same solid density: the study run in parts (e.g. ``--spacings 2.5e-5`` alone)."""
+    old = load_result(name, results_dir)
+    if old is None or solid_density_of(old) != solid_density:
+        return rows
+
+    def strengths(p):
+        return (p["lattice_spacing"], p["fluid_fluid_strength"],
+                p["hydrophobic"]["solid_fluid_strength"])
+
+    same = all(math.isclose(a, b, rel_tol=1e-9)
+               for a, b in zip(strengths(old["parameters"]), strengths(params)))
+    if not same:
+        return rows
+    c0 = Material().sound_speed
+
+    def key(r):
+        return (round(r["lattice_spacing"] * 1e9), round(r.get("sound_speed", c0) * 1e6))
+
+    done = {key(r) for r in rows}
+    kept = [r for r in old["rows"] if key(r) not in done]
+    return sorted(kept + rows, key=lambda r: (-r["lattice_spacing"], r.get("sound_speed", c0)))
 
 
 def format_resolution(result) -> str:
