@@ -203,3 +203,26 @@ def test_balanced_parts_split_weights_evenly_and_cover_everything():
     assert np.all(np.abs(sums - weights.sum() / 8) <= weights.max())
     # fewer items than parts: one part per item, none empty
     np.testing.assert_array_equal(neighbours.balanced_parts(np.array([4, 1]), 8), [0, 1, 2])
+
+
+@pytest.mark.parametrize("cells_per_cutoff", [1, 2])
+@pytest.mark.parametrize("name", list(PERIODICITIES))
+def test_half_list_holds_every_pair_once(name, cells_per_cutoff):
+    # half lists (j > i, each unordered pair once) are what the solver uses for
+    # fluid-fluid pairs; the row cut to the chord of the cutoff sphere must not lose any
+    periodic = PERIODICITIES[name]
+    rng = np.random.default_rng(29)
+    pts = _points(rng, 600, periodic)
+    grid = neighbours.make_grid(LOWER, UPPER, CUTOFF, periodic, cells_per_cutoff=cells_per_cutoff)
+    order, start = neighbours.sort_by_cell(pts, grid)
+    ps = np.ascontiguousarray(pts[order])
+    nl = neighbours.verlet_list(ps, start, ps, start, grid, CUTOFF, same_set=True, half=True)
+    rows, cols = nl.pairs()
+    assert np.all(cols > rows)
+    listed = list(zip(rows.tolist(), cols.tolist()))
+    full = neighbours.brute_force_pairs(ps, ps, CUTOFF, box_length=UPPER - LOWER,
+                                        periodic=periodic, same_set=True)
+    expect = {(i, j) for i, j in full if j > i}
+    assert len(expect) > 1000
+    assert len(listed) == len(expect) and set(listed) == expect
+
