@@ -187,6 +187,26 @@ def test_a_study_run_in_parts_keeps_the_earlier_rows(tmp_path):
                                "reference") == now
 
 
+
+def test_the_resolution_study_run_in_parts_keeps_the_other_spacing(tmp_path):
+    from pfsph.studies import resolution
+    params = {"lattice_spacing": 5e-5, "fluid_fluid_strength": 5.3e-6,
+              "hydrophobic": {"solid_fluid_strength": 1e-7, "theta": 122.7, "verified": True}}
+    coarse = {"lattice_spacing": 5e-5, "sound_speed": 4.5, "theta_x": 145.0}
+    _store(tmp_path, "res", {"parameters": params, "rows": [coarse], "solid_density": "reference"})
+    fine = [{"lattice_spacing": 2.5e-5, "sound_speed": 4.5 * 2 ** 0.5, "theta_x": 150.0}]
+    merged = resolution._merge_stored_resolution("res", tmp_path, fine, params, "reference")
+    assert [(r["lattice_spacing"], r["theta_x"]) for r in merged] == [(5e-5, 145.0), (2.5e-5, 150.0)]
+    # a row at the same dx and c is replaced, one at another c kept beside it
+    redo = [{"lattice_spacing": 5e-5, "sound_speed": 4.5, "theta_x": 146.0}]
+    assert resolution._merge_stored_resolution("res", tmp_path, redo, params, "reference") == redo
+    other_c = [{"lattice_spacing": 5e-5, "sound_speed": 6.0, "theta_x": 140.0}]
+    assert len(resolution._merge_stored_resolution("res", tmp_path, other_c, params, "reference")) == 2
+    # other strengths or another solid-density mode: nothing is mixed in
+    other = dict(params, fluid_fluid_strength=3.5e-6)
+    assert resolution._merge_stored_resolution("res", tmp_path, fine, other, "reference") == fine
+    assert resolution._merge_stored_resolution("res", tmp_path, fine, params, "summation") == fine
+
 def test_rough_case_solid_density_option_reaches_the_model():
     assert rough.rough_case("rectangular_fine", 1e-7).model.solid_density == "summation"
     case = rough.rough_case("rectangular_fine", 1e-7, solid_density="reference")

@@ -359,7 +359,7 @@ def _calibrated(args, summation_only=False):
 
 
 def _rough(args) -> int:
-    from . import rough, rough_figures
+    from . import resolution, rough, rough_figures
     from .common import DEFAULT_RESULTS_DIR
     params = _calibrated(args)
     if params is None:
@@ -414,6 +414,6 @@ def _rough(args) -> int:
     else:
         kw = {"spacings": tuple(args.spacings)} if args.spacings else {}
         kw["sound_speed_scaling"] = args.sound_speed_scaling
-        result = rough.run_resolution(args.out, **common, **kw)
-        print(rough.format_resolution(result))
+        result = resolution.run_resolution(args.out, **common, **kw)
+        print(resolution.format_resolution(result))
     return 0

@@ -82,7 +82,7 @@ def _text_section(title, text, figures, fig_dir) -> list[str]:
 
 
 def _rough_section(r, fig_dir) -> list[str]:
-    from . import rough, rough_figures
+    from . import resolution, rough, rough_figures
     name = r["study"]
     head = (f"commit `{(r.get('git_commit') or 'unknown')[:10]}`, {r['date']}, wall time of "
             f"the runs {sum((row.get('wall_time') or 0) for row in r['rows']):.0f} s (2 cores)")
@@ -98,7 +98,7 @@ def _rough_section(r, fig_dir) -> list[str]:
     if name.startswith("table4"):
         return _text_section(f"Initial conditions (Table IV) — `{name}`",
                              rough.format_table4(r) + "\n" + head, [], fig_dir)
-    return _text_section(f"Resolution (Fig. 14) — `{name}`", rough.format_resolution(r) + "\n" + head,
+    return _text_section(f"Resolution (Fig. 14) — `{name}`", resolution.format_resolution(r) + "\n" + head,
                          [], fig_dir)
 
 

@@ -1,0 +1,100 @@
+"""Fig. 14: the fine dual-rectangular hydrophobic droplet of Table II at the paper's
+lattice spacing and at half of it, with the strengths scaled with dx (paper §VI;
+SPEC.md §4).  The droplet is set up as in :mod:`pfsph.studies.rough`."""
+from __future__ import annotations
+
+import math
+
+from ..case import Material
+from ..info import cohesion_estimate
+from .common import SOUND_SPEED_SCALINGS, load_result, solid_density_of, store_result
+from .rough import _row, _run, calibrated_parameters, rough_case
+
+#: Fig. 14: lattice spacing (m) -> (theta_x, theta_z) in degrees
+PAPER_RESOLUTION = {5e-5: (151.52, 150.84), 2.5e-5: (149.36, 150.28)}
+
+
+def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, scheduler=None,
+                   progress=True, results_dir=None, name="resolution", sound_speed_scaling="fixed",
+                   **case_options) -> dict:
+    """Fig. 14: the fine dual-rectangular hydrophobic droplet at two resolutions.  The
+    strengths scale with dx (sigma ~ s n^2 h^5 at fixed h/dx, SPEC.md §4; the paper's
+    2.5e-5 m run used s_ff = 1.9e-6 N, i.e. 0.54 x 3.5e-6).
+
+    ``sound_speed_scaling``: ``"fixed"`` keeps c = 4.5 m/s (the paper); then the
+    cohesive pressure of the pair forces, ~ s n^2 h^4 ~ 1/dx at fixed sigma, compresses
+    the liquid more on the finer lattice (bulk rho/rho0 - 1 = 0.26 at 5e-5 m, 0.63 at
+    2.5e-5 m with s_ff = 5.338e-6 x dx / 5e-5; :func:`pfsph.info.cohesion_estimate`).
+    ``"compression"`` scales c ~ (dx0/dx)^(1/2), which keeps P_F / (rho0 c^2) and hence
+    the compression of the coarse run (the time step then shrinks as dx^1.5)."""
+    if sound_speed_scaling not in SOUND_SPEED_SCALINGS:
+        raise ValueError(f"sound_speed_scaling = {sound_speed_scaling!r}: 'fixed' or 'compression'")
+    params = params or calibrated_parameters(results_dir)
+    dx0 = params["lattice_spacing"]
+    c0 = Material().sound_speed
+
+    def speed(dx):
+        return c0 * math.sqrt(dx0 / dx) if sound_speed_scaling == "compression" else c0
+
+    def run_name(dx):        # the paper's c keeps the name (and the stored run) of old calls
+        return f"dx{dx:g}" if math.isclose(speed(dx), c0) else f"dx{dx:g}_c{speed(dx):.4g}"
+
+    cases = {run_name(dx): rough_case("dual_rectangular_fine",
+                                      params["hydrophobic"]["solid_fluid_strength"] * dx / dx0,
+                                      lattice_spacing=dx,
+                                      fluid_fluid_strength=params["fluid_fluid_strength"] * dx / dx0,
+                                      sound_speed=speed(dx), **case_options)
+             for dx in spacings}
+    results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
+    rows = [{"lattice_spacing": dx, "sound_speed": speed(dx), "paper": PAPER_RESOLUTION.get(dx),
+             "bulk_compression_estimate": cohesion_estimate(cases[run_name(dx)])["bulk_compression"],
+             **_row(results[run_name(dx)])}
+            for dx in spacings]
+    solid_density = case_options.get("solid_density", "summation")
+    rows = _merge_stored_resolution(name, results_dir, rows, params, solid_density)
+    payload = {"parameters": params, "rows": rows, "study_wall_time_s": wall,
+               "sound_speed_scaling": sound_speed_scaling, "solid_density": solid_density}
+    payload["stored_as"] = str(store_result(name, payload, results_dir))
+    return payload
+
+
+def _merge_stored_resolution(name, results_dir, rows, params, solid_density):
+    """This call's rows plus those of an earlier call under the same name whose
+    (dx, c) this call did not redo, if both used the same strengths at dx0 and the
+    same solid density: the study run in parts (e.g. ``--spacings 2.5e-5`` alone)."""
+    old = load_result(name, results_dir)
+    if old is None or solid_density_of(old) != solid_density:
+        return rows
+
+    def strengths(p):
+        return (p["lattice_spacing"], p["fluid_fluid_strength"],
+                p["hydrophobic"]["solid_fluid_strength"])
+
+    same = all(math.isclose(a, b, rel_tol=1e-9)
+               for a, b in zip(strengths(old["parameters"]), strengths(params)))
+    if not same:
+        return rows
+    c0 = Material().sound_speed
+
+    def key(r):
+        return (round(r["lattice_spacing"] * 1e9), round(r.get("sound_speed", c0) * 1e6))
+
+    done = {key(r) for r in rows}
+    kept = [r for r in old["rows"] if key(r) not in done]
+    return sorted(kept + rows, key=lambda r: (-r["lattice_spacing"], r.get("sound_speed", c0)))
+
+
+def format_resolution(result) -> str:
+    lines = ["Fig. 14: fine dual-rectangular hydrophobic droplet at two resolutions "
+             f"(sound speed {result.get('sound_speed_scaling', 'fixed')})",
+             "  dx [m]    c [m/s]  bulk comp.  theta_x  theta_z  state    paper theta_x / theta_z"]
+    for r in result["rows"]:
+        paper = r["paper"] or (float("nan"), float("nan"))
+        head = (f"  {r['lattice_spacing']:<8.3g}  {r.get('sound_speed', 4.5):<7.3g}  "
+                f"{r.get('bulk_compression_estimate', float('nan')):<10.3g}")
+        if r["theta_x"] is None:
+            lines.append(f"{head}  run {r['status']}")
+            continue
+        lines.append(f"{head}  {r['theta_x']:7.2f}  {r['theta_z']:7.2f}  "
+                     f"{r['state']:8s} {paper[0]:.2f} / {paper[1]:.2f}")
+    return "\n".join(lines)
