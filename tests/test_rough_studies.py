@@ -92,6 +92,18 @@ def test_summation_only_studies_refuse_a_reference_calibration(study, tmp_path, 
     assert not (tmp_path / "o").exists()
 
 
+
+def test_resolution_study_refuses_a_non_positive_sound_speed(tmp_path, capsys):
+    from pfsph.cli import main
+    rows = [{"solid_fluid_strength": s, "theta": t} for s, t in ((0.0, 170.0), (3e-6, 80.0))]
+    _store(tmp_path, "t1ref", {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows,
+                               "model": {"solid_density": "reference"}})
+    assert main(["study", "resolution", "--results", str(tmp_path), "-o", str(tmp_path / "o"),
+                 "--calibration", "t1ref", "--sound-speed", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--sound-speed 0" in err and "positive" in err
+    assert not (tmp_path / "o").exists()
+
 def test_table2_pipeline_on_a_tiny_run(tmp_path):
     params = {"fluid_fluid_strength": 7e-6, "surface_tension": 0.072, "lattice_spacing": 1e-4,
               "hydrophobic": {"solid_fluid_strength": 0.0, "theta": 122.7, "verified": False},
@@ -206,6 +218,19 @@ def test_the_resolution_study_run_in_parts_keeps_the_other_spacing(tmp_path):
     other = dict(params, fluid_fluid_strength=3.5e-6)
     assert resolution._merge_stored_resolution("res", tmp_path, fine, other, "reference") == fine
     assert resolution._merge_stored_resolution("res", tmp_path, fine, params, "summation") == fine
+
+
+def test_resolution_sound_speeds_fixed_compression_and_a_control():
+    from pfsph.studies.resolution import sound_speeds
+    assert sound_speeds((5e-5, 2.5e-5), 5e-5) == {5e-5: 4.5, 2.5e-5: 4.5}
+    c = sound_speeds((5e-5, 2.5e-5), 5e-5, "compression")
+    assert c[5e-5] == 4.5 and c[2.5e-5] == pytest.approx(4.5 * 2 ** 0.5, rel=1e-12)
+    # the control: the fine run's c on the coarse lattice
+    assert sound_speeds((5e-5,), 5e-5, "fixed", c[2.5e-5]) == {5e-5: c[2.5e-5]}
+    with pytest.raises(ValueError, match="sound_speed"):
+        sound_speeds((5e-5,), 5e-5, "fixed", -1.0)
+    with pytest.raises(ValueError, match="'fixed' or 'compression'"):
+        sound_speeds((5e-5,), 5e-5, "linear")
 
 def test_rough_case_solid_density_option_reaches_the_model():
     assert rough.rough_case("rectangular_fine", 1e-7).model.solid_density == "summation"

@@ -89,6 +89,8 @@ def add_cli(sub) -> None:
             q.add_argument("--sound-speed-scaling", default="fixed", choices=SOUND_SPEED_SCALINGS,
                            help="fixed: c = 4.5 m/s at every dx (the paper); compression: "
                                 "c ~ dx^-1/2, which keeps the pair forces' bulk compression")
+            q.add_argument("--sound-speed", type=float, default=None,
+                           help="c (m/s) at the calibration's dx (default 4.5, the paper's)")
         _common(q)
 
     tn = ssub.add_parser("tanner", help="Fig. 4: Tanner spreading after raising s_sf")
@@ -412,8 +414,13 @@ def _rough(args) -> int:
         result = rough.run_table4(args.out, **common, **kw)
         print(rough.format_table4(result))
     else:
+        if args.sound_speed is not None and not args.sound_speed > 0:
+            print(f"pfsph: error: --sound-speed {args.sound_speed:g}: must be a positive speed "
+                  "in m/s", file=sys.stderr)
+            return 2
         kw = {"spacings": tuple(args.spacings)} if args.spacings else {}
         kw["sound_speed_scaling"] = args.sound_speed_scaling
+        kw["sound_speed"] = args.sound_speed
         result = resolution.run_resolution(args.out, **common, **kw)
         print(resolution.format_resolution(result))
     return 0

@@ -14,9 +14,23 @@ from .rough import _row, _run, calibrated_parameters, rough_case
 PAPER_RESOLUTION = {5e-5: (151.52, 150.84), 2.5e-5: (149.36, 150.28)}
 
 
+def sound_speeds(spacings, lattice_spacing, scaling="fixed", sound_speed=None) -> dict:
+    """The sound speed (m/s) of each lattice spacing: ``sound_speed`` (default the
+    paper's 4.5 m/s) at every dx (``"fixed"``), or ``sound_speed`` at
+    ``lattice_spacing`` and c ~ dx^(-1/2) elsewhere (``"compression"``)."""
+    if scaling not in SOUND_SPEED_SCALINGS:
+        raise ValueError(f"sound_speed_scaling = {scaling!r}: 'fixed' or 'compression'")
+    c0 = Material().sound_speed if sound_speed is None else float(sound_speed)
+    if not c0 > 0:
+        raise ValueError(f"sound_speed = {sound_speed!r}: must be a positive speed in m/s")
+    if scaling == "fixed":
+        return {dx: c0 for dx in spacings}
+    return {dx: c0 * math.sqrt(lattice_spacing / dx) for dx in spacings}
+
+
 def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, scheduler=None,
                    progress=True, results_dir=None, name="resolution", sound_speed_scaling="fixed",
-                   **case_options) -> dict:
+                   sound_speed=None, **case_options) -> dict:
     """Fig. 14: the fine dual-rectangular hydrophobic droplet at two resolutions.  The
     strengths scale with dx (sigma ~ s n^2 h^5 at fixed h/dx, SPEC.md §4; the paper's
     2.5e-5 m run used s_ff = 1.9e-6 N, i.e. 0.54 x 3.5e-6).
@@ -26,15 +40,16 @@ def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, 
     the liquid more on the finer lattice (bulk rho/rho0 - 1 = 0.26 at 5e-5 m, 0.63 at
     2.5e-5 m with s_ff = 5.338e-6 x dx / 5e-5; :func:`pfsph.info.cohesion_estimate`).
     ``"compression"`` scales c ~ (dx0/dx)^(1/2), which keeps P_F / (rho0 c^2) and hence
-    the compression of the coarse run (the time step then shrinks as dx^1.5)."""
-    if sound_speed_scaling not in SOUND_SPEED_SCALINGS:
-        raise ValueError(f"sound_speed_scaling = {sound_speed_scaling!r}: 'fixed' or 'compression'")
+    the compression of the coarse run (the time step then shrinks as dx^1.5).
+    ``sound_speed``: c at dx0 (default 4.5 m/s); e.g. the fine run's c at dx0 as a
+    control that separates the effect of c from that of dx."""
     params = params or calibrated_parameters(results_dir)
     dx0 = params["lattice_spacing"]
     c0 = Material().sound_speed
+    speeds = sound_speeds(spacings, dx0, sound_speed_scaling, sound_speed)
 
     def speed(dx):
-        return c0 * math.sqrt(dx0 / dx) if sound_speed_scaling == "compression" else c0
+        return speeds[dx]
 
     def run_name(dx):        # the paper's c keeps the name (and the stored run) of old calls
         return f"dx{dx:g}" if math.isclose(speed(dx), c0) else f"dx{dx:g}_c{speed(dx):.4g}"
