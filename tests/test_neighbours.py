@@ -209,7 +209,7 @@ def test_balanced_parts_split_weights_evenly_and_cover_everything():
 @pytest.mark.parametrize("name", list(PERIODICITIES))
 def test_half_list_holds_every_pair_once(name, cells_per_cutoff):
     # half lists (j > i, each unordered pair once) are what the solver uses for
-    # fluid-fluid pairs; the row cut to the chord of the cutoff sphere must not lose any
+    # fluid-fluid pairs: none may be lost or listed twice
     periodic = PERIODICITIES[name]
     rng = np.random.default_rng(29)
     pts = _points(rng, 600, periodic)
@@ -220,9 +220,7 @@ def test_half_list_holds_every_pair_once(name, cells_per_cutoff):
     rows, cols = nl.pairs()
     assert np.all(cols > rows)
     listed = list(zip(rows.tolist(), cols.tolist()))
-    full = neighbours.brute_force_pairs(ps, ps, CUTOFF, box_length=UPPER - LOWER,
-                                        periodic=periodic, same_set=True)
-    expect = {(i, j) for i, j in full if j > i}
+    expect = {(i, j) for i, j in _reference(ps, ps, periodic, same_set=True) if j > i}
     assert len(expect) > 1000
     assert len(listed) == len(expect) and set(listed) == expect
 

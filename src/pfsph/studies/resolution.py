@@ -46,22 +46,19 @@ def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, 
     params = params or calibrated_parameters(results_dir)
     dx0 = params["lattice_spacing"]
     c0 = Material().sound_speed
-    speeds = sound_speeds(spacings, dx0, sound_speed_scaling, sound_speed)
-
-    def speed(dx):
-        return speeds[dx]
+    speed = sound_speeds(spacings, dx0, sound_speed_scaling, sound_speed)
 
     def run_name(dx):        # the paper's c keeps the name (and the stored run) of old calls
-        return f"dx{dx:g}" if math.isclose(speed(dx), c0) else f"dx{dx:g}_c{speed(dx):.4g}"
+        return f"dx{dx:g}" if math.isclose(speed[dx], c0) else f"dx{dx:g}_c{speed[dx]:.4g}"
 
     cases = {run_name(dx): rough_case("dual_rectangular_fine",
                                       params["hydrophobic"]["solid_fluid_strength"] * dx / dx0,
                                       lattice_spacing=dx,
                                       fluid_fluid_strength=params["fluid_fluid_strength"] * dx / dx0,
-                                      sound_speed=speed(dx), **case_options)
+                                      sound_speed=speed[dx], **case_options)
              for dx in spacings}
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
-    rows = [{"lattice_spacing": dx, "sound_speed": speed(dx), "paper": PAPER_RESOLUTION.get(dx),
+    rows = [{"lattice_spacing": dx, "sound_speed": speed[dx], "paper": PAPER_RESOLUTION.get(dx),
              "bulk_compression_estimate": cohesion_estimate(cases[run_name(dx)])["bulk_compression"],
              **_row(results[run_name(dx)])}
             for dx in spacings]
