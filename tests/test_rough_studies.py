@@ -245,3 +245,23 @@ def test_studies_without_a_stored_calibration_give_one_line(study, tmp_path, cap
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "no stored Table I study" in err and "table1_calibrated_sff" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_table4_runs_only_the_chosen_placements_and_positions(monkeypatch):
+    class Built(Exception):
+        pass
+
+    def capture(name, cases, *args, **kwargs):
+        raise Built(sorted(cases))
+
+    monkeypatch.setattr(rough, "_run", capture)
+    params = {"fluid_fluid_strength": 5.3e-6,
+              "hydrophobic": {"solid_fluid_strength": 1e-7, "theta": 122.7, "verified": True}}
+    with pytest.raises(Built) as built:
+        rough.run_table4("unused", radii_mm=(1.4,), placements=("dropped",), positions=("pit",),
+                         params=params)
+    assert built.value.args[0] == ["R1.4mm_dropped_pit"]
+    with pytest.raises(Built) as built:
+        rough.run_table4("unused", radii_mm=(0.7,), params=params)
+    assert built.value.args[0] == sorted(f"R0.7mm_{p}_{o}" for p in ("contact", "dropped")
+                                         for o in ("pit", "block"))

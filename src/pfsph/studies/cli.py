@@ -84,6 +84,10 @@ def add_cli(sub) -> None:
             q.add_argument("--radii", type=float, nargs="+", default=None, help="R0 in mm")
         if which == "table4":
             q.add_argument("--radii", type=float, nargs="+", default=None, help="R0 in mm")
+            q.add_argument("--placements", nargs="+", default=None, choices=("contact", "dropped"),
+                           help="subset of the placements (default both)")
+            q.add_argument("--over", nargs="+", default=None, choices=("pit", "block"),
+                           help="subset of the positions (default both)")
         if which == "resolution":
             q.add_argument("--spacings", type=float, nargs="+", default=None)
             q.add_argument("--sound-speed-scaling", default="fixed", choices=SOUND_SPEED_SCALINGS,
@@ -411,6 +415,10 @@ def _rough(args) -> int:
         print(f"figure: {rough_figures.plot_transition(result, fig_dir / f'fig17_18_{args.name}.png')}")
     elif args.which == "table4":
         kw = {"radii_mm": tuple(args.radii)} if args.radii else {}
+        if args.placements:
+            kw["placements"] = tuple(args.placements)
+        if args.over:
+            kw["positions"] = tuple(args.over)
         result = rough.run_table4(args.out, **common, **kw)
         print(rough.format_table4(result))
     else:

@@ -382,17 +382,21 @@ def format_table3(result) -> str:
     return "\n".join(lines)
 
 
-def run_table4(out_dir, *, radii_mm=(0.7, 1.4), params=None, lattice_spacing=5e-5, workers=1,
+def run_table4(out_dir, *, radii_mm=(0.7, 1.4), placements=("contact", "dropped"),
+               positions=("pit", "block"), params=None, lattice_spacing=5e-5, workers=1,
                scheduler=None, progress=True, results_dir=None, name="table4",
                **case_options) -> dict:
     """Table IV: the R_eq = 0.64 and 1.3 mm droplets (R0 = 0.7, 1.4 mm) on the fine
-    dual-rectangular hydrophobic surface, placed or dropped, over a pit or a block."""
+    dual-rectangular hydrophobic surface, placed or dropped, over a pit or a block.
+    ``placements`` / ``positions`` select a subset of the four runs per radius; rows
+    stored earlier under ``name`` that this call does not redo are kept (a study run
+    in parts)."""
     params = params or calibrated_parameters(results_dir)
     s = params["hydrophobic"]["solid_fluid_strength"]
     cases, keys = {}, {}
     for r in radii_mm:
-        for placement in ("contact", "dropped"):
-            for over in ("pit", "block"):
+        for placement in placements:
+            for over in positions:
                 key = f"R{r:g}mm_{placement}_{over}"
                 cases[key] = rough_case("dual_rectangular_fine", s, radius=r * 1e-3,
                                         lattice_spacing=lattice_spacing, placement=placement,
