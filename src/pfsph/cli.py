@@ -48,6 +48,12 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("out", help="output directory of a run (pfsph or --engine lammps)")
     m.add_argument("--step", type=int, default=None, help="snapshot step (default: last)")
     m.add_argument("--json", default=None, help="also write the numbers to this JSON file")
+    m.add_argument("--history", action="store_true",
+                   help="measure every snapshot (see --every) and print one line each: "
+                        "angles, height, R_eq, centre height, rms speed, wetting state")
+    m.add_argument("--every", type=int, default=1,
+                   help="with --history: every N-th snapshot (the last always included)")
+    m.add_argument("--csv", default=None, help="with --history: also write the table as CSV")
 
     e = sub.add_parser("export", help="write a case as a deck for another engine")
     e.add_argument("engine", choices=("lammps",), help="target engine")
@@ -82,6 +88,26 @@ def _parser() -> argparse.ArgumentParser:
 def _error(message: str, status: int = 2) -> int:
     print(f"pfsph: error: {message}", file=sys.stderr)
     return status
+
+
+def _measure_history(args) -> int:
+    import json
+    from .io.atomic import atomic_write_text
+    from .measure.snapshot import format_history, history_csv, measure_history
+    if args.step is not None:
+        return _error("--step and --history exclude each other", 2)
+    if args.every < 1:
+        return _error(f"--every {args.every}: must be a positive whole number", 2)
+    try:
+        rows = measure_history(args.out, args.every)
+    except ValueError as exc:
+        return _error(f"{args.out}: {exc}", 1)
+    print(format_history(rows))
+    if args.csv:
+        atomic_write_text(args.csv, history_csv(rows))
+    if args.json:
+        atomic_write_text(args.json, json.dumps(rows, indent=2) + "\n")
+    return 0
 
 
 def main(argv=None) -> int:
@@ -119,6 +145,10 @@ def _dispatch(args) -> int:
     if args.command == "measure":
         import json
         from .measure.snapshot import format_measurement, measure_snapshot
+        if args.history:
+            return _measure_history(args)
+        if args.csv or args.every != 1:
+            return _error("--csv and --every go with --history", 2)
         try:
             result = measure_snapshot(args.out, args.step)
         except ValueError as exc:

@@ -82,6 +82,53 @@ def measure_snapshot(out_dir, step: int | None = None) -> dict:
     return result
 
 
+#: the columns of :func:`measure_history`'s table and CSV (SI units, angles in degrees)
+HISTORY_COLUMNS = ("step", "time", "theta_x", "theta_z", "height", "equivalent_radius",
+                   "centre_y", "rms_speed", "mean_density", "wet_fraction", "n_stray")
+
+
+def measure_history(out_dir, every: int = 1) -> list[dict]:
+    """:func:`measure_state` of every ``every``-th snapshot of a run directory (the
+    first and the last always included), in time order: how the angles, the height
+    and the wetting state of a droplet develop (e.g. when the pits fill)."""
+    from ..run import list_snapshots, load_snapshot
+    if every < 1:
+        raise ValueError(f"every = {every}: must be a positive whole number")
+    snaps = list_snapshots(out_dir)
+    if not snaps:
+        raise ValueError("no snapshots")
+    picked = sorted(set(range(0, len(snaps), every)) | {len(snaps) - 1})
+    rows = []
+    for i in picked:
+        step = int(snaps[i].stem.split("_")[1])
+        m = measure_snapshot(out_dir, step)
+        m["centre_y"] = m["centre"][1]
+        rows.append(m)
+    return rows
+
+
+def format_history(rows: list[dict]) -> str:
+    lines = ["    step   t [ms]  theta_x  theta_z  height[mm]  R_eq[mm]  y_c[mm]  rms v[m/s]  "
+             "state (wet)"]
+    for m in rows:
+        ang = (f"{m['theta_x']:7.2f}  {m['theta_z']:7.2f}  {m['height'] * 1e3:10.4f}"
+               if "theta_x" in m else f"{'-':>7s}  {'-':>7s}  {m['height'] * 1e3:10.4f}")
+        state = (f"{m['wetting_state']} ({m['wet_fraction']:.2f})" if "wetting_state" in m else "")
+        lines.append(f"  {m['step']:6d}  {m['time'] * 1e3:7.3f}  {ang}  "
+                     f"{m['equivalent_radius'] * 1e3:8.4f}  {m['centre_y'] * 1e3:7.4f}  "
+                     f"{m['rms_speed']:10.4g}  {state}")
+    return "\n".join(lines)
+
+
+def history_csv(rows: list[dict]) -> str:
+    """The history as CSV (header line of :data:`HISTORY_COLUMNS`; empty where a
+    quantity does not apply, e.g. no wet fraction on a smooth plate)."""
+    out = [",".join(HISTORY_COLUMNS)]
+    for m in rows:
+        out.append(",".join("" if m.get(c) is None else f"{m[c]:.10g}" for c in HISTORY_COLUMNS))
+    return "\n".join(out) + "\n"
+
+
 def format_measurement(m: dict) -> str:
     mm = 1e3
     lines = [f"step {m['step']}, t = {m['time'] * 1e3:.4g} ms ({m['snapshot']})",

@@ -1,0 +1,64 @@
+"""`pfsph measure OUT --history`: the measurements of every snapshot of a run, as a
+table, CSV and JSON, each row equal to the single-snapshot measurement."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pfsph.cli import main
+from pfsph.measure.snapshot import HISTORY_COLUMNS, measure_history, measure_snapshot
+from pfsph.run import list_snapshots, run_case
+from pfsph.studies.rough import rough_case
+
+
+@pytest.fixture(scope="module")
+def rough_run(tmp_path_factory):
+    case = rough_case("dual_rectangular_fine", 0.0, radius=3e-4, lattice_spacing=1e-4,
+                      plate_half_width=6e-4, end_time=2e-3)
+    out = tmp_path_factory.mktemp("rough_run")
+    assert run_case(case, out, progress=False).status == "finished"
+    return out
+
+
+def test_history_rows_are_the_snapshot_measurements_in_time_order(rough_run):
+    snaps = list_snapshots(rough_run)
+    assert len(snaps) >= 4
+    rows = measure_history(rough_run)
+    assert [r["step"] for r in rows] == [int(s.stem.split("_")[1]) for s in snaps]
+    assert np.all(np.diff([r["time"] for r in rows]) > 0)
+    last = measure_snapshot(rough_run)
+    assert rows[-1]["theta_x"] == last["theta_x"] and rows[-1]["wet_fraction"] == last["wet_fraction"]
+    # every 2nd snapshot, the last one always included
+    picked = measure_history(rough_run, every=2)
+    want = sorted(set(range(0, len(snaps), 2)) | {len(snaps) - 1})
+    assert [r["step"] for r in picked] == [rows[i]["step"] for i in want]
+    with pytest.raises(ValueError, match="positive"):
+        measure_history(rough_run, every=0)
+
+
+def test_history_cli_writes_csv_and_json_that_agree(rough_run, tmp_path, capsys):
+    csv, js = tmp_path / "h.csv", tmp_path / "h.json"
+    assert main(["measure", str(rough_run), "--history", "--csv", str(csv), "--json", str(js)]) == 0
+    table = capsys.readouterr().out.strip().splitlines()
+    rows = json.loads(js.read_text())
+    assert len(table) == len(rows) + 1
+    data = np.genfromtxt(csv, delimiter=",", names=True)
+    assert data.dtype.names == HISTORY_COLUMNS
+    assert np.array_equal(data["step"], [r["step"] for r in rows])
+    assert np.allclose(data["theta_x"], [r.get("theta_x", np.nan) for r in rows], equal_nan=True)
+    assert np.allclose(data["centre_y"], [r["centre"][1] for r in rows])
+    # the droplet falls onto the surface: its centre ends lower than it started
+    assert data["centre_y"][-1] < data["centre_y"][0]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--history", "--every", "0"], "--every 0"),
+    (["--history", "--step", "0"], "exclude each other"),
+    (["--csv", "x.csv"], "go with --history")])
+def test_history_bad_options_give_one_line(rough_run, argv, message, capsys, tmp_path):
+    assert main(["measure", str(rough_run), *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and message in err
+    assert not (tmp_path / "x.csv").exists()
