@@ -91,7 +91,7 @@ def measure_history(out_dir, every: int = 1) -> list[dict]:
     """:func:`measure_state` of every ``every``-th snapshot of a run directory (the
     first and the last always included), in time order: how the angles, the height
     and the wetting state of a droplet develop (e.g. when the pits fill)."""
-    from ..run import list_snapshots, load_snapshot
+    from ..run import list_snapshots
     if every < 1:
         raise ValueError(f"every = {every}: must be a positive whole number")
     snaps = list_snapshots(out_dir)
