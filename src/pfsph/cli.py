@@ -90,23 +90,27 @@ def _error(message: str, status: int = 2) -> int:
     return status
 
 
-def _measure_history(args) -> int:
+def _measure(args) -> int:
+    """``pfsph measure``: one snapshot, or with ``--history`` every (N-th) one."""
     import json
     from .io.atomic import atomic_write_text
-    from .measure.snapshot import format_history, history_csv, measure_history
-    if args.step is not None:
+    from .measure import snapshot as ms
+    if not args.history and (args.csv or args.every != 1):
+        return _error("--csv and --every go with --history", 2)
+    if args.history and args.step is not None:
         return _error("--step and --history exclude each other", 2)
     if args.every < 1:
         return _error(f"--every {args.every}: must be a positive whole number", 2)
     try:
-        rows = measure_history(args.out, args.every)
+        result = (ms.measure_history(args.out, args.every) if args.history
+                  else ms.measure_snapshot(args.out, args.step))
     except ValueError as exc:
         return _error(f"{args.out}: {exc}", 1)
-    print(format_history(rows))
+    print(ms.format_history(result) if args.history else ms.format_measurement(result))
     if args.csv:
-        atomic_write_text(args.csv, history_csv(rows))
+        atomic_write_text(args.csv, ms.history_csv(result))
     if args.json:
-        atomic_write_text(args.json, json.dumps(rows, indent=2) + "\n")
+        atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
     return 0
 
 
@@ -143,20 +147,7 @@ def _dispatch(args) -> int:
                           overwrite=args.overwrite)
         return _report(result)
     if args.command == "measure":
-        import json
-        from .measure.snapshot import format_measurement, measure_snapshot
-        if args.history:
-            return _measure_history(args)
-        if args.csv or args.every != 1:
-            return _error("--csv and --every go with --history", 2)
-        try:
-            result = measure_snapshot(args.out, args.step)
-        except ValueError as exc:
-            return _error(f"{args.out}: {exc}", 1)
-        print(format_measurement(result))
-        if args.json:
-            Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
-        return 0
+        return _measure(args)
     if args.command == "export":
         from .lammps.export import export_case
         deck = export_case(load_case(args.case), args.out)
