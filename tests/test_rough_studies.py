@@ -45,6 +45,39 @@ def test_dropped_droplet_starts_at_the_drop_height_and_runs_longer():
         rough.rough_case("dual_rectangular_fine", 0.0, over="edge")
 
 
+def test_slow_placement_touches_the_roughness_while_still_damped():
+    placed = rough.rough_case("dual_rectangular_fine", 0.0, radius=0.7e-3)
+    slow = rough.rough_case("dual_rectangular_fine", 0.0, radius=0.7e-3, placement="slow")
+    # the same start 2 dx above the tops ...
+    assert slow.bodies[0].centre == placed.bodies[0].centre
+    # ... but the damping lasts the whole approach and the free run follows it
+    relax = slow.relaxation
+    assert relax.duration == rough.SLOW_APPROACH > placed.relaxation.duration
+    assert relax.tau(0.0) == pytest.approx(1e-5) and relax.final_damping_time == rough.SLOW_FINAL_DAMPING
+    assert slow.equilibrium.min_time > rough.SLOW_APPROACH
+    assert slow.time.end_time > slow.equilibrium.min_time
+    # the damped sink speed is at most g tau(t): the gap of 2 dx closes before the
+    # damping ends (contact damped), but not in the first half (no fast early contact)
+    t = np.linspace(0.0, relax.duration, 20001)
+    sunk = np.concatenate([[0.0], np.cumsum(np.diff(t) * 9.81 * np.array([relax.tau(x) for x in t[1:]]))])
+    contact = t[np.searchsorted(sunk, 2 * DX)]
+    assert 0.5 * relax.duration < contact < relax.duration
+    with pytest.raises(ValueError, match="slow"):
+        rough.rough_case("dual_rectangular_fine", 0.0, placement="gently")
+
+
+def test_slow_rows_are_compared_with_the_papers_contact_rows(monkeypatch):
+    monkeypatch.setattr(rough, "_run", lambda name, cases, *a, **k: (
+        {key: {"status": "failed"} for key in cases}, 0.0))
+    monkeypatch.setattr(rough, "store_result", lambda name, payload, d: f"{d}/{name}.json")
+    params = {"fluid_fluid_strength": 5.3e-6, "surface_tension": 0.075,
+              "hydrophobic": {"solid_fluid_strength": 1e-7, "theta": 122.7, "verified": True}}
+    out = rough.run_table4("unused", radii_mm=(1.4,), placements=("slow",), positions=("pit",),
+                           params=params, results_dir="/nonexistent")
+    (row,) = out["rows"]
+    assert row["placement"] == "slow" and row["paper_state"] == rough.PAPER_TABLE4[(1.4, "contact", "pit")][2]
+
+
 def test_every_paper_surface_has_table_ii_values():
     assert set(rough.PAPER_TABLE2) == set(PAPER_SURFACES) == set(rough.SURFACES)
     assert all(len(rough.PAPER_TABLE3["theta_x"][g]) == len(rough.PAPER_TABLE3["radii_mm"])
@@ -197,6 +230,11 @@ def test_a_study_run_in_parts_keeps_the_earlier_rows(tmp_path):
     # rows of the other solid-density mode are never mixed in
     assert rough._merge_stored("t2", tmp_path, now, ("wettability", "surface"), params, DX,
                                "reference") == now
+    # nor rows of another placement (stored without one: the undamped contact)
+    assert rough._merge_stored("t2", tmp_path, now, ("wettability", "surface"), params, DX,
+                               placement="slow") == now
+    assert len(rough._merge_stored("t2", tmp_path, now, ("wettability", "surface"), params, DX,
+                                   placement="contact")) == 4
 
 
 

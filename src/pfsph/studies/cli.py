@@ -74,6 +74,11 @@ def add_cli(sub) -> None:
             q.add_argument("--solid-density", default=None, choices=tuple(SOLID_DENSITY_MODES),
                            help="[model] solid_density of the cases (default: that of the "
                                 "calibration's Table I study)")
+        if which in ("table2", "table3"):
+            q.add_argument("--placement", default="contact", choices=("contact", "slow"),
+                           help="contact: released 2 dx above the tops, undamped; slow: the "
+                                "same start with the relaxation damping kept on for 30 ms, "
+                                "so the droplet touches the roughness damped (default contact)")
         if which == "table2":
             q.add_argument("--surfaces", nargs="+", default=None,
                            help="subset of the 12 surfaces, e.g. dual_rectangular_fine")
@@ -84,8 +89,9 @@ def add_cli(sub) -> None:
             q.add_argument("--radii", type=float, nargs="+", default=None, help="R0 in mm")
         if which == "table4":
             q.add_argument("--radii", type=float, nargs="+", default=None, help="R0 in mm")
-            q.add_argument("--placements", nargs="+", default=None, choices=("contact", "dropped"),
-                           help="subset of the placements (default both)")
+            q.add_argument("--placements", nargs="+", default=None, choices=("contact", "slow", "dropped"),
+                           help="subset of the placements (default contact and dropped; "
+                                "slow: contact with the damping kept on, see table3 --placement)")
             q.add_argument("--over", nargs="+", default=None, choices=("pit", "block"),
                            help="subset of the positions (default both)")
         if which == "resolution":
@@ -399,6 +405,8 @@ def _rough(args) -> int:
             kw["surfaces"] = tuple(args.surfaces)
         if args.wettability:
             kw["wettabilities"] = tuple(args.wettability)
+        if args.placement != "contact":
+            kw["placement"] = args.placement
         result = rough.run_table2(args.out, **common, **kw)
         print(rough.format_table2(result))
         for png in (rough_figures.plot_fig12(result, fig_dir / f"fig12_{args.name}.png"),
@@ -410,6 +418,8 @@ def _rough(args) -> int:
             kw["grades"] = tuple(args.grades)
         if args.radii:
             kw["radii_mm"] = tuple(args.radii)
+        if args.placement != "contact":
+            kw["placement"] = args.placement
         result = rough.run_table3(args.out, **common, **kw)
         print(rough.format_table3(result))
         print(f"figure: {rough_figures.plot_transition(result, fig_dir / f'fig17_18_{args.name}.png')}")

@@ -7,7 +7,14 @@ Every droplet is set up like the smooth-plate droplets of Table I
 (:mod:`pfsph.studies.table1`): a damped 2 ms relaxation on the lattice, then gravity
 brings it into contact from a gap of 2 dx above the top of the roughness (or, when
 ``dropped``, from a centre height of 1.75 mm), and the run continues until the
-``[equilibrium]`` rule says it is static.  The effective angles are measured relative to
+``[equilibrium]`` rule says it is static.  ``placement = "slow"`` reads the paper's
+"slowly brought into contact" literally: the same start 2 dx above the tops, but the
+relaxation damping -v/tau stays on for :data:`SLOW_APPROACH` = 30 ms with tau growing
+from 1e-5 to 3e-3 s, so the droplet sinks at about g tau and touches the blocks damped
+(at ~28 ms, when tau ~ 2 ms, a third of a 1.4 mm droplet's capillary time); the free
+run follows.  Like the relaxation itself it is a numerical device, not part of the
+model: it removes the inertia of the undamped collapse from sphere to cap, which is
+what fills the pits in the undamped contact (report/REPORT.md).  The effective angles are measured relative to
 the top of the roughness (the nominal surface), the state from the liquid fraction of
 the depressions under the contact area (:mod:`pfsph.measure.wetting`).
 
@@ -71,6 +78,9 @@ PAPER_TABLE4 = {
     (1.4, "dropped", "pit"): (118.8, 118.4, W), (1.4, "dropped", "block"): (113.3, 113.8, W),
 }
 DROP_HEIGHT = 1.75e-3
+#: placement = "slow": the damped approach (s) and its final damping time (s)
+SLOW_APPROACH, SLOW_FINAL_DAMPING = 0.03, 3e-3
+PLACEMENTS = ("contact", "slow", "dropped")
 TARGET_PHOBIC, TARGET_PHILIC = 122.7, 84.7
 
 
@@ -118,8 +128,9 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
                name=None, end_time=None, solid_density="summation", sound_speed=None):
     """A droplet of radius ``radius`` above a rough surface (top of the roughness at
     y = 0), centred ``over`` a block (crest) or a pit (trough), brought into contact
-    (``placement="contact"``: released 2 dx above the tops) or ``"dropped"`` (centre at
-    ``drop_height``).  ``solid_density``: the ``[model]`` option of the same name
+    (``placement="contact"``: released 2 dx above the tops), ``"slow"`` (released there
+    with the relaxation damping kept on through the contact: :data:`SLOW_APPROACH`) or
+    ``"dropped"`` (centre at ``drop_height``).  ``solid_density``: the ``[model]`` option of the same name
     (``"reference"`` gives every solid particle rho0 and P = 0, ``"extrapolated"`` the
     pressure of the fluid around it; both test how much the summation density of the
     roughness edges matters).  ``sound_speed``: [material] sound_speed (default 4.5 m/s)."""
@@ -127,10 +138,10 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
     geo = RoughSurface(**PAPER_SURFACES[surface]) if isinstance(surface, str) else surface
     if over not in ("block", "pit"):
         raise ValueError(f"over = {over!r}: 'block' or 'pit'")
-    if placement not in ("contact", "dropped"):
-        raise ValueError(f"placement = {placement!r}: 'contact' or 'dropped'")
+    if placement not in PLACEMENTS:
+        raise ValueError(f"placement = {placement!r}: one of {', '.join(PLACEMENTS)}")
     cx, cz = (0.0, 0.0) if over == "block" else geo.pit_centre_offset()
-    cy = radius + gap_spacings * dx if placement == "contact" else drop_height
+    cy = drop_height if placement == "dropped" else radius + gap_spacings * dx
     if cy - radius < gap_spacings * dx * (1 - 1e-9):
         raise ValueError(f"drop_height = {drop_height:g} m: the droplet (R0 = {radius:g} m) "
                          "would start in the roughness")
@@ -138,6 +149,11 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
     # the lattice start's capillary time grows as R^1.5; the fall takes sqrt(2 h / g)
     scale = max(1.0, (radius / 0.8e-3) ** 1.5)
     fall = math.sqrt(2 * max(cy - radius, 0.0) / 9.81)
+    relaxation = {"duration": 2e-3, "damping_time": 1e-5, "final_damping_time": 1e-3}
+    if placement == "slow":      # the damped approach replaces the free fall
+        fall = SLOW_APPROACH
+        relaxation = {"duration": SLOW_APPROACH, "damping_time": 1e-5,
+                      "final_damping_time": SLOW_FINAL_DAMPING}
     step_guess = 0.8 * sound_speed_limit(3.42 * dx, 4.5)
     label = surface if isinstance(surface, str) else geo.pattern
     d = {
@@ -154,7 +170,7 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
         ],
         "time": {"time_step": "auto", "safety": 0.8,
                  "end_time": fall + 0.04 * scale if end_time is None else end_time},
-        "relaxation": {"duration": 2e-3, "damping_time": 1e-5, "final_damping_time": 1e-3},
+        "relaxation": relaxation,
         "output": {"snapshot_every": max(1, int(5e-4 / step_guess)), "checkpoint_every": 2000,
                    "diagnostics_every": 50},
         "equilibrium": {"check_every": 1e-3, "max_rms_speed": 5e-3, "max_angle_drift": 0.3,
@@ -193,13 +209,14 @@ def _row(result):
 
 
 def _merge_stored(name, results_dir, rows, keys, params, lattice_spacing,
-                  solid_density="summation"):
+                  solid_density="summation", placement=None):
     """Rows of this call plus the rows of an earlier call stored under the same name
-    (same strengths, dx and solid density mode) that this call did not redo: a study
-    run in parts."""
+    (same strengths, dx, solid density mode and, for Tables II-III, placement) that
+    this call did not redo: a study run in parts."""
     old = load_result(name, results_dir)
     if (old is None or old.get("lattice_spacing") != lattice_spacing
-            or solid_density_of(old) != solid_density):
+            or solid_density_of(old) != solid_density
+            or (placement is not None and old.get("placement", "contact") != placement)):
         return rows
     same = all(math.isclose(old["parameters"][w]["solid_fluid_strength"],
                             params[w]["solid_fluid_strength"], rel_tol=1e-9, abs_tol=1e-15)
@@ -235,14 +252,15 @@ def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hyd
                          "paper_theta_x": paper[0], "paper_theta_z": paper[1], "paper_state": paper[2],
                          **_row(results[f"{w}_{surf}"])})
     solid_density = case_options.get("solid_density", "summation")
+    placement = case_options.get("placement", "contact")
     rows = _merge_stored(name, results_dir, rows, ("wettability", "surface"), params, lattice_spacing,
-                         solid_density)
+                         solid_density, placement)
     order = {(w, s): i for i, (w, s) in enumerate((w, s) for w in ("hydrophobic", "hydrophilic")
                                                    for s in SURFACES)}
     rows.sort(key=lambda r: order.get((r["wettability"], r["surface"]), len(order)))
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
                "study_wall_time_s": wall, "summary": table2_summary(rows),
-               "solid_density": solid_density}
+               "solid_density": solid_density, "placement": placement}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
 
@@ -256,6 +274,13 @@ def table2_summary(rows) -> dict:
             "state_matches": sum(r["state"] == r["paper_state"] for r in done),
             "angles_within_5deg": int(sum(within)), "angles": len(within),
             "droplets_both_within_5deg": int(sum(both))}
+
+
+def _placement_label(result) -> str:
+    """How the study's droplets were brought into contact (Tables II-III)."""
+    if result.get("placement", "contact") == "slow":
+        return f"slow (damped) contact over {SLOW_APPROACH * 1e3:g} ms"
+    return "undamped contact"
 
 
 def _short(wettability: str) -> str:
@@ -284,7 +309,8 @@ def format_table2(result) -> str:
     lines = [f"Table II: effective contact angles on rough surfaces, R0 = 0.8 mm, dx = "
              f"{result['lattice_spacing']:g} m, s_ff = {p['fluid_fluid_strength']:.4g} N"
              + ("" if solid_density_of(result) == "summation" else
-                f", solid density: {solid_density_label(result)}"),
+                f", solid density: {solid_density_label(result)}")
+             + f", {_placement_label(result)}",
              _strengths_line(result),
              "  surface                  lambda   wett.    theta_x  paper  theta_z  paper   "
              "state (wet fraction)       paper"]
@@ -342,12 +368,13 @@ def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], par
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
     rows = _transition_rows(results, keys, params, lambda m: m["grade"])
     solid_density = case_options.get("solid_density", "summation")
+    placement = case_options.get("placement", "contact")
     rows = _merge_stored(name, results_dir, rows, ("grade", "radius"), params, lattice_spacing,
-                         solid_density)
+                         solid_density, placement)
     rows.sort(key=lambda r: (GRADES.index(r["grade"]), r["radius"]))
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
                "study_wall_time_s": wall, "summary": transition_summary(rows),
-               "solid_density": solid_density}
+               "solid_density": solid_density, "placement": placement}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
 
@@ -362,7 +389,7 @@ def transition_summary(rows, band=30.0) -> dict:
 
 def format_table3(result) -> str:
     p = result["parameters"]
-    lines = [f"Table III: hydrophobic dual-rectangular surfaces, s_sf = "
+    lines = [f"Table III: hydrophobic dual-rectangular surfaces, {_placement_label(result)}, s_sf = "
              f"{p['hydrophobic']['solid_fluid_strength']:.4g} N (theta_0 = {p['hydrophobic']['theta']:.1f} deg), "
              f"sigma = {p['surface_tension'] * 1e3:.1f} mN/m",
              "  grade   R0[mm] R_eq[mm] (paper)  dP[Pa]  p_c[Pa]  theta_x paper  theta_z paper  state (wet)"]
@@ -388,7 +415,8 @@ def run_table4(out_dir, *, radii_mm=(0.7, 1.4), placements=("contact", "dropped"
                **case_options) -> dict:
     """Table IV: the R_eq = 0.64 and 1.3 mm droplets (R0 = 0.7, 1.4 mm) on the fine
     dual-rectangular hydrophobic surface, placed or dropped, over a pit or a block.
-    ``placements`` / ``positions`` select a subset of the four runs per radius; rows
+    ``placements``: any of :data:`PLACEMENTS` ("slow" rows are compared with the paper's
+    "contact" ones); ``placements`` / ``positions`` select a subset of the four runs per radius; rows
     stored earlier under ``name`` that this call does not redo are kept (a study run
     in parts)."""
     params = params or calibrated_parameters(results_dir)
@@ -402,7 +430,8 @@ def run_table4(out_dir, *, radii_mm=(0.7, 1.4), placements=("contact", "dropped"
                                         lattice_spacing=lattice_spacing, placement=placement,
                                         over=over, fluid_fluid_strength=params["fluid_fluid_strength"],
                                         **case_options)
-                paper = PAPER_TABLE4.get((r, placement, over))
+                # "slow" is the paper's "slowly brought into contact" done damped
+                paper = PAPER_TABLE4.get((r, "contact" if placement == "slow" else placement, over))
                 keys[key] = {"radius": r * 1e-3, "placement": placement, "over": over,
                              "paper_theta_x": paper and paper[0], "paper_theta_z": paper and paper[1],
                              "paper_state": paper and paper[2]}
