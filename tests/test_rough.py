@@ -190,6 +190,30 @@ def test_classifier_on_synthetic_states(fill, state):
     assert ws.depression_sites > 1000
 
 
+@pytest.mark.parametrize("fill", [0.0, 0.5, 1.0])
+def test_reach_and_floor_fraction_on_synthetic_states(fill):
+    """Filled from the floor to ``fill`` of the depth: the floor is wet in every pit
+    column unless the pits are dry; a full pit is wet from the mouth down."""
+    ws = classify_wetting(*_synthetic(fill), DX)
+    assert ws.floor_fraction == pytest.approx(0.0 if fill == 0 else 1.0, abs=0.05)
+    assert ws.reach == pytest.approx(fill if fill != 0.5 else 1.0, abs=0.05)
+
+
+def test_a_sagging_meniscus_wets_the_mouth_layer_only():
+    """A Cassie droplet whose liquid sags to the level of the block tops over the pits:
+    phi = 1 / n of the sites (borderline Cassie / Cassie-Wenzel for these 4 dx deep
+    pits), but the reach is the mouth layer only and no floor is wet."""
+    liquid, solid = _synthetic(0.0)
+    s = RoughSurface("dual_rectangular", 2e-4, width=1.5e-4, gap=2e-4)
+    a = 0.92 * DX
+    sag = lattice_points((-6e-4, -0.1 * DX, -6e-4), (6e-4, 0.1 * DX, 6e-4), a)
+    sag = sag[s.surface(sag[:, 0], sag[:, 2]) < -0.5 * DX]
+    ws = classify_wetting(np.vstack([liquid, sag]), solid, DX)
+    n = round(s.height / DX)
+    assert ws.wet_fraction == pytest.approx(1 / n, abs=0.05)
+    assert ws.reach == pytest.approx(1 / n) and ws.floor_fraction == 0.0
+
+
 def test_classifier_without_contact():
     liquid, solid = _synthetic(0.0)
     ws = classify_wetting(liquid + [0.0, 1e-3, 0.0], solid, DX)

@@ -52,7 +52,8 @@ def measure_state(case, positions, velocities, density, kind) -> dict:
             from .wetting import classify_wetting
             ws = classify_wetting(dpos, spos, dx)
             out.update(wetting_state=ws.state, wet_fraction=ws.wet_fraction,
-                       depression_sites=ws.depression_sites, contact_columns=ws.contact_columns)
+                       depression_sites=ws.depression_sites, contact_columns=ws.contact_columns,
+                       wet_reach=ws.reach, floor_fraction=ws.floor_fraction)
             spheres = [b for b in case.bodies if b.kind == "fluid_sphere"]
             if len(spheres) == 1:
                 out["roughness_ratio"] = rough[0].rough_surface().roughness_ratio(spheres[0].radius)
@@ -84,7 +85,7 @@ def measure_snapshot(out_dir, step: int | None = None) -> dict:
 
 #: the columns of :func:`measure_history`'s table and CSV (SI units, angles in degrees)
 HISTORY_COLUMNS = ("step", "time", "theta_x", "theta_z", "height", "equivalent_radius",
-                   "centre_y", "rms_speed", "mean_density", "wet_fraction", "n_stray")
+                   "centre_y", "rms_speed", "mean_density", "wet_fraction", "wet_reach", "floor_fraction", "n_stray")
 
 
 def measure_history(out_dir, every: int = 1) -> list[dict]:
@@ -113,7 +114,8 @@ def format_history(rows: list[dict]) -> str:
     for m in rows:
         ang = (f"{m['theta_x']:7.2f}  {m['theta_z']:7.2f}  {m['height'] * 1e3:10.4f}"
                if "theta_x" in m else f"{'-':>7s}  {'-':>7s}  {m['height'] * 1e3:10.4f}")
-        state = (f"{m['wetting_state']} ({m['wet_fraction']:.2f})" if "wetting_state" in m else "")
+        state = (f"{m['wetting_state']} ({m['wet_fraction']:.2f}; reach {m['wet_reach']:.2f}, "
+                 f"floor {m['floor_fraction']:.2f})" if "wetting_state" in m else "")
         lines.append(f"  {m['step']:6d}  {m['time'] * 1e3:7.3f}  {ang}  "
                      f"{m['equivalent_radius'] * 1e3:8.4f}  {m['centre_y'] * 1e3:7.4f}  "
                      f"{m['rms_speed']:10.4g}  {state}")
@@ -148,6 +150,9 @@ def format_measurement(m: dict) -> str:
         if "wetting_state" in m:
             lines.append(f"  wetting state    {m['wetting_state']}: liquid in {m['wet_fraction']:.1%} of "
                          f"the {m['depression_sites']} depression sites under the contact area"
+                         + (f"; wet down to {m['wet_reach']:.0%} of the depth (median column), "
+                            f"floor wet in {m['floor_fraction']:.0%} of the columns"
+                            if "wet_reach" in m else "")
                          + (f"; lambda = {m['roughness_ratio']:.4f}" if "roughness_ratio" in m else ""))
     else:
         lines += [f"  virial pressure  P_T = {m['virial_pressure']:.2f} Pa over r_v = "

@@ -18,6 +18,13 @@ the particles alone (works on pfsph and LAMMPS output and on any roughness):
 5. The wet fraction phi = wet sites / sites gives the state: Cassie for
    phi < ``cassie_below`` (0.25), Wenzel for phi >= ``wenzel_above`` (0.75),
    Cassie-Wenzel in between (the depressions partly filled).
+6. How deep the liquid goes, column by column (the shape phi alone does not give: on
+   a pit only a few dx deep, a Cassie meniscus that sags a fraction of dx already
+   wets the mouth layer, level with the block tops, which is 1 / n of the sites):
+   ``reach`` is the median over the depression columns under the contact area of the
+   fraction of the column's depth that is wet from the mouth down to its deepest wet
+   site (0: dry, 1 / n: the mouth layer only, 1: down to the floor), ``floor_fraction``
+   the fraction of those columns whose lowest site, on the floor, is wet.
 """
 from __future__ import annotations
 
@@ -38,6 +45,8 @@ class WettingState:
     wet_sites: int
     contact_columns: int         # lattice columns inside the contact area
     roughness_top: float         # y of the highest solid particle layer (m)
+    reach: float = 0.0           # median wet depth fraction, mouth down (module doc, 6)
+    floor_fraction: float = 0.0  # depression columns wet on their floor
 
 
 def solid_columns(solid_positions: np.ndarray, lattice_spacing: float):
@@ -83,7 +92,15 @@ def classify_wetting(droplet_positions: np.ndarray, solid_positions: np.ndarray,
     sites = np.column_stack([cols[col_index, 0] * dx, col_tops[col_index] + k * dx,
                              cols[col_index, 1] * dx])
     d, _ = cKDTree(drop).query(sites, k=1, distance_upper_bound=wet_distance)
-    wet = int(np.count_nonzero(d < wet_distance))
+    is_wet = d < wet_distance
+    wet = int(np.count_nonzero(is_wet))
     phi = wet / total
     state = CASSIE if phi < cassie_below else WENZEL if phi >= wenzel_above else CASSIE_WENZEL
-    return WettingState(state, phi, total, wet, int(in_area.sum()), top)
+    # per column: the deepest wet site (smallest k) and whether the floor site k = 1 is wet
+    lowest = np.full(len(cols), np.iinfo(np.int64).max)
+    np.minimum.at(lowest, col_index[is_wet], k[is_wet])
+    deep = n_sites > 0
+    reached = np.where(lowest <= n_sites, n_sites - lowest + 1, 0)[deep] / n_sites[deep]
+    floor = lowest[deep] == 1
+    return WettingState(state, phi, total, wet, int(in_area.sum()), top,
+                        float(np.median(reached)), float(np.mean(floor)))

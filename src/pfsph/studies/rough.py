@@ -203,7 +203,8 @@ def _row(result):
     m = result["measure"]
     return {"status": "finished", "theta_x": m["theta_x"], "theta_z": m["theta_z"],
             "epsilon": m["epsilon"], "state": m.get("wetting_state"),
-            "wet_fraction": m.get("wet_fraction"), "equivalent_radius": m.get("equivalent_radius"),
+            "wet_fraction": m.get("wet_fraction"), "wet_reach": m.get("wet_reach"),
+            "floor_fraction": m.get("floor_fraction"), "equivalent_radius": m.get("equivalent_radius"),
             "height": m["height"], "time": m["time"], "equilibrium_reached": m["equilibrium_reached"],
             "n_stray": m["n_stray"], "wall_time": result.get("wall_time")}
 
@@ -283,6 +284,16 @@ def _placement_label(result) -> str:
     return "undamped contact"
 
 
+def _wet(row) -> str:
+    """'(phi, floor f)': the wet fraction of the depression sites and the fraction of
+    the depression columns wet on their floor (rows stored before the floor fraction
+    was measured give phi alone)."""
+    phi = row.get("wet_fraction") or 0.0
+    if row.get("floor_fraction") is None:
+        return f"({phi:.2f})"
+    return f"({phi:.2f}, floor {row['floor_fraction']:.2f})"
+
+
 def _short(wettability: str) -> str:
     """'phobic' / 'philic' (their first six letters are the same)."""
     return f"{wettability.removeprefix('hydro'):6s}"
@@ -313,7 +324,7 @@ def format_table2(result) -> str:
              + f", {_placement_label(result)}",
              _strengths_line(result),
              "  surface                  lambda   wett.    theta_x  paper  theta_z  paper   "
-             "state (wet fraction)       paper"]
+             "state (wet, floor)         paper"]
     for r in result["rows"]:
         if r["theta_x"] is None:
             lines.append(f"  {r['surface']:24s} {r['roughness_ratio']:.4f}  {_short(r['wettability'])}  "
@@ -321,7 +332,7 @@ def format_table2(result) -> str:
             continue
         lines.append(f"  {r['surface']:24s} {r['roughness_ratio']:.4f}  {_short(r['wettability'])}  "
                      f"{r['theta_x']:7.1f} {r['paper_theta_x']:6.1f}  {r['theta_z']:7.1f} "
-                     f"{r['paper_theta_z']:6.1f}   {r['state'] or '-':14s} ({r['wet_fraction'] or 0:.2f})"
+                     f"{r['paper_theta_z']:6.1f}   {r['state'] or '-':14s} {_wet(r)}"
                      f"   {r['paper_state']}")
     s = result["summary"]
     lines.append(f"  states matching the paper: {s['state_matches']} of {s['finished']}; angles within "
@@ -392,7 +403,7 @@ def format_table3(result) -> str:
     lines = [f"Table III: hydrophobic dual-rectangular surfaces, {_placement_label(result)}, s_sf = "
              f"{p['hydrophobic']['solid_fluid_strength']:.4g} N (theta_0 = {p['hydrophobic']['theta']:.1f} deg), "
              f"sigma = {p['surface_tension'] * 1e3:.1f} mN/m",
-             "  grade   R0[mm] R_eq[mm] (paper)  dP[Pa]  p_c[Pa]  theta_x paper  theta_z paper  state (wet)"]
+             "  grade   R0[mm] R_eq[mm] (paper)  dP[Pa]  p_c[Pa]  theta_x paper  theta_z paper  state (wet, floor)"]
     for r in result["rows"]:
         if r["theta_x"] is None:
             lines.append(f"  {r['grade']:7s} {r['radius'] * 1e3:5.2f}  run {r['status']}")
@@ -402,7 +413,7 @@ def format_table3(result) -> str:
                      f"({pr * 1e3 if pr else float('nan'):4.2f})  {r['laplace_pressure']:6.1f}  "
                      f"{r['critical_pressure']:6.1f}   {r['theta_x']:6.1f} {r['paper_theta_x'] or float('nan'):6.1f}"
                      f"   {r['theta_z']:6.1f} {r['paper_theta_z'] or float('nan'):6.1f}   {r['state']} "
-                     f"({r['wet_fraction']:.2f})")
+                     f"{_wet(r)}")
     s = result["summary"]
     lines.append(f"  Delta P > p_c + 30 Pa: {s['above_band_wenzel']} of {s['above_band']} Wenzel; "
                  f"Delta P < p_c - 30 Pa: {s['below_band_cassie']} of {s['below_band']} Cassie")
@@ -450,14 +461,14 @@ def run_table4(out_dir, *, radii_mm=(0.7, 1.4), placements=("contact", "dropped"
 
 def format_table4(result) -> str:
     lines = ["Table IV: fine dual-rectangular hydrophobic surface, placement and position",
-             "  R0[mm]  placement  over    theta_x paper  theta_z paper  state (wet)        paper"]
+             "  R0[mm]  placement  over    theta_x paper  theta_z paper  state (wet, floor)            paper"]
     for r in result["rows"]:
         if r["theta_x"] is None:
             lines.append(f"  {r['radius'] * 1e3:5.2f}   {r['placement']:9s}  {r['over']:5s}  run {r['status']}")
             continue
         lines.append(f"  {r['radius'] * 1e3:5.2f}   {r['placement']:9s}  {r['over']:5s}  {r['theta_x']:6.1f} "
                      f"{r['paper_theta_x']:6.1f}   {r['theta_z']:6.1f} {r['paper_theta_z']:6.1f}   "
-                     f"{r['state']:13s} ({r['wet_fraction']:.2f})  {r['paper_state']}")
+                     f"{r['state']:13s} {_wet(r):17s}  {r['paper_state']}")
     s = result["summary"]
     lines.append(f"  states matching the paper: {s['state_matches']} of {s['runs']}")
     return "\n".join(lines)
