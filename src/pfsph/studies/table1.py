@@ -77,7 +77,8 @@ def measure_sessile_run(run_dir, window=1e-3) -> dict:
                                   np.asarray(f["kind"])))
     keys = ("theta_x", "theta_z", "theta", "epsilon", "cap_angle", "height",
             "footprint_radius", "contact_radius_x", "contact_radius_z", "mean_density")
-    keys += tuple(k for k in ("wet_fraction", "equivalent_radius") if k in rows[-1])
+    keys += tuple(k for k in ("wet_fraction", "wet_reach", "floor_fraction", "equivalent_radius")
+                  if k in rows[-1])
     out = {k: float(np.mean([r[k] for r in rows])) for k in keys}
     if "wetting_state" in rows[-1]:                  # rough surfaces: the final state
         out["wetting_state"] = rows[-1]["wetting_state"]
