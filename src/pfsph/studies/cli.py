@@ -89,7 +89,8 @@ def add_cli(sub) -> None:
             q.add_argument("--radii", type=float, nargs="+", default=None, help="R0 in mm")
         if which == "table4":
             q.add_argument("--radii", type=float, nargs="+", default=None, help="R0 in mm")
-            q.add_argument("--placements", nargs="+", default=None, choices=("contact", "slow", "dropped"),
+            q.add_argument("--placements", nargs="+", default=None,
+                           choices=("contact", "slow", "dropped"),
                            help="subset of the placements (default contact and dropped; "
                                 "slow: contact with the damping kept on, see table3 --placement)")
             q.add_argument("--over", nargs="+", default=None, choices=("pit", "block"),

@@ -10,13 +10,15 @@ brings it into contact from a gap of 2 dx above the top of the roughness (or, wh
 ``[equilibrium]`` rule says it is static.  ``placement = "slow"`` reads the paper's
 "slowly brought into contact" literally: the same start 2 dx above the tops, but the
 relaxation damping -v/tau stays on for :data:`SLOW_APPROACH` = 30 ms with tau growing
-from 1e-5 to 3e-3 s, so the droplet sinks at about g tau and touches the blocks damped
-(at ~28 ms, when tau ~ 2 ms, a third of a 1.4 mm droplet's capillary time); the free
-run follows.  Like the relaxation itself it is a numerical device, not part of the
-model: it removes the inertia of the undamped collapse from sphere to cap, which is
-what fills the pits in the undamped contact (report/REPORT.md).  The effective angles are measured relative to
-the top of the roughness (the nominal surface), the state from the liquid fraction of
-the depressions under the contact area (:mod:`pfsph.measure.wetting`).
+from 1e-5 to 3e-3 s, so the droplet sinks at most at g tau and touches the blocks
+damped (at 20-28 ms, the adhesion pulling it down the last spacings; tau is then
+0.5-2 ms, below a 1.4 mm droplet's capillary time of 6 ms); the free run follows.
+Like the relaxation itself it is a numerical device, not part of the model: it
+removes the inertia of the undamped collapse from sphere to cap, which is what fills
+the pits in the undamped contact (README, rough surfaces).  The effective angles are
+measured relative to the top of the roughness (the nominal surface), the state from
+the liquid fraction of the depressions under the contact area
+(:mod:`pfsph.measure.wetting`).
 
 The strengths come from the stored calibrations (:func:`calibrated_parameters`): the
 s_ff that gives water's sigma and the s_sf that give the paper's theta_0 = 122.7 deg
@@ -130,8 +132,8 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
     y = 0), centred ``over`` a block (crest) or a pit (trough), brought into contact
     (``placement="contact"``: released 2 dx above the tops), ``"slow"`` (released there
     with the relaxation damping kept on through the contact: :data:`SLOW_APPROACH`) or
-    ``"dropped"`` (centre at ``drop_height``).  ``solid_density``: the ``[model]`` option of the same name
-    (``"reference"`` gives every solid particle rho0 and P = 0, ``"extrapolated"`` the
+    ``"dropped"`` (centre at ``drop_height``).  ``solid_density``: the ``[model]``
+    option of the same name (``"reference"`` gives every solid particle rho0 and P = 0, ``"extrapolated"`` the
     pressure of the fluid around it; both test how much the summation density of the
     roughness edges matters).  ``sound_speed``: [material] sound_speed (default 4.5 m/s)."""
     dx = lattice_spacing
