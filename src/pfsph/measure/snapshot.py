@@ -85,8 +85,8 @@ def measure_snapshot(out_dir, step: int | None = None) -> dict:
 
 #: the columns of :func:`measure_history`'s table and CSV (SI units, angles in degrees)
 HISTORY_COLUMNS = ("step", "time", "theta_x", "theta_z", "height", "equivalent_radius",
-                   "centre_y", "rms_speed", "mean_density", "wet_fraction", "wet_reach", "floor_fraction",
-                   "n_stray")
+                   "centre_y", "rms_speed", "mean_density", "wet_fraction", "wet_reach",
+                   "floor_fraction", "n_stray")
 
 
 def measure_history(out_dir, every: int = 1) -> list[dict]:
