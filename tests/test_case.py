@@ -99,6 +99,10 @@ BAD = [
     ("body_outside_domain",
      set_section("domain", lower=[-1e-3, -1e-3, -1e-3], upper=[1e-3, 8e-4, 1e-3]), "case",
      ["bodies[0]", "domain box", "axis y", "0.001", "0.0008"]),
+    ("ramp_longer_than_relaxation",
+     set_section("relaxation", duration=1e-3, damping_time=1e-5, final_damping_time=1e-3,
+                 ramp_time=2e-3), "case",
+     ["relaxation.ramp_time", "0.002", "must not exceed", "relaxation.duration = 0.001"]),
     ("periodic_without_bounds", set_section("domain", periodic_x=True), "case",
      ["domain.periodic_x", "domain.lower", "domain.upper"]),
     ("periodic_with_lower_only",
@@ -197,13 +201,25 @@ def test_gravity_default_magnitude_vector_and_conflict():
         case_from_dict(modified(set_section("gravity", inclination_deg=120.0)))
 
 
+def test_relaxation_tau_ramps_geometrically_then_holds():
+    from pfsph.case import Relaxation
+    whole = Relaxation(duration=1e-3, damping_time=1e-5, final_damping_time=1e-3)
+    assert whole.tau(0.0) == pytest.approx(1e-5) and whole.tau(1e-3) == pytest.approx(1e-3)
+    assert whole.tau(5e-4) == pytest.approx(1e-4)          # the geometric mean halfway
+    held = Relaxation(duration=1e-3, damping_time=1e-5, final_damping_time=1e-3, ramp_time=4e-4)
+    assert held.tau(2e-4) == pytest.approx(1e-4)
+    assert held.tau(4e-4) == pytest.approx(1e-3) == held.tau(9e-4)
+    assert Relaxation(duration=1e-3, damping_time=2e-5).tau(7e-4) == 2e-5
+
+
 # ------------------------------------------------------------------ round trip
 def _round_trip_cases():
     yield "tiny", tiny()
     yield "adaptive_end_time", modified(lambda d: d.update(
         time={"time_step": "auto", "end_time": 1e-4, "safety": 0.5},
         gravity={"magnitude": 9.81, "inclination_deg": 25.0},
-        relaxation={"duration": 1e-3, "damping_time": 2e-5},
+        relaxation={"duration": 1e-3, "damping_time": 2e-5, "final_damping_time": 8e-4,
+                    "ramp_time": 4e-4},
         guard={"max_compression": 0.2, "on_leave": "stop"},
         output={"snapshot_every": 7, "checkpoint_every": 11, "keep_checkpoints": 3},
         model={"kernel": "lucy", "solid_density": "reference", "neighbour_skin": 0.2},

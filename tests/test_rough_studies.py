@@ -56,12 +56,14 @@ def test_slow_placement_touches_the_roughness_while_still_damped():
     assert relax.tau(0.0) == pytest.approx(1e-5) and relax.final_damping_time == rough.SLOW_FINAL_DAMPING
     assert slow.equilibrium.min_time > rough.SLOW_APPROACH
     assert slow.time.end_time > slow.equilibrium.min_time
-    # the damped sink speed is at most g tau(t): the gap of 2 dx closes before the
-    # damping ends (contact damped), but not in the first half (no fast early contact)
+    # the damped sink speed is at most g tau(t): the gap of 2 dx closes within the
+    # ramp, not in its first half (no fast early contact), and the damping then lasts
+    # at least 10 ms more, through the collapse from sphere to cap
     t = np.linspace(0.0, relax.duration, 20001)
     sunk = np.concatenate([[0.0], np.cumsum(np.diff(t) * 9.81 * np.array([relax.tau(x) for x in t[1:]]))])
     contact = t[np.searchsorted(sunk, 2 * DX)]
-    assert 0.5 * relax.duration < contact < relax.duration
+    assert 0.5 * rough.SLOW_RAMP < contact < rough.SLOW_RAMP
+    assert relax.duration - contact > 0.01 and relax.ramp_time == rough.SLOW_RAMP
     with pytest.raises(ValueError, match="slow"):
         rough.rough_case("dual_rectangular_fine", 0.0, placement="gently")
 

@@ -133,18 +133,22 @@ class Relaxation:
     paper's model).  tau grows geometrically from ``damping_time`` to
     ``final_damping_time`` (default: the same) over the duration: a short tau first
     removes the lattice start's compression wave, a tau near the capillary time then
-    lets the shape relax without ringing.  duration = 0 switches it off."""
+    lets the shape relax without ringing.  With ``ramp_time`` (0: the whole duration)
+    tau grows over the first ``ramp_time`` seconds and then stays at
+    ``final_damping_time`` to the end of the duration.  duration = 0 switches it off."""
 
     duration: float = 0.0
     damping_time: float = 1e-4
     final_damping_time: float = 0.0     # 0: = damping_time
+    ramp_time: float = 0.0              # 0: = duration
 
     def tau(self, t: float) -> float:
         """The damping time at time t < duration (s)."""
         final = self.final_damping_time or self.damping_time
-        if final == self.damping_time or self.duration <= 0:
+        ramp = self.ramp_time or self.duration
+        if final == self.damping_time or ramp <= 0:
             return self.damping_time
-        return self.damping_time * (final / self.damping_time) ** (t / self.duration)
+        return self.damping_time * (final / self.damping_time) ** min(t / ramp, 1.0)
 
 
 @dataclass

@@ -193,6 +193,10 @@ def case_from_dict(data: dict, default_name: str = "case", base_dir=None) -> Cas
     )
     relaxation.final_damping_time = r_s.get("final_damping_time", float, relaxation.damping_time,
                                             check=POSITIVE)
+    relaxation.ramp_time = r_s.get("ramp_time", float, 0.0, check=NON_NEGATIVE)
+    if relaxation.ramp_time > relaxation.duration:
+        raise CaseError(f"relaxation.ramp_time = {relaxation.ramp_time:g}: must not exceed "
+                        f"relaxation.duration = {relaxation.duration:g} s")
     r_s.finish()
     e_s = _Section(data.get("equilibrium", {}), "equilibrium")
     equilibrium = Equilibrium(

@@ -9,10 +9,12 @@ brings it into contact from a gap of 2 dx above the top of the roughness (or, wh
 ``dropped``, from a centre height of 1.75 mm), and the run continues until the
 ``[equilibrium]`` rule says it is static.  ``placement = "slow"`` reads the paper's
 "slowly brought into contact" literally: the same start 2 dx above the tops, but the
-relaxation damping -v/tau stays on for :data:`SLOW_APPROACH` = 30 ms with tau growing
-from 1e-5 to 3e-3 s, so the droplet sinks at most at g tau and touches the blocks
-damped (at 20-28 ms, the adhesion pulling it down the last spacings; tau is then
-0.5-2 ms, below a 1.4 mm droplet's capillary time of 6 ms); the free run follows.
+relaxation damping -v/tau stays on: tau grows from 1e-5 to 3e-3 s over
+:data:`SLOW_RAMP` = 30 ms and stays at 3e-3 s to :data:`SLOW_APPROACH` = 45 ms.  The
+droplet sinks at most at g tau and touches the blocks damped (at 20-28 ms, the
+adhesion pulling it down the last spacings; tau is then 0.5-2 ms) and collapses from
+sphere to cap damped too (the hold: a first version without it, damped for 30 ms
+only, let droplets that touch late collapse undamped); the free run follows.
 Like the relaxation itself it is a numerical device, not part of the model: it
 removes the inertia of the undamped collapse from sphere to cap, which is what fills
 the pits in the undamped contact (README, rough surfaces).  The effective angles are
@@ -80,8 +82,9 @@ PAPER_TABLE4 = {
     (1.4, "dropped", "pit"): (118.8, 118.4, W), (1.4, "dropped", "block"): (113.3, 113.8, W),
 }
 DROP_HEIGHT = 1.75e-3
-#: placement = "slow": the damped approach (s) and its final damping time (s)
-SLOW_APPROACH, SLOW_FINAL_DAMPING = 0.03, 3e-3
+#: placement = "slow": the damped approach and contact (s), the ramp of tau (s) and
+#: its final value, held after the ramp (s)
+SLOW_APPROACH, SLOW_RAMP, SLOW_FINAL_DAMPING = 0.045, 0.03, 3e-3
 PLACEMENTS = ("contact", "slow", "dropped")
 TARGET_PHOBIC, TARGET_PHILIC = 122.7, 84.7
 
@@ -155,7 +158,7 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
     if placement == "slow":      # the damped approach replaces the free fall
         fall = SLOW_APPROACH
         relaxation = {"duration": SLOW_APPROACH, "damping_time": 1e-5,
-                      "final_damping_time": SLOW_FINAL_DAMPING}
+                      "final_damping_time": SLOW_FINAL_DAMPING, "ramp_time": SLOW_RAMP}
     step_guess = 0.8 * sound_speed_limit(3.42 * dx, 4.5)
     label = surface if isinstance(surface, str) else geo.pattern
     d = {
@@ -228,6 +231,9 @@ def _merge_stored(name, results_dir, rows, keys, params, lattice_spacing,
         return rows
     done = {tuple(r[k] for k in keys) for r in rows}
     kept = [r for r in old["rows"] if tuple(r[k] for k in keys) not in done]
+    if old.get("slow_schedule", _slow_schedule()) != _slow_schedule():
+        # slow rows made with another damping schedule are a different experiment
+        kept = [r for r in kept if r.get("placement", old.get("placement")) != "slow"]
     return kept + rows
 
 
@@ -264,6 +270,8 @@ def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hyd
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
                "study_wall_time_s": wall, "summary": table2_summary(rows),
                "solid_density": solid_density, "placement": placement}
+    if placement == "slow":
+        payload["slow_schedule"] = _slow_schedule()
     payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
 
@@ -279,10 +287,20 @@ def table2_summary(rows) -> dict:
             "droplets_both_within_5deg": int(sum(both))}
 
 
+def _slow_schedule() -> dict:
+    """The damping schedule of placement = "slow", stored with a study's results."""
+    return {"damped_for": SLOW_APPROACH, "ramp_time": SLOW_RAMP, "initial_damping_time": 1e-5,
+            "final_damping_time": SLOW_FINAL_DAMPING}
+
+
 def _placement_label(result) -> str:
-    """How the study's droplets were brought into contact (Tables II-III)."""
-    if result.get("placement", "contact") == "slow":
-        return f"slow (damped) contact over {SLOW_APPROACH * 1e3:g} ms"
+    """How the study's droplets were brought into contact (Tables II-IV)."""
+    sched = result.get("slow_schedule")
+    if result.get("placement", "contact") == "slow" or sched:
+        sched = sched or _slow_schedule()
+        return (f"slow contact: damped for {sched['damped_for'] * 1e3:g} ms, tau "
+                f"{sched['initial_damping_time']:g} -> {sched['final_damping_time']:g} s over "
+                f"{sched['ramp_time'] * 1e3:g} ms")
     return "undamped contact"
 
 
@@ -388,6 +406,8 @@ def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], par
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
                "study_wall_time_s": wall, "summary": transition_summary(rows),
                "solid_density": solid_density, "placement": placement}
+    if placement == "slow":
+        payload["slow_schedule"] = _slow_schedule()
     payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
 
@@ -457,12 +477,15 @@ def run_table4(out_dir, *, radii_mm=(0.7, 1.4), placements=("contact", "dropped"
                "study_wall_time_s": wall, "solid_density": solid_density,
                "summary": {"state_matches": sum(r["state"] == r["paper_state"] for r in rows),
                            "runs": len(rows)}}
+    if any(r["placement"] == "slow" for r in rows):
+        payload["slow_schedule"] = _slow_schedule()
     payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
 
 
 def format_table4(result) -> str:
-    lines = ["Table IV: fine dual-rectangular hydrophobic surface, placement and position",
+    lines = ["Table IV: fine dual-rectangular hydrophobic surface, placement and position"
+             + (f" ({_placement_label(result)})" if "slow_schedule" in result else ""),
              "  R0[mm]  placement  over    theta_x paper  theta_z paper  state (wet, floor)            paper"]
     for r in result["rows"]:
         if r["theta_x"] is None:
