@@ -305,3 +305,17 @@ def test_table4_runs_only_the_chosen_placements_and_positions(monkeypatch):
         rough.run_table4("unused", radii_mm=(0.7,), params=params)
     assert built.value.args[0] == sorted(f"R0.7mm_{p}_{o}" for p in ("contact", "dropped")
                                          for o in ("pit", "block"))
+
+
+def test_transition_summary_counts_the_bands_and_the_mouth_only_menisci():
+    def row(dp, state, reach=None, floor=None):
+        return {"laplace_pressure": dp, "critical_pressure": 250.0, "state": state,
+                "wet_reach": reach, "floor_fraction": floor}
+    rows = [row(300.0, rough.W, 1.0, 0.6), row(290.0, rough.C, 0.0, 0.0),    # above the band
+            row(260.0, rough.CW, 0.5, 0.2),                                   # inside it
+            row(200.0, rough.C, 0.0, 0.0), row(210.0, rough.CW, 0.25, 0.0),   # below
+            row(190.0, rough.CW, 0.25, 0.1), row(180.0, rough.CW, 0.75, 0.4),
+            row(170.0, rough.CW)]                                             # no depth data
+    s = rough.transition_summary(rows)
+    assert (s["above_band"], s["above_band_wenzel"]) == (2, 1)
+    assert (s["below_band"], s["below_band_cassie"], s["below_band_mouth_only"]) == (5, 1, 2)

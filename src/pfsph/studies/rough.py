@@ -412,12 +412,23 @@ def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], par
     return payload
 
 
+def mouth_only(row, pit_layers=4) -> bool:
+    """The liquid wets at most the mouth layer of the pits (median reach <= 1 / n for
+    pits n lattice layers deep, 4 for the paper's H = 0.2 mm at dx = 5e-5 m) and no
+    pit floor: a Cassie meniscus by its shape, whatever phi says (phi ~ 1 / n for it,
+    see pfsph.measure.wetting).  False for rows stored without the depth measures."""
+    reach, floor = row.get("wet_reach"), row.get("floor_fraction")
+    return reach is not None and floor is not None and reach <= 1 / pit_layers + 1e-9 and floor == 0
+
+
 def transition_summary(rows, band=30.0) -> dict:
-    """The Table III targets: Wenzel above p_c + band, Cassie below p_c - band."""
+    """The Table III targets: Wenzel above p_c + band, Cassie below p_c - band; also how
+    many below the band are Cassie by shape (:func:`mouth_only`)."""
     high = [r for r in rows if r.get("laplace_pressure") and r["laplace_pressure"] > r["critical_pressure"] + band]
     low = [r for r in rows if r.get("laplace_pressure") and r["laplace_pressure"] < r["critical_pressure"] - band]
     return {"above_band": len(high), "above_band_wenzel": sum(r["state"] == W for r in high),
-            "below_band": len(low), "below_band_cassie": sum(r["state"] == C for r in low)}
+            "below_band": len(low), "below_band_cassie": sum(r["state"] == C for r in low),
+            "below_band_mouth_only": sum(r["state"] == C or mouth_only(r) for r in low)}
 
 
 def format_table3(result) -> str:
@@ -438,7 +449,9 @@ def format_table3(result) -> str:
                      f"{_wet(r)}")
     s = result["summary"]
     lines.append(f"  Delta P > p_c + 30 Pa: {s['above_band_wenzel']} of {s['above_band']} Wenzel; "
-                 f"Delta P < p_c - 30 Pa: {s['below_band_cassie']} of {s['below_band']} Cassie")
+                 f"Delta P < p_c - 30 Pa: {s['below_band_cassie']} of {s['below_band']} Cassie"
+                 + (f" ({s['below_band_mouth_only']} Cassie or wet in the pit mouths only)"
+                    if "below_band_mouth_only" in s else ""))
     return "\n".join(lines)
 
 
