@@ -77,8 +77,9 @@ def add_cli(sub) -> None:
         if which in ("table2", "table3"):
             q.add_argument("--placement", default="contact", choices=("contact", "slow"),
                            help="contact: released 2 dx above the tops, undamped; slow: the "
-                                "same start with the relaxation damping kept on for 30 ms, "
-                                "so the droplet touches the roughness damped (default contact)")
+                                "same start with the relaxation damping kept on for 45 ms, "
+                                "so the droplet touches the roughness and collapses to a cap "
+                                "damped (default contact)")
         if which == "table2":
             q.add_argument("--surfaces", nargs="+", default=None,
                            help="subset of the 12 surfaces, e.g. dual_rectangular_fine")

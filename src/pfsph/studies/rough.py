@@ -404,7 +404,9 @@ def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], par
                          solid_density, placement)
     rows.sort(key=lambda r: (GRADES.index(r["grade"]), r["radius"]))
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
-               "study_wall_time_s": wall, "summary": transition_summary(rows),
+               "study_wall_time_s": wall,
+               "summary": transition_summary(rows, pit_layers=round(
+                   PAPER_SURFACES["dual_rectangular_fine"]["height"] / lattice_spacing)),
                "solid_density": solid_density, "placement": placement}
     if placement == "slow":
         payload["slow_schedule"] = _slow_schedule()
@@ -421,14 +423,15 @@ def mouth_only(row, pit_layers=4) -> bool:
     return reach is not None and floor is not None and reach <= 1 / pit_layers + 1e-9 and floor == 0
 
 
-def transition_summary(rows, band=30.0) -> dict:
+def transition_summary(rows, band=30.0, pit_layers=4) -> dict:
     """The Table III targets: Wenzel above p_c + band, Cassie below p_c - band; also how
-    many below the band are Cassie by shape (:func:`mouth_only`)."""
+    many below the band are Cassie by shape (:func:`mouth_only`; ``pit_layers``: the
+    pits' depth in lattice spacings)."""
     high = [r for r in rows if r.get("laplace_pressure") and r["laplace_pressure"] > r["critical_pressure"] + band]
     low = [r for r in rows if r.get("laplace_pressure") and r["laplace_pressure"] < r["critical_pressure"] - band]
     return {"above_band": len(high), "above_band_wenzel": sum(r["state"] == W for r in high),
             "below_band": len(low), "below_band_cassie": sum(r["state"] == C for r in low),
-            "below_band_mouth_only": sum(r["state"] == C or mouth_only(r) for r in low)}
+            "below_band_mouth_only": sum(r["state"] == C or mouth_only(r, pit_layers) for r in low)}
 
 
 def format_table3(result) -> str:
