@@ -85,6 +85,7 @@ DROP_HEIGHT = 1.75e-3
 #: placement = "slow": the damped approach and contact (s), the ramp of tau (s) and
 #: its final value, held after the ramp (s)
 SLOW_APPROACH, SLOW_RAMP, SLOW_FINAL_DAMPING = 0.045, 0.03, 3e-3
+SLOW_INITIAL_DAMPING = 1e-5
 PLACEMENTS = ("contact", "slow", "dropped")
 TARGET_PHOBIC, TARGET_PHILIC = 122.7, 84.7
 
@@ -136,9 +137,10 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
     (``placement="contact"``: released 2 dx above the tops), ``"slow"`` (released there
     with the relaxation damping kept on through the contact: :data:`SLOW_APPROACH`) or
     ``"dropped"`` (centre at ``drop_height``).  ``solid_density``: the ``[model]``
-    option of the same name (``"reference"`` gives every solid particle rho0 and P = 0, ``"extrapolated"`` the
-    pressure of the fluid around it; both test how much the summation density of the
-    roughness edges matters).  ``sound_speed``: [material] sound_speed (default 4.5 m/s)."""
+    option of the same name (``"reference"`` gives every solid particle rho0 and
+    P = 0, ``"extrapolated"`` the pressure of the fluid around it; both test how much
+    the summation density of the roughness edges matters).  ``sound_speed``:
+    [material] sound_speed (default 4.5 m/s)."""
     dx = lattice_spacing
     geo = RoughSurface(**PAPER_SURFACES[surface]) if isinstance(surface, str) else surface
     if over not in ("block", "pit"):
@@ -157,7 +159,7 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
     relaxation = {"duration": 2e-3, "damping_time": 1e-5, "final_damping_time": 1e-3}
     if placement == "slow":      # the damped approach replaces the free fall
         fall = SLOW_APPROACH
-        relaxation = {"duration": SLOW_APPROACH, "damping_time": 1e-5,
+        relaxation = {"duration": SLOW_APPROACH, "damping_time": SLOW_INITIAL_DAMPING,
                       "final_damping_time": SLOW_FINAL_DAMPING, "ramp_time": SLOW_RAMP}
     step_guess = 0.8 * sound_speed_limit(3.42 * dx, 4.5)
     label = surface if isinstance(surface, str) else geo.pattern
@@ -289,8 +291,8 @@ def table2_summary(rows) -> dict:
 
 def _slow_schedule() -> dict:
     """The damping schedule of placement = "slow", stored with a study's results."""
-    return {"damped_for": SLOW_APPROACH, "ramp_time": SLOW_RAMP, "initial_damping_time": 1e-5,
-            "final_damping_time": SLOW_FINAL_DAMPING}
+    return {"damped_for": SLOW_APPROACH, "ramp_time": SLOW_RAMP,
+            "initial_damping_time": SLOW_INITIAL_DAMPING, "final_damping_time": SLOW_FINAL_DAMPING}
 
 
 def _placement_label(result) -> str:
