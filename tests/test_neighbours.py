@@ -224,3 +224,105 @@ def test_half_list_holds_every_pair_once(name, cells_per_cutoff):
     assert len(expect) > 1000
     assert len(listed) == len(expect) and set(listed) == expect
 
+
+
+# ------------------------------------------------------------------ staleness test
+def _near_pairs(sim):
+    """(fluid, fluid) and (fluid, solid) pairs of the interacting lists, by particle id."""
+    rows, cols = sim._near_ff.pairs()
+    a, b = sim.fluid_id[rows], sim.fluid_id[cols]
+    ff = set(zip(np.minimum(a, b).tolist(), np.maximum(a, b).tolist()))
+    rows, cols = sim._near_fs.pairs()
+    fs = set(zip(sim.fluid_id[rows].tolist(), sim.solid_id[cols].tolist()))
+    return ff, fs
+
+
+def _brute_near_pairs(sim):
+    """The same sets by brute force: all pairs with 0 < r < h (minimum image)."""
+    def close(p, q):
+        d = p[:, None, :] - q[None, :, :]
+        for axis in range(3):
+            if sim.periodic[axis]:
+                d[..., axis] -= sim.length[axis] * np.round(d[..., axis] / sim.length[axis])
+        r2 = np.einsum("ijk,ijk->ij", d, d)
+        return (r2 < sim.h ** 2) & (r2 > 0.0)
+    i, j = np.nonzero(np.triu(close(sim.fluid_pos, sim.fluid_pos), 1))
+    a, b = sim.fluid_id[i], sim.fluid_id[j]
+    ff = set(zip(np.minimum(a, b).tolist(), np.maximum(a, b).tolist()))
+    i, j = np.nonzero(close(sim.fluid_pos, sim.solid_pos))
+    fs = set(zip(sim.fluid_id[i].tolist(), sim.solid_id[j].tolist()))
+    return ff, fs
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_lists_skip_rebuilds_yet_hold_every_interacting_pair(periodic):
+    # A coarse droplet starting 0.5 dx above a plate at 0.6 m/s downwards, from the
+    # lattice: the violent start and the impact move particles by more than the skin
+    # within a few steps.  With the exact staleness test
+    # (neighbours.missed_pair) some of the "two largest displacements > skin" alarms
+    # are answered without a rebuild; at every step the interacting lists must still
+    # equal the brute-force set of pairs with 0 < r < h, fluid-fluid and fluid-solid.
+    from pfsph.case import case_from_dict
+    from pfsph.simulation import Simulation
+    dx = 1e-4
+    half = 8e-4 if periodic else 1.2e-3
+    case = case_from_dict({
+        "resolution": {"lattice_spacing": dx},
+        "bodies": [{"kind": "fluid_sphere", "centre": [0.0, 4.5e-4, 0.0], "radius": 4e-4,
+                    "velocity": [0.0, -0.6, 0.0]},
+                   {"kind": "solid_plate", "x_range": [-half, half], "z_range": [-half, half],
+                    "top": 0.0, "thickness": 4e-4}],
+        "domain": ({"periodic_x": True, "periodic_z": True, "lower": [-half, -1e-3, -half],
+                    "upper": [half, 1.5e-3, half]} if periodic else {}),
+        "time": {"time_step": 2e-6, "steps": 60},
+        "guard": {"max_speed": 50.0, "max_compression": 2.0},
+    })
+    sim = Simulation.from_case(case)
+    alarms = 0
+    original = sim._lists_stale
+
+    def counting():
+        nonlocal alarms
+        alarms += 1
+        return original()
+    sim._lists_stale = counting
+    for _ in range(60):
+        sim.step()
+        assert _near_pairs(sim) == _brute_near_pairs(sim)
+    builds = sim.n_rebuilds - 1                 # the first build is the constructor's
+    assert builds >= 2                          # the lists did have to follow the flow
+    assert alarms > builds                      # and some alarms were false ones
+
+
+def test_missed_pair_finds_a_pair_that_came_within_reach():
+    from pfsph.neighbours import inverse_lengths, make_grid, missed_pair, sort_by_cell
+    h, skin = 1.0, 0.1
+    grid = make_grid([0, 0, 0], [10, 10, 10], h + skin, cells_per_cutoff=2)
+    ref = np.array([[2.0, 5.0, 5.0], [3.2, 5.0, 5.0], [8.0, 5.0, 5.0]])   # 1.2 apart: unlisted
+    order, start = sort_by_cell(ref, grid)
+    ref = ref[order].copy()
+    solid = np.array([[5.0, 2.0, 5.0]])
+    s_order, s_start = sort_by_cell(solid, grid)
+    inv = inverse_lengths(grid)
+
+    def call(pos, moved):
+        mask = np.zeros(len(pos), dtype=np.bool_)
+        mask[moved] = True
+        d2 = ((pos - ref) ** 2).sum(axis=1)
+        return missed_pair(np.asarray(moved, dtype=np.int64), mask, pos, ref, start, solid,
+                           s_start, d2[moved] > skin * skin, grid.lower, grid.cell_size,
+                           grid.dims, grid.periodic, grid.box_length, inv, h, 0.5 * skin,
+                           (h + skin) ** 2 * (1 - 1e-9))
+    i0 = int(np.flatnonzero(order == 0)[0])
+    i2 = int(np.flatnonzero(order == 2)[0])
+    pos = ref.copy()
+    pos[i0, 0] += 0.25                      # 0.95 from the other: within h, unlisted
+    assert call(pos, [i0])
+    pos = ref.copy()
+    pos[i0, 0] -= 0.25                      # moved away: nothing new within h
+    assert not call(pos, [i0])
+    pos = ref.copy()
+    pos[i2] = [5.0, 2.6, 5.0]               # the far particle flew to 0.6 above the solid
+    assert call(pos, [i2])
+    pos[i2] = [5.0, 3.3, 5.0]               # 1.3 above it: within no one's reach
+    assert not call(pos, [i2])

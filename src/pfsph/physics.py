@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .kernels import (gradient_factor, kernel_gradient_shape, kernel_shape, kernel_shape_r2,
+from .kernels import (LUCY, WENDLAND_C2, gradient_factor, kernel_gradient_shape, kernel_shape, kernel_shape_r2,
                       kernel_value, value_factor)
 from .forces import table_force_over_r
 from .neighbours import wrap
@@ -224,14 +224,15 @@ def _separation(xi, yi, zi, pos, j, length, inv_length, periodic_any):
 
 @njit(cache=True, inline="always")
 def _pair_coefficients(r2, inv_h, kernel, pres_q_sum, strength, ratio, inv_mass, visc_ij,
-                       tables, table_row, table_consts):
+                       tabulated, table_rsq, table_f, table_df, table_consts):
     """Coefficients of one pair term of Eq. 9: a_i += radial d_ij + viscous v_ij.
-    F/r is analytic (Eq. 11-12) or, when ``tables`` has columns, LAMMPS' linear
-    table lookup (rows ``table_row`` and ``table_row + 1`` of ``tables``)."""
-    if tables.shape[1] > 0:
+    F/r is analytic (Eq. 11-12) or, when ``tabulated``, LAMMPS' linear table lookup
+    (nodes ``table_rsq``, values ``table_f``, increments ``table_df``: rows of the
+    ``pair_tables`` of :func:`fluid_acceleration`, taken out of the pair loop)."""
+    if tabulated:
         # the table gives F/r from r^2: no division needed
         g = kernel_gradient_shape(np.sqrt(r2) * inv_h, kernel)
-        force_over_r = table_force_over_r(r2, tables[0], tables[table_row], tables[table_row + 1],
+        force_over_r = table_force_over_r(r2, table_rsq, table_f, table_df,
                                           table_consts[0], table_consts[1])
     else:
         inv_r = 1.0 / np.sqrt(r2)
@@ -258,6 +259,64 @@ def _pair_force_over_r(q, inv_r, strength, ratio):
     return -strength * 2.0 * omq * omq * omq * inv_r
 
 
+@njit(cache=True, inline="always")
+def table_rows(pair_tables):
+    """(tabulated, r^2 nodes, fluid-fluid F/r, its increments, solid-fluid F/r, its
+    increments) of the (5, N) ``pair_tables``; a (5, 0) array means the analytic F
+    (then the rows are empty and unused)."""
+    return (pair_tables.shape[1] > 0, pair_tables[0], pair_tables[1], pair_tables[2],
+            pair_tables[3], pair_tables[4])
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _acceleration_chunk(lo, hi, acc, fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos,
+                        solid_vel, solid_inv_rho, solid_q, ff_start, ff_count, ff_nb, fs_start,
+                        fs_count, fs_nb, inv_h, pres, visc0, inv_mass, ff_strength, ff_ratio,
+                        sf_strength, sf_ratio, rsq, ff_f, ff_df, sf_f, sf_df, table_consts,
+                        length, inv_length, kernel, tabulated, periodic_any):
+    """The pair sums of :func:`fluid_acceleration` for fluid particles lo..hi-1 into
+    ``acc`` (one chunk's buffer row).  Inlined with constant ``kernel``,
+    ``tabulated`` and ``periodic_any`` where the caller knows them, so that the
+    compiler drops their branches from the pair loop."""
+    for i in range(lo, hi):
+        xi, yi, zi = fluid_pos[i, 0], fluid_pos[i, 1], fluid_pos[i, 2]
+        vxi, vyi, vzi = fluid_vel[i, 0], fluid_vel[i, 1], fluid_vel[i, 2]
+        qi = fluid_q[i]
+        visc_i = visc0 * fluid_inv_rho[i]
+        ax = 0.0
+        ay = 0.0
+        az = 0.0
+        for k in range(ff_start[i], ff_start[i] + ff_count[i]):
+            j = np.uint64(ff_nb[k])      # unsigned: no negative-index wraparound code
+            dx, dy, dz, r2 = _separation(xi, yi, zi, fluid_pos, j, length, inv_length, periodic_any)
+            radial, visc = _pair_coefficients(r2, inv_h, kernel, pres * (qi + fluid_q[j]),
+                                              ff_strength, ff_ratio, inv_mass,
+                                              visc_i * fluid_inv_rho[j], tabulated, rsq,
+                                              ff_f, ff_df, table_consts)
+            fx = radial * dx + visc * (vxi - fluid_vel[j, 0])
+            fy = radial * dy + visc * (vyi - fluid_vel[j, 1])
+            fz = radial * dz + visc * (vzi - fluid_vel[j, 2])
+            ax += fx
+            ay += fy
+            az += fz
+            acc[j, 0] -= fx
+            acc[j, 1] -= fy
+            acc[j, 2] -= fz
+        for k in range(fs_start[i], fs_start[i] + fs_count[i]):
+            j = np.uint64(fs_nb[k])      # unsigned: no negative-index wraparound code
+            dx, dy, dz, r2 = _separation(xi, yi, zi, solid_pos, j, length, inv_length, periodic_any)
+            radial, visc = _pair_coefficients(r2, inv_h, kernel, pres * (qi + solid_q[j]),
+                                              sf_strength, sf_ratio, inv_mass,
+                                              visc_i * solid_inv_rho[j], tabulated, rsq,
+                                              sf_f, sf_df, table_consts)
+            ax += radial * dx + visc * (vxi - solid_vel[j, 0])
+            ay += radial * dy + visc * (vyi - solid_vel[j, 1])
+            az += radial * dz + visc * (vzi - solid_vel[j, 2])
+        acc[i, 0] += ax
+        acc[i, 1] += ay
+        acc[i, 2] += az
+
+
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
 def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, solid_vel,
                        solid_inv_rho, solid_q, ff_start, ff_count, ff_nb, fs_start, fs_count, fs_nb, mass, h,
@@ -276,67 +335,52 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
     are equal, so each fluid-fluid term is antisymmetric: visited once (half list),
     added to i and subtracted from j.  ``buffer``: scratch (N_CHUNKS, n_fluid, 3).
 
-    The lists may be Verlet lists or, as :class:`pfsph.simulation.Simulation` passes
-    them, the interacting-pair lists that :func:`fluid_density` writes (then the
-    r >= h test below is never taken).
+    The lists must hold only interacting pairs, 0 < r < h: the lists that
+    :func:`fluid_density` writes, as :class:`pfsph.simulation.Simulation` passes
+    them.  The pair loop does not test r (a Verlet list's skin pairs would be
+    summed with a kernel gradient continued past its support).
 
     ``pair_tables`` (5, N): r^2 nodes, fluid-fluid F/r and its bin increments,
     solid-fluid F/r and increments (:class:`pfsph.forces.PairTable`), with
     ``table_consts`` = (r_in^2, 1/delta); shape (5, 0) selects the analytic F.
+
+    The pair loop is compiled three times: for LAMMPS' model (Lucy kernel, table)
+    and for the paper's (Wendland C2, analytic F) without periodic axes, and for
+    anything else; the first two carry no kernel, table or periodic branches
+    (about 20 % faster).
     """
-    h2 = h * h
     inv_h = 1.0 / h
     grad = gradient_factor(h, kernel)
     inv_mass = 1.0 / mass
     pres = -mass * grad
     visc0 = 2.0 * viscosity * mass * grad
     periodic_any = _any_periodic(inv_length)
+    tabulated, rsq, ff_f, ff_df, sf_f, sf_df = table_rows(pair_tables)
     n = fluid_pos.shape[0]
     for c in prange(N_CHUNKS):
         lo, hi = _chunk_bounds(c, n)
         acc = buffer[c]
         acc[:, :] = 0.0
-        for i in range(lo, hi):
-            xi, yi, zi = fluid_pos[i, 0], fluid_pos[i, 1], fluid_pos[i, 2]
-            vxi, vyi, vzi = fluid_vel[i, 0], fluid_vel[i, 1], fluid_vel[i, 2]
-            qi = fluid_q[i]
-            visc_i = visc0 * fluid_inv_rho[i]
-            ax = 0.0
-            ay = 0.0
-            az = 0.0
-            for k in range(ff_start[i], ff_start[i] + ff_count[i]):
-                j = np.uint64(ff_nb[k])      # unsigned: no negative-index wraparound code
-                dx, dy, dz, r2 = _separation(xi, yi, zi, fluid_pos, j, length, inv_length, periodic_any)
-                if r2 >= h2 or r2 == 0.0:
-                    continue
-                radial, visc = _pair_coefficients(r2, inv_h, kernel, pres * (qi + fluid_q[j]),
-                                                  ff_strength, ff_ratio, inv_mass,
-                                                  visc_i * fluid_inv_rho[j], pair_tables, 1,
-                                                  table_consts)
-                fx = radial * dx + visc * (vxi - fluid_vel[j, 0])
-                fy = radial * dy + visc * (vyi - fluid_vel[j, 1])
-                fz = radial * dz + visc * (vzi - fluid_vel[j, 2])
-                ax += fx
-                ay += fy
-                az += fz
-                acc[j, 0] -= fx
-                acc[j, 1] -= fy
-                acc[j, 2] -= fz
-            for k in range(fs_start[i], fs_start[i] + fs_count[i]):
-                j = np.uint64(fs_nb[k])      # unsigned: no negative-index wraparound code
-                dx, dy, dz, r2 = _separation(xi, yi, zi, solid_pos, j, length, inv_length, periodic_any)
-                if r2 >= h2 or r2 == 0.0:
-                    continue
-                radial, visc = _pair_coefficients(r2, inv_h, kernel, pres * (qi + solid_q[j]),
-                                                  sf_strength, sf_ratio, inv_mass,
-                                                  visc_i * solid_inv_rho[j], pair_tables, 3,
-                                                  table_consts)
-                ax += radial * dx + visc * (vxi - solid_vel[j, 0])
-                ay += radial * dy + visc * (vyi - solid_vel[j, 1])
-                az += radial * dz + visc * (vzi - solid_vel[j, 2])
-            acc[i, 0] += ax
-            acc[i, 1] += ay
-            acc[i, 2] += az
+        if kernel == LUCY and tabulated and not periodic_any:
+            _acceleration_chunk(lo, hi, acc, fluid_pos, fluid_vel, fluid_inv_rho, fluid_q,
+                                solid_pos, solid_vel, solid_inv_rho, solid_q, ff_start, ff_count,
+                                ff_nb, fs_start, fs_count, fs_nb, inv_h, pres, visc0, inv_mass,
+                                ff_strength, ff_ratio, sf_strength, sf_ratio, rsq, ff_f, ff_df,
+                                sf_f, sf_df, table_consts, length, inv_length, LUCY, True, False)
+        elif kernel == WENDLAND_C2 and not tabulated and not periodic_any:
+            _acceleration_chunk(lo, hi, acc, fluid_pos, fluid_vel, fluid_inv_rho, fluid_q,
+                                solid_pos, solid_vel, solid_inv_rho, solid_q, ff_start, ff_count,
+                                ff_nb, fs_start, fs_count, fs_nb, inv_h, pres, visc0, inv_mass,
+                                ff_strength, ff_ratio, sf_strength, sf_ratio, rsq, ff_f, ff_df,
+                                sf_f, sf_df, table_consts, length, inv_length, WENDLAND_C2, False,
+                                False)
+        else:
+            _acceleration_chunk(lo, hi, acc, fluid_pos, fluid_vel, fluid_inv_rho, fluid_q,
+                                solid_pos, solid_vel, solid_inv_rho, solid_q, ff_start, ff_count,
+                                ff_nb, fs_start, fs_count, fs_nb, inv_h, pres, visc0, inv_mass,
+                                ff_strength, ff_ratio, sf_strength, sf_ratio, rsq, ff_f, ff_df,
+                                sf_f, sf_df, table_consts, length, inv_length, kernel, tabulated,
+                                periodic_any)
     for i in prange(n):
         for a in range(3):
             total = gravity[a]

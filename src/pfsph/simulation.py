@@ -21,6 +21,11 @@ from .particles import ParticleSet, build_particles
 # cells of half the list cutoff: each query scans 5 x 5 x 5 half-size cells, 42 % less
 # volume than 3 x 3 x 3 full cells (measured: 17k-droplet ff list 14 -> 8 ms)
 CELLS_PER_CUTOFF = 2
+# suspects (particles moved more than skin/2 since the last build) above which the lists
+# are rebuilt without testing them one by one: MAX_SUSPECTS or SUSPECT_FRACTION of the
+# fluid, whichever is larger
+MAX_SUSPECTS = 64
+SUSPECT_FRACTION = 0.01
 FLUID_ARRAYS = ("fluid_pos", "fluid_vel", "fluid_vel_extrapolated", "fluid_acc", "fluid_rho",
                 "fluid_pres", "fluid_q", "fluid_inv_rho", "fluid_id")
 SOLID_ARRAYS = ("solid_pos", "solid_vel", "solid_rho", "solid_pres", "solid_q", "solid_inv_rho",
@@ -247,6 +252,30 @@ class Simulation:
         self.ref_pos = self.fluid_pos.copy()
         self.n_rebuilds += 1
 
+    def _lists_stale(self) -> bool:
+        """Called when the two largest displacements since the last build add up to
+        more than the skin (then a pair may have come within h unlisted): True if
+        one has (exact test, :func:`pfsph.neighbours.missed_pair`), or if too many
+        particles moved more than skin/2 for the test to be cheaper than a rebuild.
+        With moving solids, always True.  The few fast particles a splash or the
+        lattice start throws off would otherwise trigger a rebuild every few steps
+        though they meet nothing."""
+        if self.moving_solid:
+            return True
+        half_skin = 0.5 * self.skin
+        suspect_mask = self._disp2 > half_skin * half_skin
+        suspects = np.flatnonzero(suspect_mask)
+        if suspects.size > max(MAX_SUSPECTS, int(SUSPECT_FRACTION * self.n_fluid)):
+            return True
+        check_solid = self._disp2[suspects] > self.skin * self.skin
+        cutoff = self.h + self.skin
+        g = self.grid
+        return neighbours.missed_pair(suspects, suspect_mask, self.fluid_pos, self.ref_pos,
+                                      self.fluid_start, self.solid_pos, self.solid_start,
+                                      check_solid, g.lower, g.cell_size, g.dims, g.periodic,
+                                      self.length, self.inv_length, self.h, half_skin,
+                                      cutoff * cutoff * (1.0 - 1e-9))
+
     # ------------------------------------------------------------------ physics
     def compute_rhs(self, velocity_for_viscosity):
         """Density (Eq. 13), pressure (Eq. 14-15) and acceleration (Eq. 9) at the
@@ -314,7 +343,7 @@ class Simulation:
         if self.moving_solid:
             self._move_solid(dt)
             closing += self._solid_shift
-        if closing > self.skin:
+        if closing > self.skin and self._lists_stale():
             self.rebuild()
         self.compute_rhs(self.fluid_vel_extrapolated)
         integrator.final_kick(self.fluid_vel, self.fluid_acc, dt)
