@@ -427,3 +427,72 @@ def test_thin_periodic_film_density_equals_brute_force_sum():
     omq = np.clip(1.0 - q, 0.0, None)
     expect = sim.mass * (21.0 / (2.0 * math.pi * sim.h**3) * omq**4 * (1.0 + 4.0 * q)).sum(axis=1)
     np.testing.assert_allclose(sim.fluid_rho, expect, rtol=1e-12)
+
+
+def _brute_acceleration(sim, velocity):
+    """Eq. 9 by brute force (NumPy, every fluid-fluid and fluid-solid pair with
+    0 < r < h, minimum image), at the densities and pressures the solver holds."""
+    from pfsph.forces import PairTable, pair_force_curve
+    from pfsph.kernels import kernel_derivative
+    dkernel = np.vectorize(lambda r: kernel_derivative(r, sim.h, sim.kernel))
+    acc = np.tile(sim.gravity, (sim.n_fluid, 1))
+    tables = sim.case.model.pair_force == "table"
+    for pos, vel, rho, pres, (strength, ratio) in (
+            (sim.fluid_pos, velocity, sim.fluid_rho, sim.fluid_pres, sim.ff_force),
+            (sim.solid_pos, sim.solid_vel, sim.solid_rho, sim.solid_pres, sim.sf_force)):
+        d = sim.fluid_pos[:, None, :] - pos[None, :, :]
+        for axis in range(3):
+            if sim.periodic[axis]:
+                d[..., axis] -= sim.length[axis] * np.round(d[..., axis] / sim.length[axis])
+        r = np.linalg.norm(d, axis=2)
+        i, j = np.nonzero((r < sim.h) & (r > 0.0))
+        rij, dij = r[i, j], d[i, j]
+        grad_over_r = dkernel(rij) / rij
+        q_sum = sim.fluid_pres[i] / sim.fluid_rho[i] ** 2 + pres[j] / rho[j] ** 2
+        if tables:
+            t = PairTable(sim.h, strength, ratio, sim.case.model.table_points,
+                          sim.case.model.table_inner_radius or sim.h / sim.case.model.table_points)
+            k = np.clip(((rij ** 2 - t.inner_sq) * t.inv_delta).astype(int), 0, t.n_points - 2)
+            f_over_r = t.force_over_r[k] + (rij ** 2 - t.rsq[k]) * t.inv_delta * t.delta_force_over_r[k]
+        else:
+            f_over_r = pair_force_curve(rij, sim.h, strength, ratio) / rij
+        term = ((-sim.mass * q_sum * grad_over_r + f_over_r / sim.mass)[:, None] * dij
+                + (2.0 * sim.mu * sim.mass / (sim.fluid_rho[i] * rho[j]) * grad_over_r)[:, None]
+                * (velocity[i] - vel[j]))
+        np.add.at(acc, i, term)
+    return acc
+
+
+@pytest.mark.parametrize("kernel, pair_force, periodic", [
+    ("wendland_c2", "analytic", False),   # the paper's model: its own compiled loop
+    ("lucy", "table", False),             # LAMMPS' model: its own compiled loop
+    ("wendland_c2", "analytic", True),    # the general loop (periodic x and z)
+    ("lucy", "analytic", False),          # the general loop (another kernel / force pair)
+])
+def test_acceleration_equals_brute_force_eq9(kernel, pair_force, periodic):
+    # fluid_acceleration is compiled in three versions (physics.fluid_acceleration):
+    # each must give Eq. 9 exactly, fluid-fluid and fluid-solid terms, pressure,
+    # viscosity (random velocities) and pair force, next to a plate
+    drop = {"kind": "fluid_sphere", "centre": [2.5e-4 if periodic else 0.0, 4.6e-4, 0.0],
+            "radius": 3.4e-4}
+    # periodic: a 1.2 mm box, 12 lattice sites of plate per axis, so that the fluid at
+    # the droplet's foot has solid neighbours across the boundary
+    domain = ({"periodic_x": True, "periodic_z": True, "lower": [-6e-4, -1e-3, -6e-4],
+               "upper": [6e-4, 1.5e-3, 6e-4]} if periodic else None)
+    plate = dict(PLATE, x_range=[-6e-4, 5e-4], z_range=[-6e-4, 5e-4]) if periodic else PLATE
+    sim = Simulation.from_case(_case([plate, drop], model={"kernel": kernel, "pair_force": pair_force},
+                                     domain=domain, gravity=9.81))
+    assert (sim.case.model.pair_force == "table") == (pair_force == "table")
+    rng = np.random.default_rng(7)
+    velocity = rng.normal(0.0, 0.05, sim.fluid_vel.shape)
+    sim.fluid_pos += rng.normal(0.0, 2e-6, sim.fluid_pos.shape)   # off the lattice
+    sim.rebuild()
+    sim.compute_rhs(velocity)
+    expect = _brute_acceleration(sim, velocity)
+    scale = np.abs(expect).max()
+    assert scale > 10.0
+    np.testing.assert_allclose(sim.fluid_acc, expect, rtol=0, atol=1e-10 * scale)
+    if periodic:      # pairs across the periodic boundary are really summed
+        rows, cols = sim._near_fs.pairs()
+        raw = np.abs(sim.fluid_pos[rows, 0] - sim.solid_pos[cols, 0])
+        assert np.any(raw > 0.5 * sim.length[0])
