@@ -255,43 +255,107 @@ def _brute_near_pairs(sim):
 
 
 @pytest.mark.parametrize("periodic", [False, True])
-def test_lists_skip_rebuilds_yet_hold_every_interacting_pair(periodic):
+def test_lists_skip_rebuilds_yet_hold_every_interacting_pair(periodic, monkeypatch):
     # A coarse droplet starting 0.5 dx above a plate at 0.6 m/s downwards, from the
     # lattice: the violent start and the impact move particles by more than the skin
-    # within a few steps.  With the exact staleness test
-    # (neighbours.missed_pair) some of the "two largest displacements > skin" alarms
-    # are answered without a rebuild; at every step the interacting lists must still
-    # equal the brute-force set of pairs with 0 < r < h, fluid-fluid and fluid-solid.
+    # within a few steps.  Every alarm ("two largest displacements > skin") goes to the
+    # exact test here (no limit on the number of movers); the test must answer both
+    # ways, and at every step the interacting lists must still equal the brute-force
+    # set of pairs with 0 < r < h, fluid-fluid and fluid-solid.  Periodic: a 1.2 mm
+    # box with the droplet on its corner, so that pairs straddle both boundaries.
+    from pfsph import simulation
     from pfsph.case import case_from_dict
-    from pfsph.simulation import Simulation
+    monkeypatch.setattr(simulation, "MAX_SUSPECTS", 10 ** 9)
+    answers = []
+    exact = neighbours.missed_pair
+
+    def recording(*args):
+        answers.append(bool(exact(*args)))
+        return answers[-1]
+    monkeypatch.setattr(neighbours, "missed_pair", recording)
     dx = 1e-4
-    half = 8e-4 if periodic else 1.2e-3
+    half = 6e-4 if periodic else 1.2e-3
+    centre = [5.5e-4, 4.5e-4, 5.5e-4] if periodic else [0.0, 4.5e-4, 0.0]
     case = case_from_dict({
         "resolution": {"lattice_spacing": dx},
-        "bodies": [{"kind": "fluid_sphere", "centre": [0.0, 4.5e-4, 0.0], "radius": 4e-4,
+        "bodies": [{"kind": "fluid_sphere", "centre": centre, "radius": 4e-4,
                     "velocity": [0.0, -0.6, 0.0]},
-                   {"kind": "solid_plate", "x_range": [-half, half], "z_range": [-half, half],
+                   {"kind": "solid_plate", "x_range": [-half, half - (dx if periodic else 0.0)],
+                    "z_range": [-half, half - (dx if periodic else 0.0)],
                     "top": 0.0, "thickness": 4e-4}],
         "domain": ({"periodic_x": True, "periodic_z": True, "lower": [-half, -1e-3, -half],
                     "upper": [half, 1.5e-3, half]} if periodic else {}),
         "time": {"time_step": 2e-6, "steps": 60},
         "guard": {"max_speed": 50.0, "max_compression": 2.0},
     })
-    sim = Simulation.from_case(case)
-    alarms = 0
-    original = sim._lists_stale
-
-    def counting():
-        nonlocal alarms
-        alarms += 1
-        return original()
-    sim._lists_stale = counting
+    sim = simulation.Simulation.from_case(case)
     for _ in range(60):
         sim.step()
         assert _near_pairs(sim) == _brute_near_pairs(sim)
-    builds = sim.n_rebuilds - 1                 # the first build is the constructor's
-    assert builds >= 2                          # the lists did have to follow the flow
-    assert alarms > builds                      # and some alarms were false ones
+    assert sim.n_rebuilds - 1 == sum(answers)   # every build came from a True answer
+    assert sum(answers) >= 2 and answers.count(False) >= 2
+    if periodic:
+        rows, cols = sim._near_ff.pairs()
+        raw = np.abs(sim.fluid_pos[rows] - sim.fluid_pos[cols])
+        assert np.any(raw[:, 0] > 0.5 * sim.length[0]) and np.any(raw[:, 2] > 0.5 * sim.length[2])
+
+
+@pytest.mark.parametrize("name", list(PERIODICITIES))
+def test_missed_pair_equals_brute_force(name):
+    # random build positions (some outside the box on non-periodic axes), random moves
+    # (most within skin/2, a few larger; in every third trial two particles that were
+    # just beyond the list cutoff approach each other): missed_pair must say whether some
+    # fluid-fluid or fluid-solid pair is now within h but was at least h + skin apart
+    # at the build, exactly as the brute-force search over all pairs says
+    from pfsph.neighbours import inverse_lengths, make_grid, missed_pair, sort_by_cell
+    periodic = PERIODICITIES[name]
+    h, skin = 0.9, 0.1
+    cutoff = h + skin
+    grid = make_grid(LOWER, UPPER, cutoff, periodic, cells_per_cutoff=2)
+    length = UPPER - LOWER
+    inv = inverse_lengths(grid)
+    rng = np.random.default_rng(11)
+
+    def image(d):
+        return np.where(periodic, d - length * np.round(d / length), d)
+
+    outcomes = []
+    for trial in range(120):
+        ref = _points(rng, 150, periodic, spill=0.5)
+        solid = _points(rng, 60, periodic, spill=0.5)
+        order, start = sort_by_cell(ref, grid)
+        ref = ref[order].copy()
+        s_order, s_start = sort_by_cell(solid, grid)
+        solid = solid[s_order].copy()
+        move = rng.normal(0.0, 0.012, ref.shape)
+        fast = rng.choice(len(ref), rng.integers(1, 4), replace=False)
+        move[fast] = rng.normal(0.0, 0.15, (len(fast), 3))
+        if trial % 3 == 0:
+            # two particles from just outside the list cutoff move towards each other,
+            # both by more than skin/2: only the suspect-suspect test can see them meet
+            then = np.linalg.norm(image(ref[:, None] - ref[None]), axis=2)
+            i, j = np.argwhere((then >= cutoff) & (then < cutoff + 0.25))[trial % 7]
+            towards = image(ref[j] - ref[i])
+            step = 0.5 * (then[i, j] - 0.8 * h) / then[i, j] * towards
+            move[i], move[j] = step, -step
+        pos = ref + move
+        pos = np.where(periodic, LOWER + np.mod(pos - LOWER, length), pos)
+        disp = np.linalg.norm(image(pos - ref), axis=1)
+        mask = disp > 0.5 * skin
+        suspects = np.flatnonzero(mask).astype(np.int64)
+        got = missed_pair(suspects, mask, pos, ref, start, solid, s_start,
+                          disp[suspects] > skin, grid.lower, grid.cell_size, grid.dims,
+                          grid.periodic, grid.box_length, inv, h, 0.5 * skin,
+                          cutoff ** 2 * (1 - 1e-9))
+        now = np.linalg.norm(image(pos[:, None] - pos[None]), axis=2)
+        then = np.linalg.norm(image(ref[:, None] - ref[None]), axis=2)
+        now_s = np.linalg.norm(image(pos[:, None] - solid[None]), axis=2)
+        then_s = np.linalg.norm(image(ref[:, None] - solid[None]), axis=2)
+        np.fill_diagonal(now, np.inf)
+        expect = bool(np.any((now < h) & (then >= cutoff)) or np.any((now_s < h) & (then_s >= cutoff)))
+        assert got == expect, f"trial {trial}"
+        outcomes.append(expect)
+    assert 0.2 < np.mean(outcomes) < 0.8, np.mean(outcomes)   # both answers, often
 
 
 def test_missed_pair_finds_a_pair_that_came_within_reach():

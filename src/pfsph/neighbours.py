@@ -361,16 +361,19 @@ def missed_pair(suspects, suspect_mask, fluid_pos, ref_pos, ref_start, solid_pos
       their build positions: they are found in the cells of the build grid
       (``ref_start``), and each is tested at the current positions;
     * suspect j are tested against every other suspect;
-    * solid s (static; ``check_solid[i]`` when i moved more than the skin) are found
-      in the solid cells within h.
+    * solid s (static; when i moved more than the skin: ``check_solid``, one entry
+      per suspect, in the order of ``suspects``) are found in the solid cells within h.
 
     A pair within h now whose build distance is at or above the list cutoff means the
     lists are stale.  The test is exact: where it says False, every pair closer than
     h is in the lists (the criterion of "two largest displacements > skin" is only
-    sufficient).  Duplicate cells in small periodic windows are harmless."""
+    sufficient).  A periodic window wider than its axis would visit cells twice,
+    which is harmless (and :func:`make_grid`'s check rules it out)."""
     h2 = support_radius * support_radius
     nx, ny, nz = dims[0], dims[1], dims[2]
     n_dims = (nx, ny, nz)
+    lo = np.empty(3, dtype=np.int64)
+    hi = np.empty(3, dtype=np.int64)
     for a_s in range(suspects.shape[0]):
         i = suspects[a_s]
         xi, yi, zi = fluid_pos[i, 0], fluid_pos[i, 1], fluid_pos[i, 2]
@@ -381,8 +384,6 @@ def missed_pair(suspects, suspect_mask, fluid_pos, ref_pos, ref_start, solid_pos
             radius = support_radius + (half_skin if other == 0 else 0.0)
             cand = ref_pos if other == 0 else solid_pos
             start = ref_start if other == 0 else solid_start
-            lo = np.empty(3, dtype=np.int64)
-            hi = np.empty(3, dtype=np.int64)
             centre = (xi, yi, zi)
             for a in range(3):
                 c = _cell_of(centre[a], lower[a], cell_size[a], n_dims[a])
