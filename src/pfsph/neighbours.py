@@ -345,6 +345,21 @@ def _cell_of(x, lower, cell_size, n):
     return min(max(c, 0), n - 1)
 
 
+@njit(cache=True, inline="always")
+def _came_within(xi, yi, zi, rx, ry, rz, now, then, j, h2, listed_cutoff2, length, inv_length):
+    """Particle j (at ``now[j]``, built at ``then[j]``) is within h of the point (xi, yi,
+    zi) while its build distance to (rx, ry, rz) was at or above the list cutoff."""
+    dx = wrap(xi - now[j, 0], length[0], inv_length[0])
+    dy = wrap(yi - now[j, 1], length[1], inv_length[1])
+    dz = wrap(zi - now[j, 2], length[2], inv_length[2])
+    if dx * dx + dy * dy + dz * dz >= h2:
+        return False
+    bx = wrap(rx - then[j, 0], length[0], inv_length[0])
+    by = wrap(ry - then[j, 1], length[1], inv_length[1])
+    bz = wrap(rz - then[j, 2], length[2], inv_length[2])
+    return bx * bx + by * by + bz * bz >= listed_cutoff2
+
+
 @njit(cache=True)
 def missed_pair(suspects, suspect_mask, fluid_pos, ref_pos, ref_start, solid_pos, solid_start,
                 check_solid, lower, cell_size, dims, periodic, length, inv_length, support_radius,
@@ -382,7 +397,8 @@ def missed_pair(suspects, suspect_mask, fluid_pos, ref_pos, ref_start, solid_pos
             if other == 1 and not check_solid[a_s]:
                 continue
             radius = support_radius + (half_skin if other == 0 else 0.0)
-            cand = ref_pos if other == 0 else solid_pos
+            cand = ref_pos if other == 0 else solid_pos      # where they were at the build
+            now = fluid_pos if other == 0 else solid_pos     # and where they are
             start = ref_start if other == 0 else solid_start
             centre = (xi, yi, zi)
             for a in range(3):
@@ -399,33 +415,13 @@ def missed_pair(suspects, suspect_mask, fluid_pos, ref_pos, ref_start, solid_pos
                     for x in range(lo[0], hi[0] + 1):
                         cell = x % nx + nx * (yc + ny * zc)
                         for j in range(start[cell], start[cell + 1]):
-                            if other == 0:
-                                if j == i or suspect_mask[j]:
-                                    continue
-                                dx = wrap(xi - fluid_pos[j, 0], length[0], inv_length[0])
-                                dy = wrap(yi - fluid_pos[j, 1], length[1], inv_length[1])
-                                dz = wrap(zi - fluid_pos[j, 2], length[2], inv_length[2])
-                            else:
-                                dx = wrap(xi - cand[j, 0], length[0], inv_length[0])
-                                dy = wrap(yi - cand[j, 1], length[1], inv_length[1])
-                                dz = wrap(zi - cand[j, 2], length[2], inv_length[2])
-                            if dx * dx + dy * dy + dz * dz >= h2:
+                            if other == 0 and (j == i or suspect_mask[j]):
                                 continue
-                            bx = wrap(rx - cand[j, 0], length[0], inv_length[0])
-                            by = wrap(ry - cand[j, 1], length[1], inv_length[1])
-                            bz = wrap(rz - cand[j, 2], length[2], inv_length[2])
-                            if bx * bx + by * by + bz * bz >= listed_cutoff2:
+                            if _came_within(xi, yi, zi, rx, ry, rz, now, cand, j, h2,
+                                            listed_cutoff2, length, inv_length):
                                 return True
         for b_s in range(a_s + 1, suspects.shape[0]):
-            j = suspects[b_s]
-            dx = wrap(xi - fluid_pos[j, 0], length[0], inv_length[0])
-            dy = wrap(yi - fluid_pos[j, 1], length[1], inv_length[1])
-            dz = wrap(zi - fluid_pos[j, 2], length[2], inv_length[2])
-            if dx * dx + dy * dy + dz * dz >= h2:
-                continue
-            bx = wrap(rx - ref_pos[j, 0], length[0], inv_length[0])
-            by = wrap(ry - ref_pos[j, 1], length[1], inv_length[1])
-            bz = wrap(rz - ref_pos[j, 2], length[2], inv_length[2])
-            if bx * bx + by * by + bz * bz >= listed_cutoff2:
+            if _came_within(xi, yi, zi, rx, ry, rz, fluid_pos, ref_pos, suspects[b_s], h2,
+                            listed_cutoff2, length, inv_length):
                 return True
     return False
