@@ -206,6 +206,31 @@ def test_hot_loop_pair_force_matches_curve(strength, ratio):
     np.testing.assert_allclose(got, expect, rtol=1e-12, atol=1e-14 * strength)
 
 
+@pytest.mark.parametrize("n_points", [2, 50, 2000])
+def test_table_lookup_is_linear_interpolation_in_r2(n_points):
+    """LAMMPS' linear table (pair_style table linear N): F/r at a node is the node
+    value, between nodes the straight line in r^2, below the inner radius the first
+    bin continued.  The force loop's lookup without the upper clamp
+    (``table_force_over_r_within``, for r^2 < h^2) gives the same numbers, also at
+    the largest double below h^2."""
+    t = forces.PairTable(H, S, A, n_points, H / n_points)
+    rows = t.rows
+    lookup = lambda r2: forces.table_force_over_r(r2, rows, t.inner_sq, t.inv_delta)
+    within = lambda r2: forces.table_force_over_r_within(r2, rows, t.inner_sq, t.inv_delta)
+    scale = np.abs(t.force_over_r).max()
+    for k in range(n_points - 1):
+        assert lookup(t.rsq[k]) == pytest.approx(t.force_over_r[k], rel=1e-12, abs=1e-12 * scale)
+    rng = np.random.default_rng(3)
+    r2 = np.concatenate([rng.uniform(0.0, H * H, 2000), t.rsq[:-1],
+                         [0.0, 0.5 * t.inner_sq, np.nextafter(H * H, 0.0)]])
+    expect = np.interp(r2, t.rsq, t.force_over_r)
+    below = r2 < t.inner_sq          # the first bin's line continued
+    expect[below] = t.force_over_r[0] + (r2[below] - t.rsq[0]) * t.inv_delta * t.delta_force_over_r[0]
+    got = np.array([lookup(x) for x in r2])
+    np.testing.assert_allclose(got, expect, rtol=1e-9, atol=1e-12 * scale)
+    np.testing.assert_array_equal(np.array([within(x) for x in r2]), got)
+
+
 @pytest.mark.parametrize("gamma", [3.0, 7.0, 5.5])
 def test_tait_pressure_eq14(gamma):
     """Eq. 14-15 (integer exponents are evaluated by multiplication): P(rho0) = 0,

@@ -136,6 +136,10 @@ def test_sort_by_cell_is_a_sorting_permutation():
     for c in np.unique(cells):
         assert np.all(cells[start[c]:start[c + 1]] == c)
     np.testing.assert_array_equal(neighbours.cell_starts(pts[order], grid), start)
+    # stable (the counting sort keeps the order within a cell: a sorted set maps to
+    # the identity, which resuming from a checkpoint relies on)
+    np.testing.assert_array_equal(order, np.argsort(neighbours.cell_index(pts, grid), kind="stable"))
+    np.testing.assert_array_equal(neighbours.sort_by_cell(pts[order], grid)[0], np.arange(300))
 
 
 def test_make_grid_cells_and_periodic_length_check():

@@ -84,19 +84,35 @@ class PairTable:
         self.force_over_r = self.force / self.radius
         self.delta_force_over_r = np.append(np.diff(self.force_over_r), 0.0)
 
+    @property
+    def rows(self) -> np.ndarray:
+        """(N, 4) lookup rows (r^2_k, F/r at node k, increment to node k + 1, 0): the
+        three numbers one lookup needs in one 32-byte row (one cache line)."""
+        rows = np.zeros((self.n_points, 4))
+        rows[:, 0] = self.rsq
+        rows[:, 1] = self.force_over_r
+        rows[:, 2] = self.delta_force_over_r
+        return rows
+
 
 @njit(cache=True, inline="always")
-def table_force_over_r(r2, rsq, force_over_r, delta_force_over_r, inner_sq, inv_delta):
-    """F(r)/r from a :class:`PairTable` at r^2 = ``r2`` (LAMMPS' linear lookup).  Below
-    the inner radius, where LAMMPS stops with "Pair distance < table inner cutoff",
-    the first bin is extrapolated linearly."""
+def table_force_over_r(r2, rows, inner_sq, inv_delta):
+    """F(r)/r at r^2 = ``r2`` from the lookup ``rows`` of a :class:`PairTable`
+    (LAMMPS' linear lookup).  Below the inner radius, where LAMMPS stops with "Pair
+    distance < table inner cutoff", the first bin is extrapolated linearly; beyond
+    h the last bin is."""
     k = int((r2 - inner_sq) * inv_delta)
-    if k < 0:
-        k = 0
-    elif k > rsq.shape[0] - 2:
-        k = rsq.shape[0] - 2
-    fraction = (r2 - rsq[k]) * inv_delta
-    return force_over_r[k] + fraction * delta_force_over_r[k]
+    k = min(max(k, 0), rows.shape[0] - 2)
+    return rows[k, 1] + (r2 - rows[k, 0]) * inv_delta * rows[k, 2]
+
+
+@njit(cache=True, inline="always")
+def table_force_over_r_within(r2, rows, inner_sq, inv_delta):
+    """:func:`table_force_over_r` for 0 < r2 < h^2 only (pairs that interact; the
+    caller guarantees it, NaN excluded): there k <= N - 1, a valid row (whose
+    increment is 0), so the upper clamp is left out (5 % of the force loop)."""
+    k = max(int((r2 - inner_sq) * inv_delta), 0)
+    return rows[k, 1] + (r2 - rows[k, 0]) * inv_delta * rows[k, 2]
 
 
 # ---------------------------------------------------------------- cohesive pressure

@@ -29,7 +29,7 @@ from numba import njit, prange
 
 from .kernels import (LUCY, WENDLAND_C2, gradient_factor, kernel_gradient_shape, kernel_shape, kernel_shape_r2,
                       kernel_value, value_factor)
-from .forces import table_force_over_r
+from .forces import table_force_over_r, table_force_over_r_within
 from .neighbours import wrap
 
 # IEEE-safe fast-math: reassociation and contraction, but NaN/inf stay visible to the
@@ -224,16 +224,19 @@ def _separation(xi, yi, zi, pos, j, length, inv_length, periodic_any):
 
 @njit(cache=True, inline="always")
 def _pair_coefficients(r2, inv_h, kernel, pres_q_sum, strength, ratio, inv_mass, visc_ij,
-                       tabulated, table_rsq, table_f, table_df, table_consts):
+                       tabulated, table, table_consts, within):
     """Coefficients of one pair term of Eq. 9: a_i += radial d_ij + viscous v_ij.
     F/r is analytic (Eq. 11-12) or, when ``tabulated``, LAMMPS' linear table lookup
-    (nodes ``table_rsq``, values ``table_f``, increments ``table_df``: rows of the
-    ``pair_tables`` of :func:`fluid_acceleration`, taken out of the pair loop)."""
+    in ``table``, the (N, 4) lookup rows of one pair kind (a plane of the
+    ``pair_tables`` of :func:`fluid_acceleration`).  ``within``: the caller
+    guarantees 0 < r2 < h^2 (the table index then needs no upper clamp)."""
     if tabulated:
         # the table gives F/r from r^2: no division needed
         g = kernel_gradient_shape(np.sqrt(r2) * inv_h, kernel)
-        force_over_r = table_force_over_r(r2, table_rsq, table_f, table_df,
-                                          table_consts[0], table_consts[1])
+        if within:
+            force_over_r = table_force_over_r_within(r2, table, table_consts[0], table_consts[1])
+        else:
+            force_over_r = table_force_over_r(r2, table, table_consts[0], table_consts[1])
     else:
         inv_r = 1.0 / np.sqrt(r2)
         q = r2 * inv_r * inv_h
@@ -261,18 +264,17 @@ def _pair_force_over_r(q, inv_r, strength, ratio):
 
 @njit(cache=True, inline="always")
 def table_rows(pair_tables):
-    """(tabulated, r^2 nodes, fluid-fluid F/r, its increments, solid-fluid F/r, its
-    increments) of the (5, N) ``pair_tables``; a (5, 0) array means the analytic F
-    (then the rows are empty and unused)."""
-    return (pair_tables.shape[1] > 0, pair_tables[0], pair_tables[1], pair_tables[2],
-            pair_tables[3], pair_tables[4])
+    """(tabulated, fluid-fluid lookup rows, solid-fluid lookup rows) of the (2, N, 4)
+    ``pair_tables``; a (2, 0, 4) array means the analytic F (then the rows are
+    empty and unused)."""
+    return pair_tables.shape[1] > 0, pair_tables[0], pair_tables[1]
 
 
 @njit(cache=True, fastmath=FASTMATH)
 def _acceleration_chunk(lo, hi, acc, fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos,
                         solid_vel, solid_inv_rho, solid_q, ff_start, ff_count, ff_nb, fs_start,
                         fs_count, fs_nb, inv_h, pres, visc0, inv_mass, ff_strength, ff_ratio,
-                        sf_strength, sf_ratio, rsq, ff_f, ff_df, sf_f, sf_df, table_consts,
+                        sf_strength, sf_ratio, ff_table, sf_table, table_consts,
                         length, inv_length, kernel, tabulated, periodic_any):
     """The pair sums of :func:`fluid_acceleration` for fluid particles lo..hi-1 into
     ``acc`` (one chunk's buffer row).  Inlined with constant ``kernel``,
@@ -291,8 +293,8 @@ def _acceleration_chunk(lo, hi, acc, fluid_pos, fluid_vel, fluid_inv_rho, fluid_
             dx, dy, dz, r2 = _separation(xi, yi, zi, fluid_pos, j, length, inv_length, periodic_any)
             radial, visc = _pair_coefficients(r2, inv_h, kernel, pres * (qi + fluid_q[j]),
                                               ff_strength, ff_ratio, inv_mass,
-                                              visc_i * fluid_inv_rho[j], tabulated, rsq,
-                                              ff_f, ff_df, table_consts)
+                                              visc_i * fluid_inv_rho[j], tabulated, ff_table,
+                                              table_consts, True)
             fx = radial * dx + visc * (vxi - fluid_vel[j, 0])
             fy = radial * dy + visc * (vyi - fluid_vel[j, 1])
             fz = radial * dz + visc * (vzi - fluid_vel[j, 2])
@@ -307,8 +309,8 @@ def _acceleration_chunk(lo, hi, acc, fluid_pos, fluid_vel, fluid_inv_rho, fluid_
             dx, dy, dz, r2 = _separation(xi, yi, zi, solid_pos, j, length, inv_length, periodic_any)
             radial, visc = _pair_coefficients(r2, inv_h, kernel, pres * (qi + solid_q[j]),
                                               sf_strength, sf_ratio, inv_mass,
-                                              visc_i * solid_inv_rho[j], tabulated, rsq,
-                                              sf_f, sf_df, table_consts)
+                                              visc_i * solid_inv_rho[j], tabulated, sf_table,
+                                              table_consts, True)
             ax += radial * dx + visc * (vxi - solid_vel[j, 0])
             ay += radial * dy + visc * (vyi - solid_vel[j, 1])
             az += radial * dz + visc * (vzi - solid_vel[j, 2])
@@ -340,9 +342,9 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
     them.  The pair loop does not test r (a Verlet list's skin pairs would be
     summed with a kernel gradient continued past its support).
 
-    ``pair_tables`` (5, N): r^2 nodes, fluid-fluid F/r and its bin increments,
-    solid-fluid F/r and increments (:class:`pfsph.forces.PairTable`), with
-    ``table_consts`` = (r_in^2, 1/delta); shape (5, 0) selects the analytic F.
+    ``pair_tables`` (2, N, 4): the lookup rows (r^2 node, F/r, bin increment, 0) of
+    the fluid-fluid and the solid-fluid table (:attr:`pfsph.forces.PairTable.rows`),
+    with ``table_consts`` = (r_in^2, 1/delta); shape (2, 0, 4) selects the analytic F.
 
     The pair loop is compiled three times: for LAMMPS' model (Lucy kernel, table)
     and for the paper's (Wendland C2, analytic F) without periodic axes, and for
@@ -355,7 +357,7 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
     pres = -mass * grad
     visc0 = 2.0 * viscosity * mass * grad
     periodic_any = _any_periodic(inv_length)
-    tabulated, rsq, ff_f, ff_df, sf_f, sf_df = table_rows(pair_tables)
+    tabulated, ff_table, sf_table = table_rows(pair_tables)
     n = fluid_pos.shape[0]
     for c in prange(N_CHUNKS):
         lo, hi = _chunk_bounds(c, n)
@@ -365,21 +367,21 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
             _acceleration_chunk(lo, hi, acc, fluid_pos, fluid_vel, fluid_inv_rho, fluid_q,
                                 solid_pos, solid_vel, solid_inv_rho, solid_q, ff_start, ff_count,
                                 ff_nb, fs_start, fs_count, fs_nb, inv_h, pres, visc0, inv_mass,
-                                ff_strength, ff_ratio, sf_strength, sf_ratio, rsq, ff_f, ff_df,
-                                sf_f, sf_df, table_consts, length, inv_length, LUCY, True, False)
+                                ff_strength, ff_ratio, sf_strength, sf_ratio, ff_table, sf_table,
+                                table_consts, length, inv_length, LUCY, True, False)
         elif kernel == WENDLAND_C2 and not tabulated and not periodic_any:
             _acceleration_chunk(lo, hi, acc, fluid_pos, fluid_vel, fluid_inv_rho, fluid_q,
                                 solid_pos, solid_vel, solid_inv_rho, solid_q, ff_start, ff_count,
                                 ff_nb, fs_start, fs_count, fs_nb, inv_h, pres, visc0, inv_mass,
-                                ff_strength, ff_ratio, sf_strength, sf_ratio, rsq, ff_f, ff_df,
-                                sf_f, sf_df, table_consts, length, inv_length, WENDLAND_C2, False,
+                                ff_strength, ff_ratio, sf_strength, sf_ratio, ff_table, sf_table,
+                                table_consts, length, inv_length, WENDLAND_C2, False,
                                 False)
         else:
             _acceleration_chunk(lo, hi, acc, fluid_pos, fluid_vel, fluid_inv_rho, fluid_q,
                                 solid_pos, solid_vel, solid_inv_rho, solid_q, ff_start, ff_count,
                                 ff_nb, fs_start, fs_count, fs_nb, inv_h, pres, visc0, inv_mass,
-                                ff_strength, ff_ratio, sf_strength, sf_ratio, rsq, ff_f, ff_df,
-                                sf_f, sf_df, table_consts, length, inv_length, kernel, tabulated,
+                                ff_strength, ff_ratio, sf_strength, sf_ratio, ff_table, sf_table,
+                                table_consts, length, inv_length, kernel, tabulated,
                                 periodic_any)
     for i in prange(n):
         for a in range(3):

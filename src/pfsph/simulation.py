@@ -33,19 +33,17 @@ SOLID_ARRAYS = ("solid_pos", "solid_vel", "solid_rho", "solid_pres", "solid_q", 
 
 
 def pair_table_arrays(case: Case):
-    """(5, N) table rows and (2,) constants for ``physics.fluid_acceleration``: the
-    LAMMPS-style tabulated F of ``[model] pair_force = "table"``, or (5, 0) for the
-    analytic F."""
+    """(2, N, 4) lookup rows and (2,) constants for ``physics.fluid_acceleration``:
+    the LAMMPS-style tabulated F of ``[model] pair_force = "table"`` (fluid-fluid,
+    solid-fluid), or (2, 0, 4) for the analytic F."""
     model, frc = case.model, case.forces
     if model.pair_force != "table":
-        return np.zeros((5, 0)), np.zeros(2)
+        return np.zeros((2, 0, 4)), np.zeros(2)
     h = case.resolution.support_radius
     inner = model.table_inner_radius or h / model.table_points
     ff = PairTable(h, frc.fluid_fluid_strength, frc.fluid_fluid_ratio, model.table_points, inner)
     sf = PairTable(h, frc.solid_fluid_strength, frc.solid_fluid_ratio, model.table_points, inner)
-    rows = np.vstack([ff.rsq, ff.force_over_r, ff.delta_force_over_r, sf.force_over_r,
-                      sf.delta_force_over_r])
-    return np.ascontiguousarray(rows), np.array([ff.inner_sq, ff.inv_delta])
+    return np.ascontiguousarray(np.stack([ff.rows, sf.rows])), np.array([ff.inner_sq, ff.inv_delta])
 
 
 class SimulationError(RuntimeError):
@@ -222,11 +220,11 @@ class Simulation:
         fluid-solid, solid-fluid) with cutoff h + skin."""
         order, self.fluid_start = neighbours.sort_by_cell(self.fluid_pos, self.grid)
         for name in FLUID_ARRAYS:
-            setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
+            setattr(self, name, np.take(getattr(self, name), order, axis=0))
         if self.moving_solid:
             order, self.solid_start = neighbours.sort_by_cell(self.solid_pos, self.grid)
             for name in SOLID_ARRAYS:
-                setattr(self, name, np.ascontiguousarray(getattr(self, name)[order]))
+                setattr(self, name, np.take(getattr(self, name), order, axis=0))
             self._solid_shift = 0.0
         cutoff = self.h + self.skin
         cap = getattr(self, "_capacity", {})

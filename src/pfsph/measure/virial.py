@@ -38,7 +38,7 @@ def _particle_virial(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, so
     pres = -mass * grad
     visc0 = 2.0 * viscosity * mass * grad
     periodic_any = _any_periodic(inv_length)
-    tabulated, rsq, ff_f, ff_df, sf_f, sf_df = table_rows(pair_tables)
+    tabulated, ff_table, sf_table = table_rows(pair_tables)
     for i in range(n):
         xi, yi, zi = fluid_pos[i, 0], fluid_pos[i, 1], fluid_pos[i, 2]
         vxi, vyi, vzi = fluid_vel[i, 0], fluid_vel[i, 1], fluid_vel[i, 2]
@@ -52,8 +52,8 @@ def _particle_virial(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, so
                 continue
             radial, visc = _pair_coefficients(r2, inv_h, kernel, pres * (fluid_q[i] + fluid_q[j]),
                                               ff_strength, ff_ratio, inv_mass,
-                                              visc_i * fluid_inv_rho[j], tabulated, rsq, ff_f,
-                                              ff_df, table_consts)
+                                              visc_i * fluid_inv_rho[j], tabulated, ff_table,
+                                              table_consts, False)
             w = mass * (radial * r2 + visc * (dx * (vxi - fluid_vel[j, 0]) + dy * (vyi - fluid_vel[j, 1])
                                               + dz * (vzi - fluid_vel[j, 2])))
             out[i] += 0.5 * w
@@ -67,8 +67,8 @@ def _particle_virial(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, so
                 continue
             radial, visc = _pair_coefficients(r2, inv_h, kernel, pres * (fluid_q[i] + solid_q[j]),
                                               sf_strength, sf_ratio, inv_mass,
-                                              visc_i * solid_inv_rho[j], tabulated, rsq, sf_f,
-                                              sf_df, table_consts)
+                                              visc_i * solid_inv_rho[j], tabulated, sf_table,
+                                              table_consts, False)
             out[i] += 0.5 * mass * (radial * r2 + visc * (dx * vxi + dy * vyi + dz * vzi))
     return out
 
