@@ -85,6 +85,30 @@ def test_query_set_against_other_candidates(name):
     assert nl.count.shape == (180,)
 
 
+@pytest.mark.parametrize("name", list(PERIODICITIES))
+@pytest.mark.parametrize("cells_per_cutoff", [1, 2])
+def test_query_set_against_a_thin_plate(name, cells_per_cutoff):
+    """Candidates in a plate (y in [1.2, 1.5]), queries everywhere, some outside the
+    box: the query cells out of the plate's reach are skipped without scanning
+    (``_within_reach``), and the list still equals brute force."""
+    periodic = PERIODICITIES[name]
+    rng = np.random.default_rng(29)
+    query = _points(rng, 400, periodic)
+    cand = _points(rng, 300, periodic)
+    cand[:, 1] = rng.uniform(1.2, 1.5, 300)
+    grid = neighbours.make_grid(LOWER, UPPER, CUTOFF, periodic, cells_per_cutoff=cells_per_cutoff)
+    got, nl = _listed_pairs(query, cand, grid, same_set=False)
+    expect = _reference(query, cand, periodic, same_set=False)
+    assert got == expect
+    near_plate = {i for i, _ in expect}
+    assert 50 < len(near_plate) < 350      # some queries reach the plate, some do not
+    if not periodic[1] and cells_per_cutoff == 2:   # the skip is exercised (y cells 5)
+        cells = neighbours.cell_index(query, grid)
+        reach = np.ceil(CUTOFF / grid.cell_size - 1e-12).astype(np.int64)
+        kept = neighbours._within_reach(np.unique(cells), cand, grid, reach)
+        assert not kept.all()
+
+
 def test_coincident_points_of_different_sets_are_neighbours():
     # same_set=False must not drop j == i: here query k and candidate k coincide
     rng = np.random.default_rng(5)

@@ -210,10 +210,14 @@ def _scan(query_pos, query_cells, part_start, query_start, cand_pos, cand_start,
                 k = 0
                 for zpart in range(2):
                     zlo, zhi, zq = (z0, z1, query_pos[i, 2]) if zpart == 0 else (z2, z3, query_pos[i, 2] - sz)
+                    if mode == HALF and zpart == 0:
+                        zlo = max(zlo, cz)     # lower z-layers hold only j < i
                     for z in range(zlo, zhi + 1):
                         for ypart in range(2):
                             if ypart == 0:
                                 ylo, yhi, yq = y0, y1, query_pos[i, 1]
+                                if mode == HALF and zpart == 0 and z == cz:
+                                    ylo = max(ylo, cy)     # so do the lower rows of i's layer
                             else:
                                 ylo, yhi, yq = y2, y3, query_pos[i, 1] - sy
                             for y in range(ylo, yhi + 1):
@@ -269,6 +273,22 @@ class NeighbourList:
         return rows, cols.astype(np.int64)
 
 
+def _within_reach(cells, cand_pos, grid: CellGrid, reach) -> np.ndarray:
+    """Mask of the ``cells`` (linear indices) whose scan window (``reach`` cells on
+    each side) meets the cell range of ``cand_pos`` on every non-periodic axis."""
+    keep = np.ones(cells.size, dtype=bool)
+    if cand_pos.shape[0] == 0:
+        return ~keep
+    nx, ny = grid.dims[0], grid.dims[1]
+    coords = (cells % nx, (cells // nx) % ny, cells // (nx * ny))
+    lo = np.clip(np.floor((cand_pos.min(axis=0) - grid.lower) / grid.cell_size), 0, grid.dims - 1)
+    hi = np.clip(np.floor((cand_pos.max(axis=0) - grid.lower) / grid.cell_size), 0, grid.dims - 1)
+    for a in range(3):
+        if not grid.periodic[a]:
+            keep &= (coords[a] >= lo[a] - reach[a]) & (coords[a] <= hi[a] + reach[a])
+    return keep
+
+
 def verlet_list(query_pos, query_start, cand_pos, cand_start, grid: CellGrid, cutoff,
                 same_set=False, capacity=None, half=False, reuse=None) -> NeighbourList:
     """Verlet list of every query point: the candidates within ``cutoff``.
@@ -284,10 +304,16 @@ def verlet_list(query_pos, query_start, cand_pos, cand_start, grid: CellGrid, cu
     # cells to scan on each side, per axis (a thin non-periodic axis has one short cell)
     reach = np.ceil(cutoff / grid.cell_size - 1e-12).astype(np.int64)
     occupied = np.flatnonzero(np.diff(query_start)).astype(np.int64)
+    counts = np.empty(nq, dtype=np.int64)
+    if not same_set:
+        # skip the query cells out of reach of every candidate on a non-periodic axis
+        # (most of a droplet, for the solid of a flat plate): their windows hold no
+        # candidate, so the lists are the same
+        counts[:] = 0
+        occupied = occupied[_within_reach(occupied, cand_pos, grid, reach)]
     parts = balanced_parts(query_start[occupied + 1] - query_start[occupied], SCAN_PARTS)
     if capacity is None:
         capacity = 64
-    counts = np.empty(nq, dtype=np.int64)
     while True:
         start = np.arange(nq, dtype=np.int64) * capacity
         if reuse is not None and reuse.index.size >= nq * capacity:
