@@ -496,3 +496,36 @@ def test_acceleration_equals_brute_force_eq9(kernel, pair_force, periodic):
         rows, cols = sim._near_fs.pairs()
         raw = np.abs(sim.fluid_pos[rows, 0] - sim.solid_pos[cols, 0])
         assert np.any(raw > 0.5 * sim.length[0])
+
+
+def test_chunks_split_the_pair_work_and_do_not_change_the_sums():
+    """The density and force passes split the fluid into N_CHUNKS chunks of equal
+    pair work (physics.balanced_chunks; a half list's last rows are the shortest).
+    The chunks only regroup the sums: densities and accelerations with equal
+    particle counts per chunk, or with every particle in one chunk, agree to
+    rounding."""
+    from pfsph import physics
+    drop = {"kind": "fluid_sphere", "centre": [0.0, 4.6e-4, 0.0], "radius": 3.4e-4}
+    sim = Simulation.from_case(_case([PLATE, drop], gravity=9.81))
+    rng = np.random.default_rng(5)
+    velocity = rng.normal(0.0, 0.05, sim.fluid_vel.shape)
+    sim.fluid_pos += rng.normal(0.0, 2e-6, sim.fluid_pos.shape)
+    sim.rebuild()
+    start = sim.chunk_start
+    n = sim.n_fluid
+    assert start[0] == 0 and start[-1] == n and np.all(np.diff(start) >= 0)
+    from pfsph.simulation import ROW_WORK
+    weight = sim.ff.count + sim.fs.count + ROW_WORK
+    chunk_work = lambda bounds: np.array([weight[a:b].sum() for a, b in zip(bounds[:-1], bounds[1:])])
+    even = physics.even_chunks(n)
+    # equal to within one particle's work, and closer than equal particle counts
+    assert np.ptp(chunk_work(start)) <= 2 * weight.max()
+    assert np.ptp(chunk_work(start)) < 0.5 * np.ptp(chunk_work(even))
+    results = []
+    for chunks in (start, even, np.array([0] + [n] * physics.N_CHUNKS)):
+        sim.chunk_start = chunks
+        sim.compute_rhs(velocity)
+        results.append((sim.fluid_rho.copy(), sim.fluid_acc.copy()))
+    for rho, acc in results[1:]:
+        np.testing.assert_allclose(rho, results[0][0], rtol=1e-13)
+        np.testing.assert_allclose(acc, results[0][1], rtol=0, atol=1e-11 * np.abs(acc).max())

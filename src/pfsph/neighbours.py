@@ -233,8 +233,10 @@ def _scan(query_pos, query_cells, part_start, query_start, cand_pos, cand_start,
                 counts[i] = k
 
 
-# parts the occupied query cells are split into for the threads (equal particle counts)
+# parts the occupied query cells are split into for the threads (equal particle
+# counts, or equal expected work: see verlet_list)
 SCAN_PARTS = 64
+ROW_COST = 10
 
 
 def balanced_parts(weights, n_parts):
@@ -320,7 +322,8 @@ def _within_reach(cells, cand_pos, grid: CellGrid, reach) -> np.ndarray:
 
 
 def verlet_list(query_pos, query_start, cand_pos, cand_start, grid: CellGrid, cutoff,
-                same_set=False, capacity=None, half=False, reuse=None) -> NeighbourList:
+                same_set=False, capacity=None, half=False, reuse=None,
+                expected=None) -> NeighbourList:
     """Verlet list of every query point: the candidates within ``cutoff``.
 
     Query and candidate points must both be sorted by cell of ``grid``
@@ -328,7 +331,10 @@ def verlet_list(query_pos, query_start, cand_pos, cand_start, grid: CellGrid, cu
     repeated with more room if a row overflows.  ``same_set`` excludes ``j == i``;
     ``half`` (same set only) keeps each pair once, as j > i.  ``reuse``: a list this
     one replaces; its index buffer is overwritten if it is large enough (saves
-    allocating and page-faulting tens of MB at every rebuild).
+    allocating and page-faulting tens of MB at every rebuild).  ``expected``: an
+    estimate of each query's neighbour count (the last build's, say), used only to
+    split the work evenly between threads (a half list's last rows are the
+    shortest); by default the split is by particle count.
     """
     nq = query_pos.shape[0]
     # cells to scan on each side, per axis (a thin non-periodic axis has one short cell)
@@ -341,7 +347,13 @@ def verlet_list(query_pos, query_start, cand_pos, cand_start, grid: CellGrid, cu
         # candidate, so the lists are the same
         counts[:] = 0
         occupied = occupied[_within_reach(occupied, cand_pos, grid, reach)]
-    parts = balanced_parts(query_start[occupied + 1] - query_start[occupied], SCAN_PARTS)
+    weight = query_start[occupied + 1] - query_start[occupied]
+    if expected is not None:
+        # each query costs its window's row visits (~ ROW_COST candidates) plus its
+        # candidates, which scale with its neighbours
+        work = np.concatenate(([0], np.cumsum(expected)))
+        weight = ROW_COST * weight + work[query_start[occupied + 1]] - work[query_start[occupied]]
+    parts = balanced_parts(weight, SCAN_PARTS)
     if capacity is None:
         capacity = 64
     while True:

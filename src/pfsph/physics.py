@@ -63,21 +63,38 @@ def pressure_from_density(rho, reference_density, sound_speed, eos_exponent):
 # Fluid-fluid pairs are visited once (half Verlet list, j > i): the pair term is added
 # to i and (with its sign) to j.  To do that without atomics the fluid is split into
 # N_CHUNKS contiguous chunks, each adding into its own buffer row; the rows are then
-# summed in a fixed order.  The result depends on N_CHUNKS, never on the thread count.
+# summed in a fixed order.  The result depends on the chunk bounds, never on the
+# thread count.  The bounds (``chunk_start``, N_CHUNKS + 1 offsets) split the pair
+# work evenly (:func:`balanced_chunks`): with half lists the last particles list the
+# fewest pairs, and equal particle counts gave one of two threads 16 % more work.
 N_CHUNKS = 8
 
 
-@njit(cache=True, inline="always")
-def _chunk_bounds(c, n):
-    return (c * n) // N_CHUNKS, ((c + 1) * n) // N_CHUNKS
+def balanced_chunks(work) -> np.ndarray:
+    """``chunk_start`` (N_CHUNKS + 1 offsets) splitting particles 0..n-1 into
+    contiguous chunks of about equal total ``work`` (one number per particle, e.g.
+    its Verlet row lengths)."""
+    work = np.asarray(work, dtype=np.float64)
+    n = work.size
+    total = np.concatenate(([0.0], np.cumsum(work)))
+    targets = total[-1] * np.arange(1, N_CHUNKS) / N_CHUNKS
+    inner = np.searchsorted(total, targets, side="left") if total[-1] > 0 else \
+        (np.arange(1, N_CHUNKS) * n) // N_CHUNKS
+    return np.concatenate(([0], np.clip(inner, 0, n), [n])).astype(np.int64)
+
+
+def even_chunks(n) -> np.ndarray:
+    """``chunk_start`` with equal particle counts."""
+    return (np.arange(N_CHUNKS + 1, dtype=np.int64) * n) // N_CHUNKS
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
 def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_count, fs_nb,
-                  mass, h, kernel, length, inv_length, buffer, rho_out,
+                  mass, h, kernel, length, inv_length, chunk_start, buffer, rho_out,
                   ff_near_count, ff_near, fs_near_count, fs_near):
     """Eq. 13 for every fluid particle: self term plus fluid (half list) and solid
-    neighbours.  ``buffer`` is scratch of shape (N_CHUNKS, n_fluid).
+    neighbours.  ``chunk_start``: the N_CHUNKS + 1 chunk offsets (see N_CHUNKS);
+    ``buffer`` is scratch of shape (N_CHUNKS, n_fluid).
 
     On the way it writes the pairs that interact, 0 < r < h, as lists with the rows of
     ``ff_start`` / ``fs_start`` (``*_near``, same size as ``*_nb``) and their counts
@@ -91,7 +108,7 @@ def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_
     periodic_any = _any_periodic(inv_length)
     n = fluid_pos.shape[0]
     for c in prange(N_CHUNKS):
-        lo, hi = _chunk_bounds(c, n)
+        lo, hi = chunk_start[c], chunk_start[c + 1]
         acc = buffer[c]
         acc[:] = 0.0
         for i in range(lo, hi):
@@ -323,7 +340,8 @@ def _acceleration_chunk(lo, hi, acc, fluid_pos, fluid_vel, fluid_inv_rho, fluid_
 def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, solid_vel,
                        solid_inv_rho, solid_q, ff_start, ff_count, ff_nb, fs_start, fs_count, fs_nb, mass, h,
                        kernel, viscosity, ff_strength, ff_ratio, sf_strength, sf_ratio,
-                       pair_tables, table_consts, gravity, length, inv_length, buffer, acc_out):
+                       pair_tables, table_consts, gravity, length, inv_length, chunk_start, buffer,
+                       acc_out):
     """Eq. 9 for every fluid particle i (j over fluid and solid neighbours):
 
     dv_i/dt = - sum_j m (P_i/rho_i^2 + P_j/rho_j^2) dW/dr e_ij
@@ -335,7 +353,8 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
     ``*_q`` hold P/rho^2 and ``*_inv_rho`` 1/rho.  With e_ij = d/r and
     (dW/dr)/r = G g(q), every pair term is a multiple of d or of v_ij.  All masses
     are equal, so each fluid-fluid term is antisymmetric: visited once (half list),
-    added to i and subtracted from j.  ``buffer``: scratch (N_CHUNKS, n_fluid, 3).
+    added to i and subtracted from j.  ``chunk_start``: the chunk offsets (see
+    N_CHUNKS); ``buffer``: scratch (N_CHUNKS, n_fluid, 3).
 
     The lists must hold only interacting pairs, 0 < r < h: the lists that
     :func:`fluid_density` writes, as :class:`pfsph.simulation.Simulation` passes
@@ -360,7 +379,7 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
     tabulated, ff_table, sf_table = table_rows(pair_tables)
     n = fluid_pos.shape[0]
     for c in prange(N_CHUNKS):
-        lo, hi = _chunk_bounds(c, n)
+        lo, hi = chunk_start[c], chunk_start[c + 1]
         acc = buffer[c]
         acc[:, :] = 0.0
         if kernel == LUCY and tabulated and not periodic_any:

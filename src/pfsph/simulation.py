@@ -26,6 +26,9 @@ CELLS_PER_CUTOFF = 2
 # fluid, whichever is larger
 MAX_SUSPECTS = 64
 SUSPECT_FRACTION = 0.01
+# per-row cost of a pass in units of one pair, for balancing the chunks
+ROW_WORK = 4
+
 FLUID_ARRAYS = ("fluid_pos", "fluid_vel", "fluid_vel_extrapolated", "fluid_acc", "fluid_rho",
                 "fluid_pres", "fluid_q", "fluid_inv_rho", "fluid_id")
 SOLID_ARRAYS = ("solid_pos", "solid_vel", "solid_rho", "solid_pres", "solid_q", "solid_inv_rho",
@@ -219,6 +222,9 @@ class Simulation:
         """Sort the fluid by cell and rebuild all Verlet lists (fluid-fluid,
         fluid-solid, solid-fluid) with cutoff h + skin."""
         order, self.fluid_start = neighbours.sort_by_cell(self.fluid_pos, self.grid)
+        old = getattr(self, "_lists", {})
+        # the last build's row lengths, in the new order: the scan's work estimate
+        expected = old["ff"].count[order] if "ff" in old else None
         for name in FLUID_ARRAYS:
             setattr(self, name, np.take(getattr(self, name), order, axis=0))
         if self.moving_solid:
@@ -228,11 +234,10 @@ class Simulation:
             self._solid_shift = 0.0
         cutoff = self.h + self.skin
         cap = getattr(self, "_capacity", {})
-        old = getattr(self, "_lists", {})
         fpos, fstart, spos, sstart = self.fluid_pos, self.fluid_start, self.solid_pos, self.solid_start
         self.ff = neighbours.verlet_list(fpos, fstart, fpos, fstart, self.grid, cutoff,
                                          same_set=True, half=True, capacity=cap.get("ff"),
-                                         reuse=old.get("ff"))
+                                         reuse=old.get("ff"), expected=expected)
         self.fs = neighbours.verlet_list(fpos, fstart, spos, sstart, self.grid, cutoff,
                                          capacity=cap.get("fs"), reuse=old.get("fs"))
         # the solid-fluid list is the reverse of the fluid-solid one (same pairs)
@@ -242,6 +247,8 @@ class Simulation:
         self._near_ff = _near_list(self.ff, getattr(self, "_near_ff", None))
         self._near_fs = _near_list(self.fs, getattr(self, "_near_fs", None))
         self._capacity = {"ff": self.ff.capacity, "fs": self.fs.capacity}
+        # chunks of equal pair work for the density and force passes (physics.N_CHUNKS)
+        self.chunk_start = physics.balanced_chunks(self.ff.count + self.fs.count + ROW_WORK)
         self.solid_rho[:] = self.solid_part
         if self.solid_mode == physics.EXTRAPOLATED:     # solids that lost their fluid
             self.solid_pres[:] = 0.0
@@ -282,7 +289,8 @@ class Simulation:
         near_ff, near_fs = self._near_ff, self._near_fs
         physics.fluid_density(self.fluid_pos, self.solid_pos, ff.start, ff.count, ff.index,
                               fs.start, fs.count, fs.index, self.mass, self.h, self.density_kernel,
-                              self.length, self.inv_length, self._density_buffer, self.fluid_rho,
+                              self.length, self.inv_length, self.chunk_start, self._density_buffer,
+                              self.fluid_rho,
                               near_ff.count, near_ff.index, near_fs.count, near_fs.index)
         physics.pressure_terms(self.fluid_rho, self.rho0, self.c, self.gamma,
                                self.fluid_pres, self.fluid_q, self.fluid_inv_rho)
@@ -304,7 +312,8 @@ class Simulation:
             self.solid_vel, self.solid_inv_rho, self.solid_q, near_ff.start, near_ff.count,
             near_ff.index, near_fs.start, near_fs.count, near_fs.index,
             self.mass, self.h, self.kernel, self.mu, *self.ff_force, *self.sf_force,
-            self.pair_tables, self.table_consts, self.gravity, self.length, self.inv_length, self._force_buffer, self.fluid_acc)
+            self.pair_tables, self.table_consts, self.gravity, self.length, self.inv_length, self.chunk_start, self._force_buffer,
+            self.fluid_acc)
         relax = self.case.relaxation
         if self.time < relax.duration:
             integrator.damp(self.fluid_acc, velocity_for_viscosity, 1.0 / relax.tau(self.time))
