@@ -94,6 +94,8 @@ BAD = [
      ["time.steps = 60", "time.end_time = 0.001", "exactly one"]),
     ("unknown_kernel", set_section("model", kernel="cubic_spline"), "case",
      ["model.kernel", "'cubic_spline'", "'wendland_c2'", "'lucy'"]),
+    ("table_inner_radius_at_h", set_section("model", pair_force="table", table_inner_radius=H * (1 - 1e-7)),
+     "case", ["model.table_inner_radius", "support_radius", "1 - 1e-6"]),
     ("unknown_solid_density", set_section("model", solid_density="mirror"), "case",
      ["model.solid_density", "'mirror'", "'summation'", "'reference'", "'extrapolated'"]),
     ("body_outside_domain",

@@ -229,6 +229,8 @@ def test_table_lookup_is_linear_interpolation_in_r2(n_points):
     got = np.array([lookup(x) for x in r2])
     np.testing.assert_allclose(got, expect, rtol=1e-9, atol=1e-12 * scale)
     np.testing.assert_array_equal(np.array([within(x) for x in r2]), got)
+    with pytest.raises(ValueError, match="too narrow"):     # bins of rounding width
+        forces.PairTable(H, S, A, n_points, H * (1 - 1e-14))
 
 
 @pytest.mark.parametrize("gamma", [3.0, 7.0, 5.5])

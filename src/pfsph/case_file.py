@@ -163,7 +163,8 @@ def case_from_dict(data: dict, default_name: str = "case", base_dir=None) -> Cas
                                  check=(lambda v: v >= 2, "must be at least 2"))
     model.table_inner_radius = m_s.get(
         "table_inner_radius", float, h / model.table_points,
-        check=(lambda v: 0 < v < h, f"must lie in (0, support_radius = {h:g}) m"))
+        check=(lambda v: 0 < v < h * (1.0 - 1e-6),
+               f"must lie in (0, support_radius = {h:g}) m, below (1 - 1e-6) x support_radius"))
     m_s.finish()
 
     gravity = _parse_gravity(_Section(data.get("gravity", {}), "gravity"))

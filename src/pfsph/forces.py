@@ -77,6 +77,10 @@ class PairTable:
         self.support_radius = float(support_radius)
         self.inner_sq = self.inner_radius * self.inner_radius
         delta = (self.support_radius * self.support_radius - self.inner_sq) / (n - 1)
+        if delta < 1e-12 * self.support_radius * self.support_radius:
+            # table_force_over_r_within relies on bins much wider than the rounding of r^2
+            raise ValueError("the table's bins are too narrow: its inner radius must lie below "
+                             "support_radius (1 - 1e-6)")
         self.inv_delta = 1.0 / delta
         self.rsq = self.inner_sq + np.arange(n) * delta
         self.radius = np.sqrt(self.rsq)

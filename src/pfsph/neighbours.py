@@ -313,6 +313,8 @@ def _within_reach(cells, cand_pos, grid: CellGrid, reach) -> np.ndarray:
     nx, ny = grid.dims[0], grid.dims[1]
     coords = (cells % nx, (cells // nx) % ny, cells // (nx * ny))
     low, high = _bounds(cand_pos)
+    if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))):
+        return keep        # a non-finite candidate: no skipping (the guard reports it)
     lo = np.clip(np.floor((low - grid.lower) / grid.cell_size), 0, grid.dims - 1)
     hi = np.clip(np.floor((high - grid.lower) / grid.cell_size), 0, grid.dims - 1)
     for a in range(3):
