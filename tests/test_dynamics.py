@@ -517,7 +517,7 @@ def test_chunks_split_the_pair_work_and_do_not_change_the_sums():
     from pfsph.simulation import ROW_WORK
     weight = sim.ff.count + sim.fs.count + ROW_WORK
     chunk_work = lambda bounds: np.array([weight[a:b].sum() for a, b in zip(bounds[:-1], bounds[1:])])
-    even = physics.even_chunks(n)
+    even = (np.arange(physics.N_CHUNKS + 1) * n) // physics.N_CHUNKS    # equal particle counts
     # equal to within one particle's work, and closer than equal particle counts
     assert np.ptp(chunk_work(start)) <= 2 * weight.max()
     assert np.ptp(chunk_work(start)) < 0.5 * np.ptp(chunk_work(even))

@@ -211,12 +211,12 @@ def test_table_lookup_is_linear_interpolation_in_r2(n_points):
     """LAMMPS' linear table (pair_style table linear N): F/r at a node is the node
     value, between nodes the straight line in r^2, below the inner radius the first
     bin continued.  The force loop's lookup without the upper clamp
-    (``table_force_over_r_within``, for r^2 < h^2) gives the same numbers, also at
+    (``within``, for r^2 < h^2) gives the same numbers, also at
     the largest double below h^2."""
     t = forces.PairTable(H, S, A, n_points, H / n_points)
     rows = t.rows
     lookup = lambda r2: forces.table_force_over_r(r2, rows, t.inner_sq, t.inv_delta)
-    within = lambda r2: forces.table_force_over_r_within(r2, rows, t.inner_sq, t.inv_delta)
+    within = lambda r2: forces.table_force_over_r(r2, rows, t.inner_sq, t.inv_delta, True)
     scale = np.abs(t.force_over_r).max()
     for k in range(n_points - 1):
         assert lookup(t.rsq[k]) == pytest.approx(t.force_over_r[k], rel=1e-12, abs=1e-12 * scale)

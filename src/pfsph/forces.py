@@ -100,22 +100,16 @@ class PairTable:
 
 
 @njit(cache=True, inline="always")
-def table_force_over_r(r2, rows, inner_sq, inv_delta):
+def table_force_over_r(r2, rows, inner_sq, inv_delta, within=False):
     """F(r)/r at r^2 = ``r2`` from the lookup ``rows`` of a :class:`PairTable`
     (LAMMPS' linear lookup).  Below the inner radius, where LAMMPS stops with "Pair
     distance < table inner cutoff", the first bin is extrapolated linearly; beyond
-    h the last bin is."""
-    k = int((r2 - inner_sq) * inv_delta)
-    k = min(max(k, 0), rows.shape[0] - 2)
-    return rows[k, 1] + (r2 - rows[k, 0]) * inv_delta * rows[k, 2]
-
-
-@njit(cache=True, inline="always")
-def table_force_over_r_within(r2, rows, inner_sq, inv_delta):
-    """:func:`table_force_over_r` for 0 < r2 < h^2 only (pairs that interact; the
-    caller guarantees it, NaN excluded): there k <= N - 1, a valid row (whose
-    increment is 0), so the upper clamp is left out (5 % of the force loop)."""
+    h the last bin is.  ``within``: the caller guarantees 0 < r2 < h^2 (pairs that
+    interact, NaN excluded); then k <= N - 1, a valid row (whose increment is 0),
+    and the upper clamp is left out (5 % of the force loop)."""
     k = max(int((r2 - inner_sq) * inv_delta), 0)
+    if not within:
+        k = min(k, rows.shape[0] - 2)
     return rows[k, 1] + (r2 - rows[k, 0]) * inv_delta * rows[k, 2]
 
 

@@ -239,14 +239,16 @@ SCAN_PARTS = 64
 ROW_COST = 10
 
 
-def balanced_parts(weights, n_parts):
-    """Offsets splitting ``weights`` (one per item, in order) into at most ``n_parts``
-    contiguous parts of about equal total weight: part p is items
-    ``offsets[p]:offsets[p + 1]``."""
+def balanced_parts(weights, n_parts, keep_empty=False):
+    """Offsets splitting ``weights`` (one per item, in order) into contiguous parts of
+    about equal total weight: part p is items ``offsets[p]:offsets[p + 1]``.  At most
+    ``n_parts`` parts (empty ones dropped), or exactly ``n_parts`` with
+    ``keep_empty``."""
     total = np.concatenate(([0], np.cumsum(weights)))
     targets = total[-1] * np.arange(1, n_parts) / n_parts
     inner = np.searchsorted(total, targets, side="left")
-    return np.unique(np.concatenate(([0], inner, [len(weights)]))).astype(np.int64)
+    offsets = np.concatenate(([0], inner, [len(weights)])).astype(np.int64)
+    return offsets if keep_empty else np.unique(offsets)
 
 
 @dataclass

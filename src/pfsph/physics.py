@@ -29,8 +29,8 @@ from numba import njit, prange
 
 from .kernels import (LUCY, WENDLAND_C2, gradient_factor, kernel_gradient_shape, kernel_shape, kernel_shape_r2,
                       kernel_value, value_factor)
-from .forces import table_force_over_r, table_force_over_r_within
-from .neighbours import wrap
+from .forces import table_force_over_r
+from .neighbours import balanced_parts, wrap
 
 # IEEE-safe fast-math: reassociation and contraction, but NaN/inf stay visible to the
 # blow-up guard (no 'nnan'/'ninf').
@@ -73,19 +73,8 @@ N_CHUNKS = 8
 def balanced_chunks(work) -> np.ndarray:
     """``chunk_start`` (N_CHUNKS + 1 offsets) splitting particles 0..n-1 into
     contiguous chunks of about equal total ``work`` (one number per particle, e.g.
-    its Verlet row lengths)."""
-    work = np.asarray(work, dtype=np.float64)
-    n = work.size
-    total = np.concatenate(([0.0], np.cumsum(work)))
-    targets = total[-1] * np.arange(1, N_CHUNKS) / N_CHUNKS
-    inner = np.searchsorted(total, targets, side="left") if total[-1] > 0 else \
-        (np.arange(1, N_CHUNKS) * n) // N_CHUNKS
-    return np.concatenate(([0], np.clip(inner, 0, n), [n])).astype(np.int64)
-
-
-def even_chunks(n) -> np.ndarray:
-    """``chunk_start`` with equal particle counts."""
-    return (np.arange(N_CHUNKS + 1, dtype=np.int64) * n) // N_CHUNKS
+    its Verlet row lengths); chunks may be empty."""
+    return balanced_parts(work, N_CHUNKS, keep_empty=True)
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
@@ -250,10 +239,7 @@ def _pair_coefficients(r2, inv_h, kernel, pres_q_sum, strength, ratio, inv_mass,
     if tabulated:
         # the table gives F/r from r^2: no division needed
         g = kernel_gradient_shape(np.sqrt(r2) * inv_h, kernel)
-        if within:
-            force_over_r = table_force_over_r_within(r2, table, table_consts[0], table_consts[1])
-        else:
-            force_over_r = table_force_over_r(r2, table, table_consts[0], table_consts[1])
+        force_over_r = table_force_over_r(r2, table, table_consts[0], table_consts[1], within)
     else:
         inv_r = 1.0 / np.sqrt(r2)
         q = r2 * inv_r * inv_h
