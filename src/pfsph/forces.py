@@ -78,9 +78,9 @@ class PairTable:
         self.inner_sq = self.inner_radius * self.inner_radius
         delta = (self.support_radius * self.support_radius - self.inner_sq) / (n - 1)
         if delta < 1e-12 * self.support_radius * self.support_radius:
-            # table_force_over_r_within relies on bins much wider than the rounding of r^2
-            raise ValueError("the table's bins are too narrow: its inner radius must lie below "
-                             "support_radius (1 - 1e-6)")
+            # table_force_over_r(within=True) relies on bins much wider than the rounding of r^2
+            raise ValueError(f"the table's bins are too narrow ({delta:.3g} m^2 < 1e-12 h^2): "
+                             "use a smaller inner radius or fewer points")
         self.inv_delta = 1.0 / delta
         self.rsq = self.inner_sq + np.arange(n) * delta
         self.radius = np.sqrt(self.rsq)

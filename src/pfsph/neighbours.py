@@ -112,10 +112,7 @@ def sort_by_cell(pos, grid: CellGrid):
 
 def cell_starts(pos_sorted, grid: CellGrid) -> np.ndarray:
     """Cell start offsets for positions already sorted by cell."""
-    counts = np.bincount(cell_index(pos_sorted, grid), minlength=grid.n_cells)
-    cell_start = np.zeros(grid.n_cells + 1, dtype=np.int64)
-    np.cumsum(counts, out=cell_start[1:])
-    return cell_start
+    return sort_by_cell(pos_sorted, grid)[1]
 
 
 @njit(cache=True, inline="always")
