@@ -529,3 +529,23 @@ def test_chunks_split_the_pair_work_and_do_not_change_the_sums():
     for rho, acc in results[1:]:
         np.testing.assert_allclose(rho, results[0][0], rtol=1e-13)
         np.testing.assert_allclose(acc, results[0][1], rtol=0, atol=1e-11 * np.abs(acc).max())
+    # each chunk zeroes and sums only the buffer rows its pairs can reach
+    # (physics.chunk_reach): the largest j + 1 of its half-list rows, or its end
+    sim.chunk_start = start
+    rows, cols = sim.ff.pairs()
+    for c in range(physics.N_CHUNKS):
+        mine = (rows >= start[c]) & (rows < start[c + 1])
+        expected = max(start[c + 1], cols[mine].max() + 1 if mine.any() else 0)
+        assert sim._chunk_reach[c] == expected
+    # no periodic axis: reading only the rows' last entries gives the same reach
+    full_read = physics.chunk_reach(start, sim.ff.start, sim.ff.count, sim.ff.index, False)
+    assert not np.any(sim.periodic) and np.array_equal(full_read, sim._chunk_reach)
+    assert sim._chunk_reach[:-1].min() < n     # the windows do skip rows here
+    # ... and give the same sums, bitwise, as zeroing and summing whole buffers
+    sim._density_buffer[:] = np.nan              # stale rows outside a window are never read
+    sim._force_buffer[:] = np.nan
+    sim.compute_rhs(velocity)
+    windowed = sim.fluid_rho.copy(), sim.fluid_acc.copy()
+    sim._chunk_reach = np.full(physics.N_CHUNKS, n, dtype=np.int64)
+    sim.compute_rhs(velocity)
+    assert np.array_equal(windowed[0], sim.fluid_rho) and np.array_equal(windowed[1], sim.fluid_acc)

@@ -247,12 +247,82 @@ def test_half_list_holds_every_pair_once(name, cells_per_cutoff):
     nl = neighbours.verlet_list(ps, start, ps, start, grid, CUTOFF, same_set=True, half=True)
     rows, cols = nl.pairs()
     assert np.all(cols > rows)
+    if not any(periodic):
+        # rows come out ascending (physics.chunk_reach reads only their last entry)
+        ascending = np.diff(cols) > 0
+        assert np.all(ascending | (np.diff(rows) != 0))
     listed = list(zip(rows.tolist(), cols.tolist()))
     expect = {(i, j) for i, j in _reference(ps, ps, periodic, same_set=True) if j > i}
     assert len(expect) > 1000
     assert len(listed) == len(expect) and set(listed) == expect
 
 
+
+
+
+def _hair_cases(grid, periodic, rng):
+    """Query points placed so that a cell boundary lies 5e-9 cutoffs inside the
+    cutoff along +-x, +-y or +-z, with a candidate just past that boundary (2.5e-9
+    inside the cutoff: must be listed) and one 1e-7 outside it; plus shells of
+    candidates a hair inside and outside the cutoff around random points."""
+    queries, cands, must = [], [], []
+    cs = grid.cell_size
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            for boundary in (1, 2, grid.dims[axis] - 1):       # near the edges too
+                q = LOWER + rng.uniform(0.2, 0.8, 3) * (UPPER - LOWER)
+                wall = LOWER[axis] + boundary * cs[axis]
+                q[axis] = wall - sign * CUTOFF * (1 - 5e-9)
+                queries.append(q)
+                for f, listed in ((1 - 2.5e-9, True), (1 + 1e-7, False)):
+                    c = q.copy()
+                    c[axis] += sign * CUTOFF * f
+                    cands.append(c)
+                    must.append((len(queries) - 1, len(cands) - 1, listed))
+    for _ in range(6):
+        q = _points(rng, 1, periodic, spill=0.7)[0]
+        queries.append(q)
+        d = rng.normal(size=(100, 3))
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        for f, listed in ((1 - 1e-7, True), (1 + 1e-7, False)):
+            for c in q + CUTOFF * f * d:
+                cands.append(c)
+                must.append((len(queries) - 1, len(cands) - 1, listed))
+    queries, cands = np.array(queries), np.array(cands)
+    for pts in (queries, cands):     # periodic axes: wrap into the box
+        for a in range(3):
+            if periodic[a]:
+                pts[:, a] = LOWER[a] + np.mod(pts[:, a] - LOWER[a], UPPER[a] - LOWER[a])
+    return queries, cands, must
+
+
+@pytest.mark.parametrize("cells_per_cutoff", [1, 2, 3])
+@pytest.mark.parametrize("name", list(PERIODICITIES))
+def test_pairs_a_hair_inside_the_cutoff_are_found(name, cells_per_cutoff):
+    """The scan trims each query's rows to its sphere (rows out of reach skipped, x
+    cut to the chord).  Candidates a hair inside the cutoff just past a cell
+    boundary, in every axis direction, near the grid edges, across periodic
+    boundaries and on shells, are all listed and those a hair outside are not, in
+    cross-set and in half lists.  Fails for a chord or row test short by 1e-8."""
+    periodic = PERIODICITIES[name]
+    rng = np.random.default_rng(41)
+    grid = neighbours.make_grid(LOWER, UPPER, CUTOFF, periodic, cells_per_cutoff=cells_per_cutoff)
+    queries, cands, must = _hair_cases(grid, periodic, rng)
+    got, _ = _listed_pairs(queries, cands, grid, same_set=False)
+    expect = _reference(queries, cands, periodic, same_set=False)
+    assert all(((i, j) in expect) == listed for i, j, listed in must)
+    assert got == expect
+    # the same points as one set, in a half list (each pair once, j > i)
+    pts = np.concatenate([queries, cands])
+    order, start = neighbours.sort_by_cell(pts, grid)
+    ps = np.ascontiguousarray(pts[order])
+    nl = neighbours.verlet_list(ps, start, ps, start, grid, CUTOFF, same_set=True, half=True)
+    rows, cols = nl.pairs()
+    listed = [(min(a, b), max(a, b)) for a, b in zip(order[rows].tolist(), order[cols].tolist())]
+    nq, listed_set = len(queries), set(listed)
+    assert all(((i, nq + j) in listed_set) == ok for i, j, ok in must)
+    ref = {(min(a, b), max(a, b)) for a, b in _reference(pts, pts, periodic, same_set=True)}
+    assert len(listed) == len(ref) and listed_set == ref
 
 # ------------------------------------------------------------------ staleness test
 def _near_pairs(sim):

@@ -172,27 +172,65 @@ def _scan_range(xq, yq, zq, i, cand_pos, a, b, mode, cutoff2, out, base, capacit
     return k
 
 
+# Rows and cells closer than this (a relative hair of the cutoff) are kept: cell
+# bounds computed here may differ from the cell assignment by a rounding.
+TRIM_MARGIN = 1e-9
+
+
+@njit(cache=True, inline="always")
+def _gap(q, c, lower, cell_size, n, periodic):
+    """Distance from coordinate ``q`` to cell ``c``'s interval along one axis (0
+    inside it).  On a non-periodic axis the edge cells reach to infinity, as they
+    hold the particles clamped into them (:func:`cell_index`)."""
+    lo = lower + c * cell_size
+    below = lo - q
+    above = q - (lo + cell_size)
+    if not periodic:
+        if c == 0:
+            below = 0.0
+        if c == n - 1:
+            above = 0.0
+    return max(below, above, 0.0)
+
+
+@njit(cache=True, inline="always")
+def _trim(q, half_width, lo, hi, lower, inv_cell_size):
+    """The cells lo..hi of a row window that meet [q - half_width, q + half_width]:
+    (first, last) (first > last: none)."""
+    first = int(np.floor((q - half_width - lower) * inv_cell_size))
+    last = int(np.floor((q + half_width - lower) * inv_cell_size))
+    return max(first, lo), min(last, hi)
+
+
 @njit(cache=True, parallel=True, fastmath={"nsz", "contract", "reassoc"})
 def _scan(query_pos, query_cells, part_start, query_start, cand_pos, cand_start, mode, dims, periodic,
-          length, reach, cutoff2, capacity, counts, out):
+          length, reach, lower, cell_size, cutoff, capacity, counts, out):
     """Fill fixed-capacity Verlet rows, one occupied query cell at a time.  Cells are
-    numbered x fastest and the candidates are sorted by cell, so the cells
-    cx - reach .. cx + reach of one (y, z) row are one contiguous index range (two
-    where a periodic x window wraps): each query particle scans a few such ranges
-    directly, without gathering.  Ranges across a periodic boundary are tested
-    against the query point shifted by the image displacement, so the distance test
-    needs no minimum-image arithmetic.  The neighbours of query ``i`` go to
-    ``out[i * capacity:(i + 1) * capacity]``; ``counts[i]`` gets the true count (which
-    may exceed ``capacity``: the caller then retries).
+    numbered x fastest and the candidates are sorted by cell, so the cells of one
+    (y, z) row within reach are one contiguous index range (two where a periodic x
+    window wraps): each query particle scans a few such ranges directly, without
+    gathering.  For each query the rows are trimmed to the sphere of radius
+    ``cutoff``: a row whose (y, z) cell bounds are farther than the cutoff is
+    skipped and the others are cut to the x cells within the remaining
+    half-chord (a third fewer candidates at two cells per cutoff).  Ranges
+    across a periodic boundary are tested against the query point shifted by the
+    image displacement, so the distance test needs no minimum-image arithmetic.
+    The neighbours of query ``i`` go to ``out[i * capacity:(i + 1) * capacity]``;
+    ``counts[i]`` gets the true count (which may exceed ``capacity``: the caller
+    then retries).
 
     The occupied cells are processed in parts ``part_start[p]:part_start[p + 1]``
-    of about equal particle counts (a split by cell count would hand one thread the
-    many near-empty cells of splashed particles).
+    of about equal work (a split by cell count would hand one thread the many
+    near-empty cells of splashed particles).
 
     ``mode``: ALL_PAIRS, NOT_SELF (same set, j != i) or HALF (same set, j > i only:
     the candidates are the query set in the same order, so every unordered pair is
     found once)."""
     nx, ny, nz = dims[0], dims[1], dims[2]
+    cutoff2 = cutoff * cutoff
+    margin = TRIM_MARGIN * cutoff
+    keep2 = (cutoff + margin) * (cutoff + margin)
+    inv_cx = 1.0 / cell_size[0]
     for p in prange(part_start.shape[0] - 1):
         for ci in range(part_start[p], part_start[p + 1]):
             c0 = query_cells[ci]
@@ -205,11 +243,13 @@ def _scan(query_pos, query_cells, part_start, query_start, cand_pos, cand_start,
             for i in range(query_start[c0], query_start[c0 + 1]):
                 base = i * capacity
                 k = 0
+                xq = query_pos[i, 0]
                 for zpart in range(2):
                     zlo, zhi, zq = (z0, z1, query_pos[i, 2]) if zpart == 0 else (z2, z3, query_pos[i, 2] - sz)
                     if mode == HALF and zpart == 0:
                         zlo = max(zlo, cz)     # lower z-layers hold only j < i
                     for z in range(zlo, zhi + 1):
+                        gz = _gap(zq, z, lower[2], cell_size[2], nz, periodic[2])
                         for ypart in range(2):
                             if ypart == 0:
                                 ylo, yhi, yq = y0, y1, query_pos[i, 1]
@@ -218,15 +258,26 @@ def _scan(query_pos, query_cells, part_start, query_start, cand_pos, cand_start,
                             else:
                                 ylo, yhi, yq = y2, y3, query_pos[i, 1] - sy
                             for y in range(ylo, yhi + 1):
+                                gy = _gap(yq, y, lower[1], cell_size[1], ny, periodic[1])
+                                left2 = keep2 - (gy * gy + gz * gz)
+                                if left2 <= 0.0:
+                                    continue           # the row is out of reach
+                                chord = np.sqrt(left2)
                                 row = nx * (y + ny * z)
-                                xq = query_pos[i, 0]
-                                k = _scan_range(xq, yq, zq, i, cand_pos, cand_start[row + x0],
-                                                cand_start[row + x1 + 1], mode, cutoff2, out,
-                                                base, capacity, k)
+                                a, b = _trim(xq, chord, x0, x1, lower[0], inv_cx)
+                                if not periodic[0]:    # clamped particles in the edge cells
+                                    a = min(a, x1)
+                                    b = max(b, x0)
+                                if a <= b:
+                                    k = _scan_range(xq, yq, zq, i, cand_pos, cand_start[row + a],
+                                                    cand_start[row + b + 1], mode, cutoff2, out,
+                                                    base, capacity, k)
                                 if x2 <= x3:
-                                    k = _scan_range(xq - sx, yq, zq, i, cand_pos,
-                                                    cand_start[row + x2], cand_start[row + x3 + 1],
-                                                    mode, cutoff2, out, base, capacity, k)
+                                    a, b = _trim(xq - sx, chord, x2, x3, lower[0], inv_cx)
+                                    if a <= b:
+                                        k = _scan_range(xq - sx, yq, zq, i, cand_pos,
+                                                        cand_start[row + a], cand_start[row + b + 1],
+                                                        mode, cutoff2, out, base, capacity, k)
                 counts[i] = k
 
 
@@ -365,7 +416,7 @@ def verlet_list(query_pos, query_start, cand_pos, cand_start, grid: CellGrid, cu
             out = np.empty(nq * capacity, dtype=np.int32)
         mode = HALF if half else (NOT_SELF if same_set else ALL_PAIRS)
         _scan(query_pos, occupied, parts, query_start, cand_pos, cand_start, mode, grid.dims,
-              grid.periodic, grid.box_length, reach, cutoff * cutoff,
+              grid.periodic, grid.box_length, reach, grid.lower, grid.cell_size, cutoff,
               capacity, counts, out)
         largest = int(counts.max()) if nq else 0
         if largest <= capacity:

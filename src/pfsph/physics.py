@@ -77,13 +77,41 @@ def balanced_chunks(work) -> np.ndarray:
     return balanced_parts(work, N_CHUNKS, keep_empty=True)
 
 
+@njit(cache=True)
+def chunk_reach(chunk_start, ff_start, ff_count, ff_nb, ascending_rows):
+    """One past the last buffer row each chunk can write: max(hi, 1 + the largest
+    j in the chunk's rows of the half list ``ff``).  Chunk c adds only into rows
+    lo..reach-1 of its buffer, so only those are zeroed and summed (the whole
+    buffer, N_CHUNKS x n_fluid rows, is 8x the fluid's; with the fluid in cell
+    order a chunk's pairs reach about one cell layer past it).  Valid for every
+    sub-list of ``ff``, such as the interacting pairs of :func:`fluid_density`.
+    ``ascending_rows``: every row is in ascending order (the scan's order when no
+    axis is periodic), so its last entry is its largest; otherwise every entry
+    is read."""
+    reach = np.empty(N_CHUNKS, dtype=np.int64)
+    for c in range(N_CHUNKS):
+        top = chunk_start[c + 1]
+        for i in range(chunk_start[c], chunk_start[c + 1]):
+            first, count = ff_start[i], ff_count[i]
+            if count == 0:
+                continue
+            if ascending_rows:
+                top = max(top, np.int64(ff_nb[first + count - 1]) + 1)
+            else:
+                for k in range(first, first + count):
+                    top = max(top, np.int64(ff_nb[k]) + 1)
+        reach[c] = top
+    return reach
+
+
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
 def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_count, fs_nb,
-                  mass, h, kernel, length, inv_length, chunk_start, buffer, rho_out,
+                  mass, h, kernel, length, inv_length, chunk_start, chunk_reach, buffer, rho_out,
                   ff_near_count, ff_near, fs_near_count, fs_near):
     """Eq. 13 for every fluid particle: self term plus fluid (half list) and solid
-    neighbours.  ``chunk_start``: the N_CHUNKS + 1 chunk offsets (see N_CHUNKS);
-    ``buffer`` is scratch of shape (N_CHUNKS, n_fluid).
+    neighbours.  ``chunk_start``: the N_CHUNKS + 1 chunk offsets (see N_CHUNKS),
+    ``chunk_reach`` their :func:`chunk_reach` for ``ff``; ``buffer`` is scratch of
+    shape (N_CHUNKS, n_fluid).
 
     On the way it writes the pairs that interact, 0 < r < h, as lists with the rows of
     ``ff_start`` / ``fs_start`` (``*_near``, same size as ``*_nb``) and their counts
@@ -99,7 +127,7 @@ def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_
     for c in prange(N_CHUNKS):
         lo, hi = chunk_start[c], chunk_start[c + 1]
         acc = buffer[c]
-        acc[:] = 0.0
+        acc[lo:chunk_reach[c]] = 0.0
         for i in range(lo, hi):
             xi, yi, zi = fluid_pos[i, 0], fluid_pos[i, 1], fluid_pos[i, 2]
             own = 0.0
@@ -130,7 +158,8 @@ def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_
     for i in prange(n):
         total = w0
         for c in range(N_CHUNKS):
-            total += buffer[c, i]
+            if chunk_start[c] <= i and i < chunk_reach[c]:
+                total += buffer[c, i]
         rho_out[i] = scale * total
 
 
@@ -326,8 +355,8 @@ def _acceleration_chunk(lo, hi, acc, fluid_pos, fluid_vel, fluid_inv_rho, fluid_
 def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, solid_vel,
                        solid_inv_rho, solid_q, ff_start, ff_count, ff_nb, fs_start, fs_count, fs_nb, mass, h,
                        kernel, viscosity, ff_strength, ff_ratio, sf_strength, sf_ratio,
-                       pair_tables, table_consts, gravity, length, inv_length, chunk_start, buffer,
-                       acc_out):
+                       pair_tables, table_consts, gravity, length, inv_length, chunk_start,
+                       chunk_reach, buffer, acc_out):
     """Eq. 9 for every fluid particle i (j over fluid and solid neighbours):
 
     dv_i/dt = - sum_j m (P_i/rho_i^2 + P_j/rho_j^2) dW/dr e_ij
@@ -340,7 +369,8 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
     (dW/dr)/r = G g(q), every pair term is a multiple of d or of v_ij.  All masses
     are equal, so each fluid-fluid term is antisymmetric: visited once (half list),
     added to i and subtracted from j.  ``chunk_start``: the chunk offsets (see
-    N_CHUNKS); ``buffer``: scratch (N_CHUNKS, n_fluid, 3).
+    N_CHUNKS), ``chunk_reach`` their :func:`chunk_reach`; ``buffer``: scratch
+    (N_CHUNKS, n_fluid, 3).
 
     The lists must hold only interacting pairs, 0 < r < h: the lists that
     :func:`fluid_density` writes, as :class:`pfsph.simulation.Simulation` passes
@@ -367,7 +397,7 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
     for c in prange(N_CHUNKS):
         lo, hi = chunk_start[c], chunk_start[c + 1]
         acc = buffer[c]
-        acc[:, :] = 0.0
+        acc[lo:chunk_reach[c], :] = 0.0
         if kernel == LUCY and tabulated and not periodic_any:
             _acceleration_chunk(lo, hi, acc, fluid_pos, fluid_vel, fluid_inv_rho, fluid_q,
                                 solid_pos, solid_vel, solid_inv_rho, solid_q, ff_start, ff_count,
@@ -389,11 +419,15 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
                                 table_consts, length, inv_length, kernel, tabulated,
                                 periodic_any)
     for i in prange(n):
-        for a in range(3):
-            total = gravity[a]
-            for c in range(N_CHUNKS):
-                total += buffer[c, i, a]
-            acc_out[i, a] = total
+        ax, ay, az = gravity[0], gravity[1], gravity[2]
+        for c in range(N_CHUNKS):
+            if chunk_start[c] <= i and i < chunk_reach[c]:
+                ax += buffer[c, i, 0]
+                ay += buffer[c, i, 1]
+                az += buffer[c, i, 2]
+        acc_out[i, 0] = ax
+        acc_out[i, 1] = ay
+        acc_out[i, 2] = az
 
 
 @njit(cache=True, parallel=True)

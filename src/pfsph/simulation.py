@@ -257,6 +257,20 @@ class Simulation:
         self.ref_pos = self.fluid_pos.copy()
         self.n_rebuilds += 1
 
+    @property
+    def chunk_start(self) -> np.ndarray:
+        """The N_CHUNKS + 1 offsets of the density and force passes' chunks
+        (:data:`pfsph.physics.N_CHUNKS`); setting them also sets how far each chunk's
+        buffer rows reach (:func:`pfsph.physics.chunk_reach`)."""
+        return self._chunk_start
+
+    @chunk_start.setter
+    def chunk_start(self, bounds):
+        self._chunk_start = np.ascontiguousarray(bounds, dtype=np.int64)
+        # with no periodic axis the scan lists each row in ascending order
+        self._chunk_reach = physics.chunk_reach(self._chunk_start, self.ff.start, self.ff.count,
+                                                self.ff.index, not np.any(self.periodic))
+
     def _lists_stale(self) -> bool:
         """Called when the two largest displacements since the last build add up to
         more than the skin (then a pair may have come within h unlisted): True if
@@ -289,7 +303,8 @@ class Simulation:
         near_ff, near_fs = self._near_ff, self._near_fs
         physics.fluid_density(self.fluid_pos, self.solid_pos, ff.start, ff.count, ff.index,
                               fs.start, fs.count, fs.index, self.mass, self.h, self.density_kernel,
-                              self.length, self.inv_length, self.chunk_start, self._density_buffer,
+                              self.length, self.inv_length, self.chunk_start, self._chunk_reach,
+                              self._density_buffer,
                               self.fluid_rho,
                               near_ff.count, near_ff.index, near_fs.count, near_fs.index)
         physics.pressure_terms(self.fluid_rho, self.rho0, self.c, self.gamma,
@@ -312,8 +327,8 @@ class Simulation:
             self.solid_vel, self.solid_inv_rho, self.solid_q, near_ff.start, near_ff.count,
             near_ff.index, near_fs.start, near_fs.count, near_fs.index,
             self.mass, self.h, self.kernel, self.mu, *self.ff_force, *self.sf_force,
-            self.pair_tables, self.table_consts, self.gravity, self.length, self.inv_length, self.chunk_start, self._force_buffer,
-            self.fluid_acc)
+            self.pair_tables, self.table_consts, self.gravity, self.length, self.inv_length, self.chunk_start,
+            self._chunk_reach, self._force_buffer, self.fluid_acc)
         relax = self.case.relaxation
         if self.time < relax.duration:
             integrator.damp(self.fluid_acc, velocity_for_viscosity, 1.0 / relax.tau(self.time))
