@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from pfsph import neighbours
+from pfsph import neighbours, staleness
 
 CUTOFF = 1.0
 LOWER = np.zeros(3)
@@ -365,12 +365,12 @@ def test_lists_skip_rebuilds_yet_hold_every_interacting_pair(periodic, monkeypat
     from pfsph.case import case_from_dict
     monkeypatch.setattr(simulation, "MAX_SUSPECTS", 10 ** 9)
     answers = []
-    exact = neighbours.missed_pair
+    exact = staleness.missed_pair
 
     def recording(*args):
         answers.append(bool(exact(*args)))
         return answers[-1]
-    monkeypatch.setattr(neighbours, "missed_pair", recording)
+    monkeypatch.setattr(staleness, "missed_pair", recording)
     dx = 1e-4
     half = 6e-4 if periodic else 1.2e-3
     centre = [5.5e-4, 4.5e-4, 5.5e-4] if periodic else [0.0, 4.5e-4, 0.0]
@@ -405,7 +405,8 @@ def test_missed_pair_equals_brute_force(name):
     # just beyond the list cutoff approach each other): missed_pair must say whether some
     # fluid-fluid or fluid-solid pair is now within h but was at least h + skin apart
     # at the build, exactly as the brute-force search over all pairs says
-    from pfsph.neighbours import inverse_lengths, make_grid, missed_pair, sort_by_cell
+    from pfsph.neighbours import inverse_lengths, make_grid, sort_by_cell
+    from pfsph.staleness import missed_pair
     periodic = PERIODICITIES[name]
     h, skin = 0.9, 0.1
     cutoff = h + skin
@@ -457,7 +458,8 @@ def test_missed_pair_equals_brute_force(name):
 
 
 def test_missed_pair_finds_a_pair_that_came_within_reach():
-    from pfsph.neighbours import inverse_lengths, make_grid, missed_pair, sort_by_cell
+    from pfsph.neighbours import inverse_lengths, make_grid, sort_by_cell
+    from pfsph.staleness import missed_pair
     h, skin = 1.0, 0.1
     grid = make_grid([0, 0, 0], [10, 10, 10], h + skin, cells_per_cutoff=2)
     ref = np.array([[2.0, 5.0, 5.0], [3.2, 5.0, 5.0], [8.0, 5.0, 5.0]])   # 1.2 apart: unlisted

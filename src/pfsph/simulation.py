@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from . import integrator, neighbours, physics
+from . import integrator, neighbours, physics, staleness
 from .case import Case, CaseError
 from .forces import PairTable
 from .kernels import kernel_id
@@ -274,7 +274,7 @@ class Simulation:
     def _lists_stale(self) -> bool:
         """Called when the two largest displacements since the last build add up to
         more than the skin (then a pair may have come within h unlisted): True if
-        one has (exact test, :func:`pfsph.neighbours.missed_pair`), or if too many
+        one has (exact test, :func:`pfsph.staleness.missed_pair`), or if too many
         particles moved more than skin/2 for the test to be cheaper than a rebuild.
         With moving solids, always True.  The few fast particles a splash or the
         lattice start throws off would otherwise trigger a rebuild every few steps
@@ -289,7 +289,7 @@ class Simulation:
         check_solid = self._disp2[suspects] > self.skin * self.skin
         cutoff = self.h + self.skin
         g = self.grid
-        return neighbours.missed_pair(suspects, suspect_mask, self.fluid_pos, self.ref_pos,
+        return staleness.missed_pair(suspects, suspect_mask, self.fluid_pos, self.ref_pos,
                                       self.fluid_start, self.solid_pos, self.solid_start,
                                       check_solid, g.lower, g.cell_size, g.dims, g.periodic,
                                       self.length, self.inv_length, self.h, half_skin,
