@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .kernels import (LUCY, WENDLAND_C2, gradient_factor, kernel_gradient_shape, kernel_shape, kernel_shape_r2,
+from .kernels import (LUCY, QUARTIC, WENDLAND_C2, gradient_factor, kernel_gradient_shape, kernel_shape, kernel_shape_r2,
                       kernel_value, value_factor)
 from .forces import table_force_over_r
 from .neighbours import balanced_parts, wrap
@@ -104,6 +104,41 @@ def chunk_reach(chunk_start, ff_start, ff_count, ff_nb, ascending_rows):
     return reach
 
 
+@njit(cache=True, fastmath=FASTMATH)
+def _density_chunk(lo, hi, acc, fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start,
+                   fs_count, fs_nb, inv_h, inv_h2, h2, kernel, length, inv_length, periodic_any,
+                   ff_near_count, ff_near, fs_near_count, fs_near):
+    """The pair sums of :func:`fluid_density` for fluid particles lo..hi-1 into
+    ``acc`` (one chunk's buffer row).  Inlined with constant ``kernel`` and
+    ``periodic_any`` where the caller knows them, as :func:`_acceleration_chunk`."""
+    for i in range(lo, hi):
+        xi, yi, zi = fluid_pos[i, 0], fluid_pos[i, 1], fluid_pos[i, 2]
+        own = 0.0
+        row = ff_start[i]
+        near = 0
+        for k in range(row, row + ff_count[i]):
+            j = np.uint64(ff_nb[k])      # unsigned: no negative-index wraparound code
+            dx, dy, dz, r2 = _separation(xi, yi, zi, fluid_pos, j, length, inv_length, periodic_any)
+            # branch-free: q is clamped to 1, where both kernels vanish exactly
+            # (a list pair in the skin shell adds 0; 20 % faster than a branch)
+            w = kernel_shape_r2(r2, inv_h, inv_h2, kernel)
+            own += w
+            acc[j] += w
+            ff_near[row + near] = ff_nb[k]           # branch-free append
+            near += (r2 < h2) & (r2 > 0.0)
+        ff_near_count[i] = near
+        row = fs_start[i]
+        near = 0
+        for k in range(row, row + fs_count[i]):
+            j = np.uint64(fs_nb[k])      # unsigned: no negative-index wraparound code
+            dx, dy, dz, r2 = _separation(xi, yi, zi, solid_pos, j, length, inv_length, periodic_any)
+            own += kernel_shape_r2(r2, inv_h, inv_h2, kernel)
+            fs_near[row + near] = fs_nb[k]
+            near += (r2 < h2) & (r2 > 0.0)
+        fs_near_count[i] = near
+        acc[i] += own
+
+
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
 def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_count, fs_nb,
                   mass, h, kernel, length, inv_length, chunk_start, chunk_reach, buffer, rho_out,
@@ -117,7 +152,11 @@ def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_
     ``ff_start`` / ``fs_start`` (``*_near``, same size as ``*_nb``) and their counts
     (``*_near_count``): the momentum pass then skips the skin pairs (a quarter of a
     Verlet list with a 0.1 h skin) without testing them.  The order within a row is
-    that of the Verlet list, so the sums are the same as over the full list."""
+    that of the Verlet list, so the sums are the same as over the full list.
+
+    The pair loop is compiled for each kernel without periodic axes (LAMMPS' model
+    sums with the quartic kernel, the paper's with Wendland C2) and once for
+    anything else, as in :func:`fluid_acceleration`."""
     inv_h = 1.0 / h
     inv_h2 = inv_h * inv_h
     h2 = h * h
@@ -128,32 +167,18 @@ def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_
         lo, hi = chunk_start[c], chunk_start[c + 1]
         acc = buffer[c]
         acc[lo:chunk_reach[c]] = 0.0
-        for i in range(lo, hi):
-            xi, yi, zi = fluid_pos[i, 0], fluid_pos[i, 1], fluid_pos[i, 2]
-            own = 0.0
-            row = ff_start[i]
-            near = 0
-            for k in range(row, row + ff_count[i]):
-                j = np.uint64(ff_nb[k])      # unsigned: no negative-index wraparound code
-                dx, dy, dz, r2 = _separation(xi, yi, zi, fluid_pos, j, length, inv_length, periodic_any)
-                # branch-free: q is clamped to 1, where both kernels vanish exactly
-                # (a list pair in the skin shell adds 0; 20 % faster than a branch)
-                w = kernel_shape_r2(r2, inv_h, inv_h2, kernel)
-                own += w
-                acc[j] += w
-                ff_near[row + near] = ff_nb[k]           # branch-free append
-                near += (r2 < h2) & (r2 > 0.0)
-            ff_near_count[i] = near
-            row = fs_start[i]
-            near = 0
-            for k in range(row, row + fs_count[i]):
-                j = np.uint64(fs_nb[k])      # unsigned: no negative-index wraparound code
-                dx, dy, dz, r2 = _separation(xi, yi, zi, solid_pos, j, length, inv_length, periodic_any)
-                own += kernel_shape_r2(r2, inv_h, inv_h2, kernel)
-                fs_near[row + near] = fs_nb[k]
-                near += (r2 < h2) & (r2 > 0.0)
-            fs_near_count[i] = near
-            acc[i] += own
+        if kernel == QUARTIC and not periodic_any:
+            _density_chunk(lo, hi, acc, fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start,
+                           fs_count, fs_nb, inv_h, inv_h2, h2, QUARTIC, length, inv_length, False,
+                           ff_near_count, ff_near, fs_near_count, fs_near)
+        elif kernel == WENDLAND_C2 and not periodic_any:
+            _density_chunk(lo, hi, acc, fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start,
+                           fs_count, fs_nb, inv_h, inv_h2, h2, WENDLAND_C2, length, inv_length,
+                           False, ff_near_count, ff_near, fs_near_count, fs_near)
+        else:
+            _density_chunk(lo, hi, acc, fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start,
+                           fs_count, fs_nb, inv_h, inv_h2, h2, kernel, length, inv_length,
+                           periodic_any, ff_near_count, ff_near, fs_near_count, fs_near)
     w0 = kernel_shape(0.0, kernel)
     for i in prange(n):
         total = w0
