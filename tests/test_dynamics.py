@@ -498,6 +498,37 @@ def test_acceleration_equals_brute_force_eq9(kernel, pair_force, periodic):
         assert np.any(raw > 0.5 * sim.length[0])
 
 
+def test_chunk_reach_reads_every_entry_of_periodic_rows():
+    """With a periodic axis a half-list row is not in ascending order (a wrapped x
+    range follows the row's main range), so physics.chunk_reach reads every entry;
+    the windowed sums then equal the whole-buffer ones, bitwise."""
+    from pfsph import physics
+    n = 12
+    box = {"lower": [0.0] * 3, "upper": [n * DX] * 3,
+           "periodic_x": True, "periodic_y": True, "periodic_z": True}
+    body = {"kind": "fluid_box", "lower": [0.0] * 3, "upper": [(n - 1) * DX] * 3}
+    sim = Simulation.from_case(_case([body], domain=box))
+    rng = np.random.default_rng(3)
+    sim.fluid_pos += rng.normal(0.0, 2e-6, sim.fluid_pos.shape)
+    sim.fluid_pos %= n * DX
+    sim.rebuild()
+    rows, cols = sim.ff.pairs()
+    assert np.any((np.diff(cols) < 0) & (np.diff(rows) == 0))     # some row descends
+    start = sim.chunk_start
+    for c in range(physics.N_CHUNKS):
+        mine = (rows >= start[c]) & (rows < start[c + 1])
+        expected = max(start[c + 1], cols[mine].max() + 1 if mine.any() else 0)
+        assert sim._chunk_reach[c] == expected
+    velocity = rng.normal(0.0, 0.05, sim.fluid_vel.shape)
+    sim._density_buffer[:] = np.nan
+    sim._force_buffer[:] = np.nan
+    sim.compute_rhs(velocity)
+    windowed = sim.fluid_rho.copy(), sim.fluid_acc.copy()
+    sim._chunk_reach = np.full(physics.N_CHUNKS, sim.n_fluid, dtype=np.int64)
+    sim.compute_rhs(velocity)
+    assert np.array_equal(windowed[0], sim.fluid_rho) and np.array_equal(windowed[1], sim.fluid_acc)
+
+
 def test_chunks_split_the_pair_work_and_do_not_change_the_sums():
     """The density and force passes split the fluid into N_CHUNKS chunks of equal
     pair work (physics.balanced_chunks; a half list's last rows are the shortest).

@@ -148,6 +148,22 @@ def test_capacity_overflow_retries(name):
     np.testing.assert_array_equal(nl.start, np.arange(400) * nl.capacity)
 
 
+@pytest.mark.parametrize("name", list(PERIODICITIES))
+def test_a_row_exactly_as_long_as_the_capacity_keeps_all_its_pairs(name):
+    # the append writes every candidate to the row's next slot (or its last one, when
+    # full): a row with exactly `capacity` neighbours must still be retried, or a
+    # later rejected candidate overwrites its last neighbour
+    periodic = PERIODICITIES[name]
+    rng = np.random.default_rng(13)
+    pts = _points(rng, 400, periodic)
+    grid = neighbours.make_grid(LOWER, UPPER, CUTOFF, periodic)
+    _, first = _listed_pairs(pts, pts, grid, same_set=True)
+    longest = int(first.count.max())
+    got, nl = _listed_pairs(pts, pts, grid, same_set=True, capacity=longest)
+    assert got == _reference(pts, pts, periodic, same_set=True)
+    assert nl.capacity > longest
+
+
 def test_sort_by_cell_is_a_sorting_permutation():
     rng = np.random.default_rng(1)
     pts = _points(rng, 300, (False, False, False))

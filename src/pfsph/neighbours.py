@@ -13,7 +13,7 @@ neighbour (or if there are too many to test; see
 radius is ever missed.
 
 Any axis may be periodic (x and z for flows along a plate; all three for bulk-liquid
-checks).
+checks); on a periodic axis positions must lie in the box (the solver wraps them).
 Particles outside a non-periodic side of the grid are counted in the edge cells
 (cell indices are clamped), which keeps the search exact for them too.
 """
@@ -165,15 +165,17 @@ def _scan_range(xq, yq, zq, i, cand_pos, a, b, mode, cutoff2, out, base, capacit
         keep = dx * dx + dy * dy + dz * dz < cutoff2
         if mode == NOT_SELF:
             keep = keep and j != i
-        # branch-free append: always write, advance only if kept (an overflowing
-        # row keeps overwriting its last slot; the caller retries with more room)
+        # branch-free append: always write, advance only if kept (a full row keeps
+        # overwriting its last slot; the caller retries with more room unless
+        # every row has a slot to spare)
         out[min(base + k, last)] = j
         k += keep
     return k
 
 
-# Rows and cells closer than this (a relative hair of the cutoff) are kept: cell
-# bounds computed here may differ from the cell assignment by a rounding.
+# Rows and cells closer than this (a relative hair of the cutoff, plus a few
+# roundings of the largest coordinate) are kept: cell bounds computed here may
+# differ from the cell assignment by a rounding.
 TRIM_MARGIN = 1e-9
 
 
@@ -202,6 +204,65 @@ def _trim(q, half_width, lo, hi, lower, inv_cell_size):
     return max(first, lo), min(last, hi)
 
 
+@njit(cache=True, inline="always", fastmath={"nsz", "contract", "reassoc"})
+def _scan_part(p, query_pos, query_cells, part_start, query_start, cand_pos, cand_start, mode,
+               dims, periodic, length, reach, lower, cell_size, cutoff, capacity, counts, out):
+    """Part ``p`` of :func:`_scan` (inlined with a constant ``mode``)."""
+    nx, ny, nz = dims[0], dims[1], dims[2]
+    cutoff2 = cutoff * cutoff
+    extent = max(abs(lower[0]) + length[0], abs(lower[1]) + length[1], abs(lower[2]) + length[2])
+    margin = TRIM_MARGIN * cutoff + 1e-14 * extent
+    keep2 = (cutoff + margin) * (cutoff + margin)
+    inv_cx = 1.0 / cell_size[0]
+    for ci in range(part_start[p], part_start[p + 1]):
+        c0 = query_cells[ci]
+        cx = c0 % nx
+        cy = (c0 // nx) % ny
+        cz = c0 // (nx * ny)
+        x0, x1, x2, x3, sx = _axis_window(cx, reach[0], nx, periodic[0], length[0])
+        y0, y1, y2, y3, sy = _axis_window(cy, reach[1], ny, periodic[1], length[1])
+        z0, z1, z2, z3, sz = _axis_window(cz, reach[2], nz, periodic[2], length[2])
+        for i in range(query_start[c0], query_start[c0 + 1]):
+            base = i * capacity
+            k = 0
+            xq = query_pos[i, 0]
+            for zpart in range(2):
+                zlo, zhi, zq = (z0, z1, query_pos[i, 2]) if zpart == 0 else (z2, z3, query_pos[i, 2] - sz)
+                if mode == HALF and zpart == 0:
+                    zlo = max(zlo, cz)     # lower z-layers hold only j < i
+                for z in range(zlo, zhi + 1):
+                    gz = _gap(zq, z, lower[2], cell_size[2], nz, periodic[2])
+                    for ypart in range(2):
+                        if ypart == 0:
+                            ylo, yhi, yq = y0, y1, query_pos[i, 1]
+                            if mode == HALF and zpart == 0 and z == cz:
+                                ylo = max(ylo, cy)     # so do the lower rows of i's layer
+                        else:
+                            ylo, yhi, yq = y2, y3, query_pos[i, 1] - sy
+                        for y in range(ylo, yhi + 1):
+                            gy = _gap(yq, y, lower[1], cell_size[1], ny, periodic[1])
+                            left2 = keep2 - (gy * gy + gz * gz)
+                            if left2 <= 0.0:
+                                continue           # the row is out of reach
+                            chord = np.sqrt(left2)
+                            row = nx * (y + ny * z)
+                            a, b = _trim(xq, chord, x0, x1, lower[0], inv_cx)
+                            if not periodic[0]:    # clamped particles in the edge cells
+                                a = min(a, x1)
+                                b = max(b, x0)
+                            if a <= b:
+                                k = _scan_range(xq, yq, zq, i, cand_pos, cand_start[row + a],
+                                                cand_start[row + b + 1], mode, cutoff2, out,
+                                                base, capacity, k)
+                            if x2 <= x3:
+                                a, b = _trim(xq - sx, chord, x2, x3, lower[0], inv_cx)
+                                if a <= b:
+                                    k = _scan_range(xq - sx, yq, zq, i, cand_pos,
+                                                    cand_start[row + a], cand_start[row + b + 1],
+                                                    mode, cutoff2, out, base, capacity, k)
+            counts[i] = k
+
+
 @njit(cache=True, parallel=True, fastmath={"nsz", "contract", "reassoc"})
 def _scan(query_pos, query_cells, part_start, query_start, cand_pos, cand_start, mode, dims, periodic,
           length, reach, lower, cell_size, cutoff, capacity, counts, out):
@@ -216,8 +277,8 @@ def _scan(query_pos, query_cells, part_start, query_start, cand_pos, cand_start,
     across a periodic boundary are tested against the query point shifted by the
     image displacement, so the distance test needs no minimum-image arithmetic.
     The neighbours of query ``i`` go to ``out[i * capacity:(i + 1) * capacity]``;
-    ``counts[i]`` gets the true count (which may exceed ``capacity``: the caller
-    then retries).
+    ``counts[i]`` gets the true count (which may reach or exceed ``capacity``:
+    the caller then retries).
 
     The occupied cells are processed in parts ``part_start[p]:part_start[p + 1]``
     of about equal work (a split by cell count would hand one thread the many
@@ -226,59 +287,20 @@ def _scan(query_pos, query_cells, part_start, query_start, cand_pos, cand_start,
     ``mode``: ALL_PAIRS, NOT_SELF (same set, j != i) or HALF (same set, j > i only:
     the candidates are the query set in the same order, so every unordered pair is
     found once)."""
-    nx, ny, nz = dims[0], dims[1], dims[2]
-    cutoff2 = cutoff * cutoff
-    margin = TRIM_MARGIN * cutoff
-    keep2 = (cutoff + margin) * (cutoff + margin)
-    inv_cx = 1.0 / cell_size[0]
     for p in prange(part_start.shape[0] - 1):
-        for ci in range(part_start[p], part_start[p + 1]):
-            c0 = query_cells[ci]
-            cx = c0 % nx
-            cy = (c0 // nx) % ny
-            cz = c0 // (nx * ny)
-            x0, x1, x2, x3, sx = _axis_window(cx, reach[0], nx, periodic[0], length[0])
-            y0, y1, y2, y3, sy = _axis_window(cy, reach[1], ny, periodic[1], length[1])
-            z0, z1, z2, z3, sz = _axis_window(cz, reach[2], nz, periodic[2], length[2])
-            for i in range(query_start[c0], query_start[c0 + 1]):
-                base = i * capacity
-                k = 0
-                xq = query_pos[i, 0]
-                for zpart in range(2):
-                    zlo, zhi, zq = (z0, z1, query_pos[i, 2]) if zpart == 0 else (z2, z3, query_pos[i, 2] - sz)
-                    if mode == HALF and zpart == 0:
-                        zlo = max(zlo, cz)     # lower z-layers hold only j < i
-                    for z in range(zlo, zhi + 1):
-                        gz = _gap(zq, z, lower[2], cell_size[2], nz, periodic[2])
-                        for ypart in range(2):
-                            if ypart == 0:
-                                ylo, yhi, yq = y0, y1, query_pos[i, 1]
-                                if mode == HALF and zpart == 0 and z == cz:
-                                    ylo = max(ylo, cy)     # so do the lower rows of i's layer
-                            else:
-                                ylo, yhi, yq = y2, y3, query_pos[i, 1] - sy
-                            for y in range(ylo, yhi + 1):
-                                gy = _gap(yq, y, lower[1], cell_size[1], ny, periodic[1])
-                                left2 = keep2 - (gy * gy + gz * gz)
-                                if left2 <= 0.0:
-                                    continue           # the row is out of reach
-                                chord = np.sqrt(left2)
-                                row = nx * (y + ny * z)
-                                a, b = _trim(xq, chord, x0, x1, lower[0], inv_cx)
-                                if not periodic[0]:    # clamped particles in the edge cells
-                                    a = min(a, x1)
-                                    b = max(b, x0)
-                                if a <= b:
-                                    k = _scan_range(xq, yq, zq, i, cand_pos, cand_start[row + a],
-                                                    cand_start[row + b + 1], mode, cutoff2, out,
-                                                    base, capacity, k)
-                                if x2 <= x3:
-                                    a, b = _trim(xq - sx, chord, x2, x3, lower[0], inv_cx)
-                                    if a <= b:
-                                        k = _scan_range(xq - sx, yq, zq, i, cand_pos,
-                                                        cand_start[row + a], cand_start[row + b + 1],
-                                                        mode, cutoff2, out, base, capacity, k)
-                counts[i] = k
+        # one copy of the loop per mode, without the mode branches in the pair test
+        if mode == HALF:
+            _scan_part(p, query_pos, query_cells, part_start, query_start, cand_pos, cand_start,
+                       HALF, dims, periodic, length, reach, lower, cell_size, cutoff, capacity,
+                       counts, out)
+        elif mode == NOT_SELF:
+            _scan_part(p, query_pos, query_cells, part_start, query_start, cand_pos, cand_start,
+                       NOT_SELF, dims, periodic, length, reach, lower, cell_size, cutoff,
+                       capacity, counts, out)
+        else:
+            _scan_part(p, query_pos, query_cells, part_start, query_start, cand_pos, cand_start,
+                       ALL_PAIRS, dims, periodic, length, reach, lower, cell_size, cutoff,
+                       capacity, counts, out)
 
 
 # parts the occupied query cells are split into for the threads (equal particle
@@ -419,7 +441,9 @@ def verlet_list(query_pos, query_start, cand_pos, cand_start, grid: CellGrid, cu
               grid.periodic, grid.box_length, reach, grid.lower, grid.cell_size, cutoff,
               capacity, counts, out)
         largest = int(counts.max()) if nq else 0
-        if largest <= capacity:
+        # a full row (count == capacity) may have had its last neighbour overwritten
+        # by a later rejected candidate (the append writes every candidate): retry
+        if largest < capacity:
             return NeighbourList(start, counts, out, capacity)
         capacity = int(largest * 1.25) + 8
 

@@ -109,7 +109,7 @@ def _density_chunk(lo, hi, acc, fluid_pos, solid_pos, ff_start, ff_count, ff_nb,
                    fs_count, fs_nb, inv_h, inv_h2, h2, kernel, length, inv_length, periodic_any,
                    ff_near_count, ff_near, fs_near_count, fs_near):
     """The pair sums of :func:`fluid_density` for fluid particles lo..hi-1 into
-    ``acc`` (one chunk's buffer row).  Inlined with constant ``kernel`` and
+    ``acc`` (one chunk's buffer row).  Called with constant ``kernel`` and
     ``periodic_any`` where the caller knows them, as :func:`_acceleration_chunk`."""
     for i in range(lo, hi):
         xi, yi, zi = fluid_pos[i, 0], fluid_pos[i, 1], fluid_pos[i, 2]
@@ -154,7 +154,7 @@ def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_
     Verlet list with a 0.1 h skin) without testing them.  The order within a row is
     that of the Verlet list, so the sums are the same as over the full list.
 
-    The pair loop is compiled for each kernel without periodic axes (LAMMPS' model
+    The pair loop is specialised for each kernel without periodic axes (LAMMPS' model
     sums with the quartic kernel, the paper's with Wendland C2) and once for
     anything else, as in :func:`fluid_acceleration`."""
     inv_h = 1.0 / h
@@ -334,9 +334,11 @@ def _acceleration_chunk(lo, hi, acc, fluid_pos, fluid_vel, fluid_inv_rho, fluid_
                         sf_strength, sf_ratio, ff_table, sf_table, table_consts,
                         length, inv_length, kernel, tabulated, periodic_any):
     """The pair sums of :func:`fluid_acceleration` for fluid particles lo..hi-1 into
-    ``acc`` (one chunk's buffer row).  Inlined with constant ``kernel``,
-    ``tabulated`` and ``periodic_any`` where the caller knows them, so that the
-    compiler drops their branches from the pair loop."""
+    ``acc`` (one chunk's buffer row).  Called with constant ``kernel``,
+    ``tabulated`` and ``periodic_any`` where the caller knows them: where LLVM
+    inlines the call (Numba types the constants as plain integers, so only the
+    inlining specialises it) their branches drop out of the pair loop; the measured
+    gains (about 20 % here, 2.5 % for :func:`_density_chunk`) show it does."""
     for i in range(lo, hi):
         xi, yi, zi = fluid_pos[i, 0], fluid_pos[i, 1], fluid_pos[i, 2]
         vxi, vyi, vzi = fluid_vel[i, 0], fluid_vel[i, 1], fluid_vel[i, 2]
@@ -406,7 +408,7 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
     the fluid-fluid and the solid-fluid table (:attr:`pfsph.forces.PairTable.rows`),
     with ``table_consts`` = (r_in^2, 1/delta); shape (2, 0, 4) selects the analytic F.
 
-    The pair loop is compiled three times: for LAMMPS' model (Lucy kernel, table)
+    The pair loop is specialised three times: for LAMMPS' model (Lucy kernel, table)
     and for the paper's (Wendland C2, analytic F) without periodic axes, and for
     anything else; the first two carry no kernel, table or periodic branches
     (about 20 % faster).

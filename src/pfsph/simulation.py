@@ -261,12 +261,15 @@ class Simulation:
     def chunk_start(self) -> np.ndarray:
         """The N_CHUNKS + 1 offsets of the density and force passes' chunks
         (:data:`pfsph.physics.N_CHUNKS`); setting them also sets how far each chunk's
-        buffer rows reach (:func:`pfsph.physics.chunk_reach`)."""
-        return self._chunk_start
+        buffer rows reach (:func:`pfsph.physics.chunk_reach`); read-only, so that the
+        two cannot go out of step."""
+        view = self._chunk_start.view()
+        view.flags.writeable = False
+        return view
 
     @chunk_start.setter
     def chunk_start(self, bounds):
-        self._chunk_start = np.ascontiguousarray(bounds, dtype=np.int64)
+        self._chunk_start = np.array(bounds, dtype=np.int64)
         # with no periodic axis the scan lists each row in ascending order
         self._chunk_reach = physics.chunk_reach(self._chunk_start, self.ff.start, self.ff.count,
                                                 self.ff.index, not np.any(self.periodic))
