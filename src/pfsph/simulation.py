@@ -306,7 +306,7 @@ class Simulation:
         near_ff, near_fs = self._near_ff, self._near_fs
         physics.fluid_density(self.fluid_pos, self.solid_pos, ff.start, ff.count, ff.index,
                               fs.start, fs.count, fs.index, self.mass, self.h, self.density_kernel,
-                              self.length, self.inv_length, self.chunk_start, self._chunk_reach,
+                              self.length, self.inv_length, self._chunk_start, self._chunk_reach,
                               self._density_buffer,
                               self.fluid_rho,
                               near_ff.count, near_ff.index, near_fs.count, near_fs.index)
@@ -330,7 +330,7 @@ class Simulation:
             self.solid_vel, self.solid_inv_rho, self.solid_q, near_ff.start, near_ff.count,
             near_ff.index, near_fs.start, near_fs.count, near_fs.index,
             self.mass, self.h, self.kernel, self.mu, *self.ff_force, *self.sf_force,
-            self.pair_tables, self.table_consts, self.gravity, self.length, self.inv_length, self.chunk_start,
+            self.pair_tables, self.table_consts, self.gravity, self.length, self.inv_length, self._chunk_start,
             self._chunk_reach, self._force_buffer, self.fluid_acc)
         relax = self.case.relaxation
         if self.time < relax.duration:
