@@ -183,9 +183,15 @@ def fluid_density(fluid_pos, solid_pos, ff_start, ff_count, ff_nb, fs_start, fs_
     for i in prange(n):
         total = w0
         for c in range(N_CHUNKS):
-            if chunk_start[c] <= i and i < chunk_reach[c]:
+            if _in_window(chunk_start, chunk_reach, c, i):
                 total += buffer[c, i]
         rho_out[i] = scale * total
+
+
+@njit(cache=True, inline="always")
+def _in_window(chunk_start, chunk_reach, c, i):
+    """Row i of chunk c's buffer was zeroed and may hold sums (see :func:`chunk_reach`)."""
+    return chunk_start[c] <= i and i < chunk_reach[c]
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
@@ -448,7 +454,7 @@ def fluid_acceleration(fluid_pos, fluid_vel, fluid_inv_rho, fluid_q, solid_pos, 
     for i in prange(n):
         ax, ay, az = gravity[0], gravity[1], gravity[2]
         for c in range(N_CHUNKS):
-            if chunk_start[c] <= i and i < chunk_reach[c]:
+            if _in_window(chunk_start, chunk_reach, c, i):
                 ax += buffer[c, i, 0]
                 ay += buffer[c, i, 1]
                 az += buffer[c, i, 2]
