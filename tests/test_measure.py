@@ -10,7 +10,7 @@ import pytest
 from pfsph.case import case_from_dict
 from pfsph.kernels import kernel_derivative
 from pfsph.measure import (angle_from_circle, cap_angle, contact_angle, droplet_members,
-                           equivalent_radius, fit_circle, slice_outline, virial_pressure)
+                           edge_clearance, equivalent_radius, fit_circle, slice_outline, virial_pressure)
 from pfsph.simulation import Simulation
 
 DX = 5e-5
@@ -155,3 +155,22 @@ def test_virial_pressure_includes_the_cohesive_pair_force():
     sim, n = _bulk_block(3.5e-6)
     vp = virial_pressure(sim, [0.5 * n * DX] * 3, 3 * DX)
     assert -4.5e3 < vp.pressure < -2.5e3
+
+
+def test_edge_clearance_of_a_cap_and_of_liquid_run_to_the_plate_end():
+    """The distance from the liquid to the end of the solid: an obtuse cap of sphere
+    radius R centred at (x0, z0) on a plate |x|, |z| <= L, |x0| > |z0|, has clearance
+    L - |x0| - R (its equator is its widest part); liquid run
+    along a groove to the plate's end has none; periodic axes have no end."""
+    g = np.arange(-40, 41) * DX                                # plate |x|, |z| <= 2 mm
+    solid = np.stack(np.meshgrid(g, [-DX, 0.0], g, indexing="ij"), -1).reshape(-1, 3)
+    cap = spherical_cap(120.0, radius=8e-4, plane=0.5 * DX)
+    shifted = cap + [3e-4, 0.0, -2e-4]
+    assert edge_clearance(shifted, solid) == pytest.approx(2e-3 - 3e-4 - np.abs(cap[:, 0] - 0).max(), abs=1e-12)
+    assert edge_clearance(shifted, solid) == pytest.approx(2e-3 - 3e-4 - 8e-4, abs=0.1 * DX)
+    groove = np.column_stack([np.zeros(81), np.full(81, -0.5 * DX), g])   # along z, end to end
+    wicked = np.vstack([cap, groove])
+    assert edge_clearance(wicked, solid) == pytest.approx(0.0, abs=1e-12)
+    assert edge_clearance(wicked, solid, periodic_z=True) == pytest.approx(
+        edge_clearance(cap, solid, periodic_z=True))
+    assert edge_clearance(wicked, solid, periodic_x=True, periodic_z=True) == math.inf

@@ -38,6 +38,23 @@ def test_history_rows_are_the_snapshot_measurements_in_time_order(rough_run):
         measure_history(rough_run, every=0)
 
 
+def test_snapshot_measures_how_near_the_liquid_came_to_the_solid_end(rough_run):
+    from pfsph.case import load_case
+    from pfsph.measure import droplet_members, edge_clearance
+    from pfsph.run import load_snapshot
+    from pfsph.measure.snapshot import format_measurement
+    m = measure_snapshot(rough_run)
+    case = load_case(rough_run / "case.toml")
+    snap, _ = load_snapshot(rough_run, None)
+    kind = np.asarray(snap.fields["kind"])
+    fluid, solid = snap.positions[kind == 0], snap.positions[kind != 0]
+    drop = fluid[droplet_members(fluid, case.resolution.support_radius)]
+    assert m["edge_clearance"] == pytest.approx(edge_clearance(drop, solid))
+    assert m["reaches_solid_edge"] == (m["edge_clearance"] < case.resolution.support_radius)
+    assert ("end of the solid" in format_measurement(m)) == m["reaches_solid_edge"]
+    assert ("end of the solid" in format_measurement({**m, "reaches_solid_edge": True}))
+
+
 def test_history_cli_writes_csv_and_json_that_agree(rough_run, tmp_path, capsys):
     csv, js = tmp_path / "h.csv", tmp_path / "h.json"
     assert main(["measure", str(rough_run), "--history", "--csv", str(csv), "--json", str(js)]) == 0

@@ -48,6 +48,23 @@ def plate_reference_plane(solid_positions: np.ndarray, surface_offset: float) ->
     return float(solid_positions[:, 1].max()) + surface_offset
 
 
+def edge_clearance(droplet_positions: np.ndarray, solid_positions: np.ndarray,
+                   periodic_x: bool = False, periodic_z: bool = False) -> float:
+    """Horizontal distance (m) from the droplet's particle nearest a side edge of
+    the solid (its extent in x and z, periodic axes left out) to that edge; inf
+    when both axes are periodic.  A clearance below the support radius means the
+    liquid reached the end of the plate (e.g. running along grooves), so the
+    contact line, and with it the angle, is set by the plate's size, not by the
+    wetting."""
+    axes = [a for a, periodic in ((0, periodic_x), (2, periodic_z)) if not periodic]
+    if not axes or len(droplet_positions) == 0 or len(solid_positions) == 0:
+        return math.inf
+    drop = np.asarray(droplet_positions, float)[:, axes]
+    solid = np.asarray(solid_positions, float)[:, axes]
+    gap = np.minimum(drop - solid.min(axis=0), solid.max(axis=0) - drop)
+    return float(gap.min())
+
+
 # --------------------------------------------------------------------------- interface
 def slice_outline(points_2d: np.ndarray, bin_width: float) -> np.ndarray:
     """Indices of the free-surface points of a droplet cross-section (horizontal,

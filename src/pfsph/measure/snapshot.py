@@ -16,8 +16,8 @@ import numpy as np
 
 from ..case import load_case
 from ..particles import ParticleSet
-from .droplet import (droplet_members, equivalent_radius, plate_reference_plane, contact_angle,
-                      sph_volume)
+from .droplet import (droplet_members, edge_clearance, equivalent_radius, plate_reference_plane,
+                      contact_angle, sph_volume)
 from .virial import virial_pressure
 
 
@@ -47,6 +47,11 @@ def measure_state(case, positions, velocities, density, kind) -> dict:
                    contact_radius_x=fx.contact_radius, contact_radius_z=fz.contact_radius,
                    footprint_radius=ca.footprint_radius, cap_angle=ca.cap_angle,
                    fit_rms_x=fx.rms_residual, fit_rms_z=fz.rms_residual)
+        # how near the liquid came to the end of the solid (liquid running along
+        # grooves to the plate's end: the angle is then set by the plate's size)
+        clearance = edge_clearance(dpos, spos, case.domain.periodic_x, case.domain.periodic_z)
+        out.update(edge_clearance=clearance if np.isfinite(clearance) else None,
+                   reaches_solid_edge=bool(clearance < h))
         rough = [b for b in case.bodies if b.kind == "rough_surface"]
         if rough:
             from .wetting import classify_wetting
@@ -148,6 +153,9 @@ def format_measurement(m: dict) -> str:
                   f"rms residual {m['fit_rms_x'] * mm:.4f} / {m['fit_rms_z'] * mm:.4f} mm",
                   f"  spherical cap    height {m['height'] * mm:.4f} mm, footprint radius "
                   f"{m['footprint_radius'] * mm:.4f} mm -> {m['cap_angle']:.2f} deg"]
+        if m.get("reaches_solid_edge"):
+            lines.append(f"  WARNING          the liquid is {m['edge_clearance'] * mm:.3f} mm from the "
+                         f"end of the solid: the contact line is set by the plate's size")
         if "wetting_state" in m:
             lines.append(f"  wetting state    {m['wetting_state']}: liquid in {m['wet_fraction']:.1%} of "
                          f"the {m['depression_sites']} depression sites under the contact area"

@@ -213,7 +213,8 @@ def _row(result):
             "wet_fraction": m.get("wet_fraction"), "wet_reach": m.get("wet_reach"),
             "floor_fraction": m.get("floor_fraction"), "equivalent_radius": m.get("equivalent_radius"),
             "height": m["height"], "time": m["time"], "equilibrium_reached": m["equilibrium_reached"],
-            "n_stray": m["n_stray"], "wall_time": result.get("wall_time")}
+            "n_stray": m["n_stray"], "edge_clearance": m.get("edge_clearance"),
+            "reaches_solid_edge": m.get("reaches_solid_edge"), "wall_time": result.get("wall_time")}
 
 
 def _merge_stored(name, results_dir, rows, keys, params, lattice_spacing,
@@ -316,6 +317,20 @@ def _wet(row) -> str:
     return f"({phi:.2f}, floor {row['floor_fraction']:.2f})"
 
 
+EDGE_NOTE = ("  * the liquid reached the end of the solid (within one support radius): the "
+             "angles are set by the plate's size")
+
+
+def _edge(row) -> str:
+    """' *' for a droplet whose liquid reached the end of the solid (see EDGE_NOTE;
+    rows stored before this was measured give '')."""
+    return " *" if row.get("reaches_solid_edge") else ""
+
+
+def _edge_note(rows) -> list:
+    return [EDGE_NOTE] if any(r.get("reaches_solid_edge") for r in rows) else []
+
+
 def _short(wettability: str) -> str:
     """'phobic' / 'philic' (their first six letters are the same)."""
     return f"{wettability.removeprefix('hydro'):6s}"
@@ -355,7 +370,8 @@ def format_table2(result) -> str:
         lines.append(f"  {r['surface']:24s} {r['roughness_ratio']:.4f}  {_short(r['wettability'])}  "
                      f"{r['theta_x']:7.1f} {r['paper_theta_x']:6.1f}  {r['theta_z']:7.1f} "
                      f"{r['paper_theta_z']:6.1f}   {r['state'] or '-':14s} {_wet(r)}"
-                     f"   {r['paper_state']}")
+                     f"   {r['paper_state']}{_edge(r)}")
+    lines += _edge_note(result["rows"])
     s = result["summary"]
     lines.append(f"  states matching the paper: {s['state_matches']} of {s['finished']}; angles within "
                  f"5 deg: {s['angles_within_5deg']} of {s['angles']} ({s['droplets_both_within_5deg']} "
@@ -451,7 +467,8 @@ def format_table3(result) -> str:
                      f"({pr * 1e3 if pr else float('nan'):4.2f})  {r['laplace_pressure']:6.1f}  "
                      f"{r['critical_pressure']:6.1f}   {r['theta_x']:6.1f} {r['paper_theta_x'] or float('nan'):6.1f}"
                      f"   {r['theta_z']:6.1f} {r['paper_theta_z'] or float('nan'):6.1f}   {r['state']} "
-                     f"{_wet(r)}")
+                     f"{_wet(r)}{_edge(r)}")
+    lines += _edge_note(result["rows"])
     s = result["summary"]
     lines.append(f"  Delta P > p_c + 30 Pa: {s['above_band_wenzel']} of {s['above_band']} Wenzel; "
                  f"Delta P < p_c - 30 Pa: {s['below_band_cassie']} of {s['below_band']} Cassie"
@@ -511,7 +528,8 @@ def format_table4(result) -> str:
             continue
         lines.append(f"  {r['radius'] * 1e3:5.2f}   {r['placement']:9s}  {r['over']:5s}  {r['theta_x']:6.1f} "
                      f"{r['paper_theta_x']:6.1f}   {r['theta_z']:6.1f} {r['paper_theta_z']:6.1f}   "
-                     f"{r['state']:13s} {_wet(r):17s}  {r['paper_state']}")
+                     f"{r['state']:13s} {_wet(r):17s}  {r['paper_state']}{_edge(r)}")
+    lines += _edge_note(result["rows"])
     s = result["summary"]
     lines.append(f"  states matching the paper: {s['state_matches']} of {s['runs']}")
     return "\n".join(lines)

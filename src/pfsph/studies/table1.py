@@ -83,6 +83,10 @@ def measure_sessile_run(run_dir, window=1e-3) -> dict:
     if "wetting_state" in rows[-1]:                  # rough surfaces: the final state
         out["wetting_state"] = rows[-1]["wetting_state"]
         out["wetting_states"] = [r["wetting_state"] for r in rows]
+    clearances = [r["edge_clearance"] for r in rows if r.get("edge_clearance") is not None]
+    if clearances:                                  # the nearest the liquid came to the solid's end
+        out["edge_clearance"] = float(min(clearances))
+    out["reaches_solid_edge"] = any(r.get("reaches_solid_edge", False) for r in rows)
     out.update(theta_std=float(np.std([r["theta"] for r in rows])), n_snapshots=len(rows),
                time=float(t_end), n_stray=int(rows[-1]["n_stray"]),
                rms_speed=float(rows[-1]["rms_speed"]))
