@@ -161,6 +161,13 @@ def test_table2_pipeline_on_a_tiny_run(tmp_path):
     # a calibration made in another solid-density mode is flagged in the heading
     mixed = {**result, "solid_density": "reference"}
     assert "NOT calibrated for this study's reference mode" in rough.format_table2(mixed)
+    # the droplet hangs in the middle of the 2.4 mm plate: no edge flag, until it has one
+    assert row["edge_clearance"] > 1e-4 and row["reaches_solid_edge"] is False
+    assert rough.EDGE_NOTE not in text
+    edged = {**result, "rows": [{**row, "reaches_solid_edge": True}]}
+    edged_text = rough.format_table2(edged)
+    assert rough.EDGE_NOTE in edged_text
+    assert [ln for ln in edged_text.splitlines() if "rectangular_coarse" in ln][0].endswith(" *")
     assert rough_figures.plot_fig12(result, tmp_path / "f12.png").stat().st_size > 10_000
     assert rough_figures.plot_fig13(result, tmp_path / "f13.png").stat().st_size > 5_000
 
