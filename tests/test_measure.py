@@ -166,7 +166,7 @@ def test_edge_clearance_of_a_cap_and_of_liquid_run_to_the_plate_end():
     solid = np.stack(np.meshgrid(g, [-DX, 0.0], g, indexing="ij"), -1).reshape(-1, 3)
     cap = spherical_cap(120.0, radius=8e-4, plane=0.5 * DX)
     shifted = cap + [3e-4, 0.0, -2e-4]
-    assert edge_clearance(shifted, solid) == pytest.approx(2e-3 - 3e-4 - np.abs(cap[:, 0] - 0).max(), abs=1e-12)
+    assert edge_clearance(shifted, solid) == pytest.approx(2e-3 - 3e-4 - cap[:, 0].max(), abs=1e-12)
     assert edge_clearance(shifted, solid) == pytest.approx(2e-3 - 3e-4 - 8e-4, abs=0.1 * DX)
     groove = np.column_stack([np.zeros(81), np.full(81, -0.5 * DX), g])   # along z, end to end
     wicked = np.vstack([cap, groove])
