@@ -326,3 +326,28 @@ def test_transition_summary_counts_the_bands_and_the_mouth_only_menisci():
     s = rough.transition_summary(rows)
     assert (s["above_band"], s["above_band_wenzel"]) == (2, 1)
     assert (s["below_band"], s["below_band_cassie"], s["below_band_mouth_only"]) == (5, 1, 2)
+
+
+def test_transition_figure_has_one_panel_per_grade_with_each_droplet_at_its_pressure():
+    """Fig. 17-18: the grades share the radii, so each gets its own panel; every droplet
+    sits at (R_eq, Delta P) in its grade's panel, filled if Cassie, open if Wenzel."""
+    rows = [{"grade": g, "equivalent_radius": r_eq, "laplace_pressure": 2 * 0.0759 / r_eq,
+             "critical_pressure": pc, "state": st, "wet_fraction": phi}
+            for g, pc in (("fine", 253.9), ("coarse", 225.7))
+            for r_eq, st, phi in ((0.46e-3, "Wenzel", 0.84), (1.01e-3, "Cassie", 0.2),
+                                  (0.74e-3, "Cassie-Wenzel", 0.3))]
+    fig = rough_figures.transition_figure({"rows": rows})
+    assert len(fig.axes) == 2
+    for ax, (grade, pc) in zip(fig.axes, (("fine", 253.9), ("coarse", 225.7))):
+        assert ax.get_title().startswith(grade)
+        points = [ln for ln in ax.get_lines() if len(ln.get_xdata()) == 1]
+        assert sorted((float(ln.get_xdata()[0]), float(ln.get_ydata()[0])) for ln in points) == \
+            pytest.approx(sorted((r["equivalent_radius"] * 1e3, r["laplace_pressure"])
+                                 for r in rows if r["grade"] == grade))
+        by_x = {round(float(ln.get_xdata()[0]), 2): ln for ln in points}
+        assert by_x[1.01].get_markerfacecolor() != "none"          # Cassie: filled
+        assert by_x[0.46].get_markerfacecolor() == "none"          # Wenzel: open
+        assert by_x[0.74].get_marker() == "+"                      # Cassie-Wenzel
+        assert [float(y) for ln in ax.get_lines() if len(ln.get_xdata()) != 1
+                for y in set(ln.get_ydata())] == [pc]               # the p_c line
+        assert [t.get_text() for t in ax.texts] == ["0.84", "0.20", "0.30"]

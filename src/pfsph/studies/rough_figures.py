@@ -1,6 +1,7 @@
 """Figures of the rough-surface studies: Fig. 12 (theta_eff against lambda), Fig. 13
-(epsilon_eff against lambda), Fig. 17-18 (Delta P against R_eq with p_c).  Marker
-fill follows the paper: filled Cassie, open Wenzel, plus / cross Cassie-Wenzel."""
+(epsilon_eff against lambda), Fig. 17-18 (Delta P against R_eq with p_c, one panel per
+grade).  Marker fill follows the paper: filled Cassie, open Wenzel, plus / cross
+Cassie-Wenzel."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -62,24 +63,36 @@ def plot_fig13(result, png) -> Path:
 
 
 def plot_transition(result, png) -> Path:
-    """Fig. 17-18: Delta P = 2 sigma / R_eq of every droplet against R_eq, the critical
-    pressure p_c of each grade (lines) and its +-30 Pa band; filled Cassie, open Wenzel."""
-    fig = new_figure(7, 4.8)
-    ax = fig.add_subplot()
+    """Fig. 17-18 (see :func:`transition_figure`) written to ``png``."""
+    return save_figure(transition_figure(result), png)
+
+
+def transition_figure(result):
+    """Fig. 17-18: Delta P = 2 sigma / R_eq of every droplet against R_eq, with the
+    critical pressure p_c (Eq. 30) of its grade (line) and the +-30 Pa band.  One panel
+    per grade, since the three grades share the radii and so Delta P; filled Cassie,
+    open Wenzel, plus Cassie-Wenzel, each droplet labelled with its wet fraction phi."""
     colours = {"fine": "tab:blue", "medium": "tab:orange", "coarse": "tab:green"}
-    for grade, colour in colours.items():
+    grades = [g for g in colours
+              if any(r.get("grade", "fine") == g and r.get("laplace_pressure") for r in result["rows"])]
+    fig = new_figure(4 * max(len(grades), 1), 4.8)
+    axes = fig.subplots(1, max(len(grades), 1), sharey=True, squeeze=False)[0]
+    for ax, grade in zip(axes, grades):
+        colour = colours[grade]
         rows = [r for r in result["rows"] if r.get("grade", "fine") == grade and r.get("laplace_pressure")]
-        if not rows:
-            continue
         pc = rows[0]["critical_pressure"]
-        ax.axhline(pc, color=colour, lw=1, label=f"p_c {grade} = {pc:.0f} Pa")
-        ax.axhspan(pc - 30, pc + 30, color=colour, alpha=0.08)
+        ax.axhline(pc, color=colour, lw=1, label=f"p_c = {pc:.0f} Pa")
+        ax.axhspan(pc - 30, pc + 30, color=colour, alpha=0.1, label="p_c +- 30 Pa")
         for r in rows:
-            _marker(ax, r["equivalent_radius"] * 1e3, r["laplace_pressure"], r["state"], colour, "o")
-    r_eq = np.linspace(0.4, 1.6, 100)
-    ax.set_xlabel("R_eq [mm]")
-    ax.set_ylabel("Delta P = 2 sigma / R_eq [Pa]")
-    ax.set_xlim(r_eq[0], r_eq[-1])
-    ax.legend(fontsize=8)
-    ax.set_title("filled: Cassie, open: Wenzel, +: Cassie-Wenzel", fontsize=9)
-    return save_figure(fig, png)
+            x, y = r["equivalent_radius"] * 1e3, r["laplace_pressure"]
+            _marker(ax, x, y, r["state"], colour, "o")
+            if r.get("wet_fraction") is not None:
+                ax.annotate(f"{r['wet_fraction']:.2f}", (x, y), xytext=(6, 4),
+                            textcoords="offset points", fontsize=7)
+        ax.set_xlim(0.35, 1.65)
+        ax.set_xticks([0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6])
+        ax.set_xlabel("R_eq [mm]")
+        ax.set_title(f"{grade}: filled Cassie, open Wenzel, + Cassie-Wenzel; phi", fontsize=8)
+        ax.legend(fontsize=7, loc="upper right")
+    axes[0].set_ylabel("Delta P = 2 sigma / R_eq [Pa]")
+    return fig
