@@ -247,7 +247,9 @@ def _loop(sim: Simulation, writer: _Writer, show_progress: bool,
     case = writer.case
     oc = case.output
     kill_at = int(os.environ.get("PFSPH_DEBUG_KILL_AT_STEP", "-1"))   # for the resume tests
-    bar = Progress(case.time.n_steps, enabled=show_progress, start_step=sim.step_count)
+    adaptive_end = case.time.end_time if case.time.time_step is None else None
+    bar = Progress(case.time.n_steps, enabled=show_progress, start_step=sim.step_count,
+                   end_time=adaptive_end, start_time=sim.time)
     t0 = time.perf_counter()
     status, message = "finished", ""
     watch = _EquilibriumWatch(case, writer)
