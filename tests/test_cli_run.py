@@ -370,3 +370,14 @@ def test_show_writes_png_and_rejects_missing_step(reference_run, tmp_path):
     assert_one_line_error(proc, "999999", "no snapshot")
     assert not list(run_dir.glob("show_step_999999*"))
     assert_no_tmp_files(run_dir)
+
+
+def test_output_into_a_closed_pipe_ends_quietly(tmp_path):
+    """`pfsph info CASE | head -1`: the reader exits before pfsph writes; no traceback."""
+    write_case(tmp_path, tiny_case())
+    proc = subprocess.Popen([sys.executable, "-m", "pfsph.cli", "info", "case.toml"], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc.stdout.close()                      # the reader is gone before the first write
+    err = proc.stderr.read()
+    assert proc.wait(timeout=TIMEOUT) == 1
+    assert "Traceback" not in err and "BrokenPipe" not in err, err

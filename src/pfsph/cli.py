@@ -129,6 +129,10 @@ def main(argv=None) -> int:
         return _error(str(exc), 3)
     except (RuntimeError, TimeoutError) as exc:   # a LAMMPS run or a study run failed
         return _error(" ".join(str(exc).split()), 1)
+    except BrokenPipeError:          # output piped into e.g. `head`, which has exited
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())   # no flush error at exit
+        return 1
 
 
 def _dispatch(args) -> int:
