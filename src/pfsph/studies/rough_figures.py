@@ -6,9 +6,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from .common import new_figure, save_figure
+
 
 def _marker(ax, x, y, state, colour, shape, label=None):
     if state == "Cassie-Wenzel":
@@ -73,13 +72,13 @@ def transition_figure(result):
     per grade, since the three grades share the radii and so Delta P; filled Cassie,
     open Wenzel, plus Cassie-Wenzel, each droplet labelled with its wet fraction phi."""
     colours = {"fine": "tab:blue", "medium": "tab:orange", "coarse": "tab:green"}
-    grades = [g for g in colours
-              if any(r.get("grade", "fine") == g and r.get("laplace_pressure") for r in result["rows"])]
-    fig = new_figure(4 * max(len(grades), 1), 4.8)
-    axes = fig.subplots(1, max(len(grades), 1), sharey=True, squeeze=False)[0]
-    for ax, grade in zip(axes, grades):
+    by_grade = {g: [r for r in result["rows"] if r.get("grade", "fine") == g and r.get("laplace_pressure")]
+                for g in colours}
+    by_grade = {g: rows for g, rows in by_grade.items() if rows}
+    fig = new_figure(4 * max(len(by_grade), 1), 4.8)
+    axes = fig.subplots(1, max(len(by_grade), 1), sharey=True, squeeze=False)[0]
+    for ax, (grade, rows) in zip(axes, by_grade.items()):
         colour = colours[grade]
-        rows = [r for r in result["rows"] if r.get("grade", "fine") == grade and r.get("laplace_pressure")]
         pc = rows[0]["critical_pressure"]
         ax.axhline(pc, color=colour, lw=1, label=f"p_c = {pc:.0f} Pa")
         ax.axhspan(pc - 30, pc + 30, color=colour, alpha=0.1, label="p_c +- 30 Pa")
