@@ -91,6 +91,30 @@ class RoughSurface:
             s = s + 0.5 * self.height * np.cos(k * z)
         return self.top - 0.5 * self.depth + s      # maximum: top; minimum: top - depth
 
+    def area_ratio(self) -> float:
+        """Wenzel's roughness r: true solid area over projected area, of the
+        continuous surface (bars: 1 + 2H/(l+d); blocks: 1 + 4lH/(l+d)^2; sinusoids:
+        the mean of sqrt(1 + |grad S|^2) over a period, by the midpoint rule)."""
+        p = self.spatial_period
+        if self.pattern == "rectangular":
+            return 1.0 + 2.0 * self.height / p
+        if self.pattern == "dual_rectangular":
+            return 1.0 + 4.0 * self.width * self.height / p ** 2
+        u = (np.arange(2000) + 0.5) * (2.0 * math.pi / 2000)
+        slope = math.pi * self.height / self.period * np.sin(u)      # dS/dx of Eq. 25
+        if self.pattern == "sinusoidal":
+            return float(np.mean(np.sqrt(1.0 + slope ** 2)))
+        return float(np.mean(np.sqrt(1.0 + slope[:, None] ** 2 + slope[None, :] ** 2)))
+
+    def top_fraction(self) -> float:
+        """phi_s: the fraction of the projected area that is flat top (l/(l+d) for
+        bars, l^2/(l+d)^2 for blocks, 0 for sinusoids)."""
+        if self.pattern == "rectangular":
+            return self.width / self.spatial_period
+        if self.pattern == "dual_rectangular":
+            return self.wetted_fraction()
+        return 0.0
+
     def pit_centre_offset(self) -> tuple:
         """(x, z) offset from ``centre`` to the centre of a pit (the middle between
         blocks, or a trough); for bars and sinusoids only x changes."""
@@ -137,6 +161,16 @@ def critical_pressure(surface_tension, contact_angle_deg, width, gap) -> float:
     p_c = -sigma f cos(theta_0) / ((1 - f) L), f = l^2/(l+d)^2, L = l/4 (Pa)."""
     f = width ** 2 / (width + gap) ** 2
     return -surface_tension * f * math.cos(math.radians(contact_angle_deg)) / ((1 - f) * width / 4)
+
+
+def hemiwicking_angle(surface: RoughSurface) -> float:
+    """Critical angle (deg) below which a continuum liquid wicks into the texture
+    ahead of a droplet (hemiwicking): cos theta_c = (1 - phi_s) / (r - phi_s), Bico,
+    Tordeux & Quere, Europhys. Lett. 55, 214 (2001), with r = ``area_ratio`` and
+    phi_s = ``top_fraction``.  Not in the paper; a check on sub-kernel roughness
+    (see ``examples/groove_filament.toml``)."""
+    phi = surface.top_fraction()
+    return math.degrees(math.acos((1.0 - phi) / (surface.area_ratio() - phi)))
 
 
 def laplace_pressure(surface_tension, equivalent_radius) -> float:

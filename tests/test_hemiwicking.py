@@ -1,0 +1,84 @@
+"""Hemiwicking in a groove narrower than the support radius (examples/groove_filament.toml).
+
+A 1 mm filament of liquid released above one groove of the paper's fine sinusoid
+(A = T = 0.2 mm, 4 dx).  The continuum rule (Bico, Tordeux & Quere 2001,
+:func:`pfsph.rough.hemiwicking_angle`, 64.3 deg here) says it runs along the groove
+only if theta_0 < theta_c.  With the reference solid density pfsph follows the rule;
+with the summed solid density the uncovered, under-dense solid pulls the liquid along
+the groove whatever s_sf (README, Table II slow): the second test pins that limitation
+so that a change of the solid model that removes it shows up here.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import integrate, special
+
+from pfsph.case import case_from_dict
+from pfsph.io.vtk import read_snapshot
+from pfsph.rough import PAPER_SURFACES, RoughSurface, hemiwicking_angle
+from pfsph.run import list_snapshots, run_case
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "groove_filament.toml"
+
+
+def test_sinusoid_area_ratio_against_the_elliptic_integral():
+    s = RoughSurface(**PAPER_SURFACES["sinusoidal_fine"])
+    k2 = (math.pi * s.height / s.period) ** 2
+    exact = 2.0 / math.pi * math.sqrt(1.0 + k2) * special.ellipe(k2 / (1.0 + k2))
+    assert s.area_ratio() == pytest.approx(exact, rel=1e-6)
+    assert hemiwicking_angle(s) == pytest.approx(math.degrees(math.acos(1.0 / exact)), abs=1e-6)
+
+
+def test_dual_sinusoid_area_ratio_against_quadrature():
+    s = RoughSurface(**PAPER_SURFACES["dual_sinusoidal_medium"])
+    a = math.pi * s.height / s.period
+    f = lambda v, u: math.sqrt(1.0 + (a * math.sin(u)) ** 2 + (a * math.sin(v)) ** 2)
+    exact = integrate.dblquad(f, 0, 2 * math.pi, 0, 2 * math.pi, epsabs=1e-10)[0] / (4 * math.pi ** 2)
+    assert s.area_ratio() == pytest.approx(exact, rel=1e-6)
+
+
+def test_bar_hemiwicking_angle_is_floor_over_floor_and_walls():
+    # bars: liquid in a gap wets its floor d and two walls H: cos theta_c = d / (d + 2H)
+    s = RoughSurface(**PAPER_SURFACES["rectangular_medium"])
+    assert math.cos(math.radians(hemiwicking_angle(s))) == pytest.approx(s.gap / (s.gap + 2 * s.height))
+
+
+def _filament_extent(tmp_path, solid_density, solid_fluid_strength):
+    d = tomllib.loads(EXAMPLE.read_text())
+    d["model"]["solid_density"] = solid_density
+    d["forces"]["solid_fluid_strength"] = solid_fluid_strength
+    d["time"]["end_time"] = 0.015
+    out = tmp_path / f"{solid_density}_{solid_fluid_strength:g}"
+    run_case(case_from_dict(d), out, progress=False)
+    first, last = (read_snapshot(p) for p in (list_snapshots(out)[0], list_snapshots(out)[-1]))
+    def extent(snap):
+        z = snap.positions[snap.fields["kind"] == 0, 2]
+        return np.percentile(z, 95) - np.percentile(z, 5)
+    return extent(first), extent(last)
+
+
+@pytest.mark.parametrize("solid_fluid_strength, flat_theta, wicks", [
+    (3.0e-6, 107.2, False),    # theta_0 on a flat plate: results/table1_solid_reference.json
+    (6.0e-6, 45.9, True),
+])
+def test_reference_solid_wicks_only_below_the_hemiwicking_angle(tmp_path, solid_fluid_strength,
+                                                                 flat_theta, wicks):
+    theta_c = hemiwicking_angle(RoughSurface(**PAPER_SURFACES["sinusoidal_fine"]))
+    assert (flat_theta < theta_c) == wicks
+    start, end = _filament_extent(tmp_path, "reference", solid_fluid_strength)
+    if wicks:
+        assert end > 2.0 * start      # measured 2.4 mm from 0.9 mm
+    else:
+        assert end < 0.75 * start     # beads up: 0.56 mm
+
+
+def test_summed_solid_density_wicks_even_without_pair_adhesion(tmp_path):
+    # s_sf = 0: theta_0 = 131 deg on a flat plate (results/table1_calibrated_sff.json),
+    # far above theta_c, yet the filament runs along the groove (2.7 mm from 0.9 mm)
+    start, end = _filament_extent(tmp_path, "summation", 0.0)
+    assert end > 2.0 * start
