@@ -10,7 +10,7 @@ import pytest
 
 from pfsph.measure.wetting import NO_CONTACT
 from pfsph.particles import build_particles
-from pfsph.rough import PAPER_SURFACES, RoughSurface
+from pfsph.rough import PAPER_SURFACES, RoughSurface, hemiwicking_angle
 from pfsph.studies import rough, rough_figures
 
 DX = 5e-5
@@ -167,6 +167,13 @@ def test_table2_pipeline_on_a_tiny_run(tmp_path):
     edged = {**result, "rows": [{**row, "reaches_solid_edge": True}]}
     edged_text = rough.format_table2(edged)
     assert rough.EDGE_NOTE in edged_text
+    # theta_0 = 122.7 deg is above the bars' hemiwicking angle, 67.4 deg: the run to the
+    # end is flagged as wicking the continuum forbids; the same run at 50 deg is not
+    row_line = [ln for ln in edged_text.splitlines() if "rectangular_coarse" in ln][0]
+    assert f"{hemiwicking_angle(RoughSurface(**PAPER_SURFACES['rectangular_coarse'])):5.1f}" in row_line
+    assert rough.WICK_NOTE in edged_text and rough.WICK_NOTE not in text
+    wetting = {**edged, "parameters": {**params, "hydrophobic": {**params["hydrophobic"], "theta": 50.0}}}
+    assert rough.WICK_NOTE not in rough.format_table2(wetting)
     assert [ln for ln in edged_text.splitlines() if "rectangular_coarse" in ln][0].endswith(" *")
     assert rough_figures.plot_fig12(result, tmp_path / "f12.png").stat().st_size > 10_000
     assert rough_figures.plot_fig13(result, tmp_path / "f13.png").stat().st_size > 5_000

@@ -34,7 +34,7 @@ import time
 
 from ..case import case_from_dict
 from ..integrator import sound_speed_limit
-from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, laplace_pressure
+from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, hemiwicking_angle, laplace_pressure
 from .common import (STUDY_MAX_COMPRESSION, load_result, solid_density_label, solid_density_of,
                      store_result)
 
@@ -331,6 +331,23 @@ def _edge_note(rows) -> list:
     return [EDGE_NOTE] if any(r.get("reaches_solid_edge") for r in rows) else []
 
 
+WICK_NOTE = ("  theta_c: hemiwicking angle (Bico, Tordeux & Quere 2001); liquid that reached "
+             "the end (*) with theta_0 > theta_c ran along grooves where a continuum liquid "
+             "would not (with the summed solid density an artefact of roughness finer than "
+             "the support radius: examples/groove_filament.toml)")
+
+
+def _theta_c(surface_name) -> float:
+    return hemiwicking_angle(RoughSurface(**PAPER_SURFACES[surface_name]))
+
+
+def _wick_note(result) -> list:
+    p = result["parameters"]
+    odd = [r for r in result["rows"] if r.get("reaches_solid_edge")
+           and p.get(r["wettability"], {}).get("theta", 0.0) > _theta_c(r["surface"])]
+    return [WICK_NOTE] if odd else []
+
+
 def _short(wettability: str) -> str:
     """'phobic' / 'philic' (their first six letters are the same)."""
     return f"{wettability.removeprefix('hydro'):6s}"
@@ -360,18 +377,19 @@ def format_table2(result) -> str:
                 f", solid density: {solid_density_label(result)}")
              + f", {_placement_label(result)}",
              _strengths_line(result),
-             "  surface                  lambda   wett.    theta_x  paper  theta_z  paper   "
+             "  surface                  lambda  theta_c  wett.    theta_x  paper  theta_z  paper   "
              "state (wet, floor)         paper"]
     for r in result["rows"]:
+        head = (f"  {r['surface']:24s} {r['roughness_ratio']:.4f}  {_theta_c(r['surface']):5.1f}   "
+                f"{_short(r['wettability'])}  ")
         if r["theta_x"] is None:
-            lines.append(f"  {r['surface']:24s} {r['roughness_ratio']:.4f}  {_short(r['wettability'])}  "
-                         f"run {r['status']}")
+            lines.append(head + f"run {r['status']}")
             continue
-        lines.append(f"  {r['surface']:24s} {r['roughness_ratio']:.4f}  {_short(r['wettability'])}  "
+        lines.append(head +
                      f"{r['theta_x']:7.1f} {r['paper_theta_x']:6.1f}  {r['theta_z']:7.1f} "
                      f"{r['paper_theta_z']:6.1f}   {r['state'] or '-':14s} {_wet(r)}"
                      f"   {r['paper_state']}{_edge(r)}")
-    lines += _edge_note(result["rows"])
+    lines += _edge_note(result["rows"]) + _wick_note(result)
     s = result["summary"]
     lines.append(f"  states matching the paper: {s['state_matches']} of {s['finished']}; angles within "
                  f"5 deg: {s['angles_within_5deg']} of {s['angles']} ({s['droplets_both_within_5deg']} "
@@ -529,7 +547,7 @@ def format_table4(result) -> str:
         lines.append(f"  {r['radius'] * 1e3:5.2f}   {r['placement']:9s}  {r['over']:5s}  {r['theta_x']:6.1f} "
                      f"{r['paper_theta_x']:6.1f}   {r['theta_z']:6.1f} {r['paper_theta_z']:6.1f}   "
                      f"{r['state']:13s} {_wet(r):17s}  {r['paper_state']}{_edge(r)}")
-    lines += _edge_note(result["rows"])
+    lines += _edge_note(result["rows"]) + _wick_note(result)
     s = result["summary"]
     lines.append(f"  states matching the paper: {s['state_matches']} of {s['runs']}")
     return "\n".join(lines)
