@@ -174,7 +174,7 @@ def test_table2_pipeline_on_a_tiny_run(tmp_path):
     assert rough.WICK_NOTE in edged_text and rough.WICK_NOTE not in text
     wetting = {**edged, "parameters": {**params, "hydrophobic": {**params["hydrophobic"], "theta": 50.0}}}
     assert rough.WICK_NOTE not in rough.format_table2(wetting)
-    assert [ln for ln in edged_text.splitlines() if "rectangular_coarse" in ln][0].endswith(" *")
+    assert row_line.endswith(" *")
     assert rough_figures.plot_fig12(result, tmp_path / "f12.png").stat().st_size > 10_000
     assert rough_figures.plot_fig13(result, tmp_path / "f13.png").stat().st_size > 5_000
 

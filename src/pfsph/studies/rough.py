@@ -547,7 +547,7 @@ def format_table4(result) -> str:
         lines.append(f"  {r['radius'] * 1e3:5.2f}   {r['placement']:9s}  {r['over']:5s}  {r['theta_x']:6.1f} "
                      f"{r['paper_theta_x']:6.1f}   {r['theta_z']:6.1f} {r['paper_theta_z']:6.1f}   "
                      f"{r['state']:13s} {_wet(r):17s}  {r['paper_state']}{_edge(r)}")
-    lines += _edge_note(result["rows"]) + _wick_note(result)
+    lines += _edge_note(result["rows"])
     s = result["summary"]
     lines.append(f"  states matching the paper: {s['state_matches']} of {s['runs']}")
     return "\n".join(lines)
