@@ -94,13 +94,14 @@ class RoughSurface:
     def area_ratio(self) -> float:
         """Wenzel's roughness r: true solid area over projected area, of the
         continuous surface (bars: 1 + 2H/(l+d); blocks: 1 + 4lH/(l+d)^2; sinusoids:
-        the mean of sqrt(1 + |grad S|^2) over a period, by the midpoint rule)."""
+        the mean of sqrt(1 + |grad S|^2) over a period by the midpoint rule, which for
+        a smooth periodic integrand is exact to rounding with 256 points per axis)."""
         p = self.spatial_period
         if self.pattern == "rectangular":
             return 1.0 + 2.0 * self.height / p
         if self.pattern == "dual_rectangular":
             return 1.0 + 4.0 * self.width * self.height / p ** 2
-        u = (np.arange(2000) + 0.5) * (2.0 * math.pi / 2000)
+        u = (np.arange(256) + 0.5) * (2.0 * math.pi / 256)
         slope = math.pi * self.height / self.period * np.sin(u)      # dS/dx of Eq. 25
         if self.pattern == "sinusoidal":
             return float(np.mean(np.sqrt(1.0 + slope ** 2)))

@@ -29,6 +29,7 @@ s_ff = 3.5e-6, s_sf = 0 and 1.3e-6 (see results/ and report/REPORT.md).
 """
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -337,6 +338,7 @@ WICK_NOTE = ("  theta_c: hemiwicking angle (Bico, Tordeux & Quere 2001); liquid 
              "the support radius: examples/groove_filament.toml)")
 
 
+@functools.lru_cache(maxsize=None)
 def _theta_c(surface_name) -> float:
     return hemiwicking_angle(RoughSurface(**PAPER_SURFACES[surface_name]))
 
