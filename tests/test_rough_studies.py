@@ -11,7 +11,7 @@ import pytest
 from pfsph.measure.wetting import NO_CONTACT
 from pfsph.particles import build_particles
 from pfsph.rough import PAPER_SURFACES, RoughSurface, hemiwicking_angle
-from pfsph.studies import rough, rough_figures
+from pfsph.studies import rough, rough_figures, rough_tables
 
 DX = 5e-5
 
@@ -155,25 +155,25 @@ def test_table2_pipeline_on_a_tiny_run(tmp_path):
                                                    .roughness_ratio(0.8e-3))
     stored = json.loads((tmp_path / "table2.json").read_text())
     assert stored["summary"]["finished"] == 1 and stored["rows"][0]["paper_theta_x"] == 130.3
-    text = rough.format_table2(result)
+    text = rough_tables.format_table2(result)
     assert "rectangular_coarse" in text and "130.3" in text
     assert "s_sf = 0 N (hydrophobic), 2e-06 N (hydrophilic)" in text and "NOT calibrated" not in text
     # a calibration made in another solid-density mode is flagged in the heading
     mixed = {**result, "solid_density": "reference"}
-    assert "NOT calibrated for this study's reference mode" in rough.format_table2(mixed)
+    assert "NOT calibrated for this study's reference mode" in rough_tables.format_table2(mixed)
     # the droplet hangs in the middle of the 2.4 mm plate: no edge flag, until it has one
     assert row["edge_clearance"] > 1e-4 and row["reaches_solid_edge"] is False
-    assert rough.EDGE_NOTE not in text
+    assert rough_tables.EDGE_NOTE not in text
     edged = {**result, "rows": [{**row, "reaches_solid_edge": True}]}
-    edged_text = rough.format_table2(edged)
-    assert rough.EDGE_NOTE in edged_text
+    edged_text = rough_tables.format_table2(edged)
+    assert rough_tables.EDGE_NOTE in edged_text
     # theta_0 = 122.7 deg is above the bars' hemiwicking angle, 67.4 deg: the run to the
     # end is flagged as wicking the continuum forbids; the same run at 50 deg is not
     row_line = [ln for ln in edged_text.splitlines() if "rectangular_coarse" in ln][0]
     assert f"{hemiwicking_angle(RoughSurface(**PAPER_SURFACES['rectangular_coarse'])):5.1f}" in row_line
-    assert rough.WICK_NOTE in edged_text and rough.WICK_NOTE not in text
+    assert rough_tables.WICK_NOTE in edged_text and rough_tables.WICK_NOTE not in text
     wetting = {**edged, "parameters": {**params, "hydrophobic": {**params["hydrophobic"], "theta": 50.0}}}
-    assert rough.WICK_NOTE not in rough.format_table2(wetting)
+    assert rough_tables.WICK_NOTE not in rough_tables.format_table2(wetting)
     assert row_line.endswith(" *")
     assert rough_figures.plot_fig12(result, tmp_path / "f12.png").stat().st_size > 10_000
     assert rough_figures.plot_fig13(result, tmp_path / "f13.png").stat().st_size > 5_000

@@ -373,7 +373,7 @@ def _calibrated(args, summation_only=False):
 
 
 def _rough(args) -> int:
-    from . import resolution, rough, rough_figures
+    from . import resolution, rough, rough_figures, rough_tables
     from .common import DEFAULT_RESULTS_DIR
     params = _calibrated(args)
     if params is None:
@@ -410,7 +410,7 @@ def _rough(args) -> int:
         if args.placement != "contact":
             kw["placement"] = args.placement
         result = rough.run_table2(args.out, **common, **kw)
-        print(rough.format_table2(result))
+        print(rough_tables.format_table2(result))
         for png in (rough_figures.plot_fig12(result, fig_dir / f"fig12_{args.name}.png"),
                     rough_figures.plot_fig13(result, fig_dir / f"fig13_{args.name}.png")):
             print(f"figure: {png}")
@@ -423,7 +423,7 @@ def _rough(args) -> int:
         if args.placement != "contact":
             kw["placement"] = args.placement
         result = rough.run_table3(args.out, **common, **kw)
-        print(rough.format_table3(result))
+        print(rough_tables.format_table3(result))
         print(f"figure: {rough_figures.plot_transition(result, fig_dir / f'fig17_18_{args.name}.png')}")
     elif args.which == "table4":
         kw = {"radii_mm": tuple(args.radii)} if args.radii else {}
@@ -432,7 +432,7 @@ def _rough(args) -> int:
         if args.over:
             kw["positions"] = tuple(args.over)
         result = rough.run_table4(args.out, **common, **kw)
-        print(rough.format_table4(result))
+        print(rough_tables.format_table4(result))
     else:
         if args.sound_speed is not None and not args.sound_speed > 0:
             print(f"pfsph: error: --sound-speed {args.sound_speed:g}: must be a positive speed "

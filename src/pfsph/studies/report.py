@@ -82,7 +82,7 @@ def _text_section(title, text, figures, fig_dir) -> list[str]:
 
 
 def _rough_section(r, fig_dir) -> list[str]:
-    from . import resolution, rough, rough_figures
+    from . import resolution, rough, rough_figures, rough_tables
     name = r["study"]
     head = (f"commit `{(r.get('git_commit') or 'unknown')[:10]}`, {r['date']}, wall time of "
             f"the runs {sum((row.get('wall_time') or 0) for row in r['rows']):.0f} s (2 cores)")
@@ -90,14 +90,14 @@ def _rough_section(r, fig_dir) -> list[str]:
         figs = [("Fig. 12", rough_figures.plot_fig12(r, fig_dir / f"fig12_{name}.png")),
                 ("Fig. 13", rough_figures.plot_fig13(r, fig_dir / f"fig13_{name}.png"))]
         return _text_section(f"Rough surfaces (Table II, Fig. 12-13) — `{name}`",
-                             rough.format_table2(r) + "\n" + head, figs, fig_dir)
+                             rough_tables.format_table2(r) + "\n" + head, figs, fig_dir)
     if name.startswith("table3"):
         figs = [("Fig. 17-18", rough_figures.plot_transition(r, fig_dir / f"fig17_18_{name}.png"))]
         return _text_section(f"Cassie-Wenzel transition (Table III, Fig. 17-18) — `{name}`",
-                             rough.format_table3(r) + "\n" + head, figs, fig_dir)
+                             rough_tables.format_table3(r) + "\n" + head, figs, fig_dir)
     if name.startswith("table4"):
         return _text_section(f"Initial conditions (Table IV) — `{name}`",
-                             rough.format_table4(r) + "\n" + head, [], fig_dir)
+                             rough_tables.format_table4(r) + "\n" + head, [], fig_dir)
     return _text_section(f"Resolution (Fig. 14) — `{name}`", resolution.format_resolution(r) + "\n" + head,
                          [], fig_dir)
 
