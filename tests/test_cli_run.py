@@ -190,7 +190,16 @@ def test_run_writes_complete_output(reference_run):
     assert d["momentum"].shape == (length, 3)
     assert d["step"][0] == 0 and d["step"][-1] == STEPS and np.all(np.diff(d["step"]) > 0)
     np.testing.assert_allclose(d["time"], d["step"] * DT, rtol=1e-9, atol=1e-15)
-    assert np.all(d["kinetic_energy"] >= 0) and d["kinetic_energy"][-1] > 0
+    # the diagnostics' energy, momentum and centre of mass at the last step are those of
+    # the last snapshot's fluid (written at step STEPS, in float64)
+    assert snap.step == STEPS
+    fluid = snap.fields["kind"] == 0
+    v = snap.fields["velocity"][fluid]
+    mass = case.resolution.particle_mass
+    assert d["kinetic_energy"][-1] == pytest.approx(0.5 * mass * np.sum(v * v), rel=1e-9)
+    np.testing.assert_allclose(d["momentum"][-1], mass * v.sum(axis=0), rtol=1e-9, atol=1e-20)
+    np.testing.assert_allclose(d["centre_of_mass"][-1], snap.positions[fluid].mean(axis=0),
+                               rtol=1e-9, atol=1e-15)
 
     checkpoints = sorted((out / "checkpoints").glob("checkpoint_*.npz"))
     assert 1 <= len(checkpoints) <= case.output.keep_checkpoints

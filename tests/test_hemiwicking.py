@@ -5,8 +5,11 @@ A 1 mm filament of liquid released above one groove of the paper's fine sinusoid
 :func:`pfsph.rough.hemiwicking_angle`, 64.3 deg here) says it runs along the groove
 only if theta_0 < theta_c.  With the reference solid density pfsph follows the rule;
 with the summed solid density the uncovered, under-dense solid pulls the liquid along
-the groove whatever s_sf (README, Table II slow): the second test pins that limitation
-so that a change of the solid model that removes it shows up here.
+the groove whatever s_sf (README, Table II slow).  The flat-plate theta_0 of each s_sf
+is the one stored by the smooth-plate calibrations (results/table1_*.json, the same
+s_ff and dx as the example).  The summed-density test states the continuum result and
+is a strict xfail: it records the known artefact, and a change of the solid model that
+removes it turns it into an XPASS, which fails the run until the mark is removed.
 """
 from __future__ import annotations
 
@@ -22,6 +25,7 @@ from pfsph.case import case_from_dict
 from pfsph.io.vtk import read_snapshot
 from pfsph.rough import PAPER_SURFACES, RoughSurface, hemiwicking_angle
 from pfsph.run import list_snapshots, run_case
+from pfsph.studies.common import load_result
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "groove_filament.toml"
 
@@ -62,23 +66,35 @@ def _filament_extent(tmp_path, solid_density, solid_fluid_strength):
     return extent(first), extent(last)
 
 
-@pytest.mark.parametrize("solid_fluid_strength, flat_theta, wicks", [
-    (3.0e-6, 107.2, False),    # theta_0 on a flat plate: results/table1_solid_reference.json
-    (6.0e-6, 45.9, True),
-])
-def test_reference_solid_wicks_only_below_the_hemiwicking_angle(tmp_path, solid_fluid_strength,
-                                                                 flat_theta, wicks):
+def _flat_theta(study, solid_fluid_strength):
+    """theta_0 on a flat plate for this s_sf, as stored by the smooth-plate calibration
+    ``study`` (made with the example's s_ff and dx)."""
+    stored = load_result(study, EXAMPLE.parents[1] / "results")
+    case = tomllib.loads(EXAMPLE.read_text())
+    assert stored["fluid_fluid_strength"] == case["forces"]["fluid_fluid_strength"]
+    assert stored["lattice_spacing"] == case["resolution"]["lattice_spacing"]
+    (row,) = [r for r in stored["rows"]
+              if math.isclose(r["solid_fluid_strength"], solid_fluid_strength, abs_tol=1e-12)]
+    return row["theta"]
+
+
+@pytest.mark.parametrize("solid_fluid_strength", [3.0e-6, 6.0e-6])
+def test_reference_solid_wicks_only_below_the_hemiwicking_angle(tmp_path, solid_fluid_strength):
     theta_c = hemiwicking_angle(RoughSurface(**PAPER_SURFACES["sinusoidal_fine"]))
-    assert (flat_theta < theta_c) == wicks
+    wicks = _flat_theta("table1_solid_reference", solid_fluid_strength) < theta_c
     start, end = _filament_extent(tmp_path, "reference", solid_fluid_strength)
     if wicks:
-        assert end > 2.0 * start      # measured 2.4 mm from 0.9 mm
+        assert end > 2.0 * start      # theta_0 = 45.9 deg: measured 2.4 mm from 0.9 mm
     else:
-        assert end < 0.75 * start     # beads up: 0.56 mm
+        assert end < 0.75 * start     # theta_0 = 107.2 deg: beads up, 0.56 mm
 
 
-def test_summed_solid_density_wicks_even_without_pair_adhesion(tmp_path):
-    # s_sf = 0: theta_0 = 131 deg on a flat plate (results/table1_calibrated_sff.json),
-    # far above theta_c, yet the filament runs along the groove (2.7 mm from 0.9 mm)
+@pytest.mark.xfail(strict=True, reason="summed solid density: the under-dense uncovered solid "
+                   "pulls the liquid along sub-kernel grooves at any s_sf (README, Table II slow)")
+def test_summed_solid_density_follows_the_hemiwicking_rule(tmp_path):
+    # s_sf = 0: theta_0 = 131 deg on a flat plate, far above theta_c = 64.3 deg, so a
+    # continuum liquid beads up; pfsph's filament runs along the groove (2.7 mm from 0.9)
+    theta_c = hemiwicking_angle(RoughSurface(**PAPER_SURFACES["sinusoidal_fine"]))
+    assert _flat_theta("table1_calibrated_sff", 0.0) > theta_c
     start, end = _filament_extent(tmp_path, "summation", 0.0)
-    assert end > 2.0 * start
+    assert end < start

@@ -42,8 +42,11 @@ def test_parity_with_lammps(n_procs):
                     for r in result.rows)
     assert worst_pos < 1e-6, worst_pos
     assert worst_rho < 1e-9, worst_rho
-    # the particles did move: the comparison is not of a frozen state
+    # the particles did move (measured 1.4 dx at most over the 200 steps): the errors
+    # above are of a moving state, not of a frozen one
     assert result.n_fluid > 800 and result.n_solid > 3000
+    assert [r.max_displacement for r in result.rows][0] == 0.0
+    assert result.rows[-1].max_displacement > 0.5
 
 
 def test_parity_detects_a_model_difference():

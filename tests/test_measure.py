@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from pfsph import forces
 from pfsph.case import case_from_dict
 from pfsph.kernels import kernel_derivative
 from pfsph.measure import (angle_from_circle, cap_angle, contact_angle, droplet_members,
@@ -150,11 +151,26 @@ def test_virial_pressure_of_uniform_block_is_the_eos_pressure():
 
 
 def test_virial_pressure_includes_the_cohesive_pair_force():
-    # s_ff = 3.5e-6 N: the attractive pair force gives the lattice liquid a cohesive
-    # pressure of about -3.6 kPa (SPEC.md §4: "about -3 kPa")
-    sim, n = _bulk_block(3.5e-6)
+    # s_ff = 3.5e-6 N: the attractive pair force (Eq. 11) adds sum_j r F(r) / 2 per
+    # particle to the virial: exact lattice sums for both parts
+    strength = 3.5e-6
+    sim, n = _bulk_block(strength)
     vp = virial_pressure(sim, [0.5 * n * DX] * 3, 3 * DX)
-    assert -4.5e3 < vp.pressure < -2.5e3
+    ratio = sim.case.forces.fluid_fluid_ratio
+    shell = [DX * math.sqrt(i * i + j * j + k * k) for i in range(-4, 5) for j in range(-4, 5)
+             for k in range(-4, 5) if (i, j, k) != (0, 0, 0)]
+    shell = np.array([r for r in shell if r < sim.h])
+    p_eos, rho = float(sim.fluid_pres.mean()), float(sim.fluid_rho.mean())
+    eos_part = -sim.mass**2 * p_eos / rho**2 * sum(kernel_derivative(r, sim.h, sim.kernel) * r
+                                                   for r in shell)
+    pair_part = 0.5 * float(np.sum(shell * forces.pair_force_curve(shell, sim.h, strength, ratio)))
+    volume = 4 / 3 * math.pi * (3 * DX) ** 3
+    assert vp.pressure == pytest.approx(vp.n_particles * (eos_part + pair_part) / (3 * volume),
+                                        rel=1e-9)
+    # the pair part is the cohesive pressure of the liquid, of SPEC.md §4's order
+    # ("about -3 kPa"): about -3.6 kPa here
+    pair_pressure = vp.n_particles * pair_part / (3 * volume)
+    assert -5e3 < pair_pressure < -2e3
 
 
 def test_edge_clearance_of_a_cap_and_of_liquid_run_to_the_plate_end():

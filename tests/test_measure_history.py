@@ -66,8 +66,15 @@ def test_history_cli_writes_csv_and_json_that_agree(rough_run, tmp_path, capsys)
     assert np.array_equal(data["step"], [r["step"] for r in rows])
     assert np.allclose(data["theta_x"], [r.get("theta_x", np.nan) for r in rows], equal_nan=True)
     assert np.allclose(data["centre_y"], [r["centre"][1] for r in rows])
-    # the droplet falls onto the surface: its centre ends lower than it started
-    assert data["centre_y"][-1] < data["centre_y"][0]
+    # the droplet's centre (mean of its member particles) is the centre of mass of the
+    # fluid in each snapshot file (no strays here)
+    from pfsph.io.vtk import read_snapshot
+    assert all(r["n_stray"] == 0 for r in rows)
+    com_y = []
+    for path in list_snapshots(rough_run):
+        snap = read_snapshot(path)
+        com_y.append(snap.positions[snap.fields["kind"] == 0, 1].mean())
+    np.testing.assert_allclose(data["centre_y"], com_y, rtol=1e-9, atol=1e-12)
 
 
 @pytest.mark.parametrize("argv, message", [

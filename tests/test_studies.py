@@ -75,7 +75,6 @@ def test_equilibrium_rule_stops_a_static_droplet(tmp_path):
     assert meta["equilibrium"]["reached"] is False
     assert full.time == pytest.approx(6e-3)
     assert len(meta["equilibrium"]["checks"]) == 11      # at 0.5, 1.0, ... 5.5 ms
-    assert all(c["rms_speed"] >= 0 for c in meta["equilibrium"]["checks"])
 
 
 def test_relaxation_damping_ramp():

@@ -210,7 +210,6 @@ def _checkpoint_steps(run_dir: Path) -> list[int]:
     return [int(p.stem.split("_")[1]) for p in run_dir.glob("checkpoints/checkpoint_*.npz")]
 
 
-@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 def test_sigkill_mid_sweep_then_resume_redoes_nothing_finished(tmp_path):
     steps, gravities = 1500, [0.0, 500.0, 1000.0, 2000.0]
     base = tiny_case(steps)
@@ -304,7 +303,8 @@ def test_failed_run_is_recorded_others_go_on_and_changed_cases(tmp_path, capsys)
     assert 1 <= stored["steps"] < 60
     for name in "ac":
         assert results[name]["steps"] == 60 and results[name]["measure"]["rows"] >= 2
-        assert results[name]["measure"]["height"] < 6e-4     # it sank
+    # "a" and "c" are the same case: the failure between them changes nothing
+    assert results["a"]["measure"] == results["c"]["measure"]
 
     # the CLI on the finished sweep: nothing redone, table and failure listed, exit 1
     (tmp_path / "s.toml").write_text(tomli_w.dumps({

@@ -228,7 +228,8 @@ def _bench(args) -> int:
     except (RuntimeError, TimeoutError) as exc:   # a LAMMPS run or a study run failed
         return _error(" ".join(str(exc).split()), 1)
     if args.json:
-        Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+        from .io.atomic import atomic_write_text
+        atomic_write_text(args.json, json.dumps(out, indent=2) + "\n")
     return 0
 
 

@@ -69,6 +69,7 @@ class ParityRow:
     max_position_error: float        # max |x_pfsph - x_lammps| / lattice spacing
     max_fluid_density_error: float   # max |rho_pfsph / rho_lammps - 1|
     max_solid_density_error: float
+    max_displacement: float = 0.0    # max |x(step) - x(0)| / lattice spacing, pfsph fluid
 
 
 @dataclass
@@ -101,6 +102,7 @@ def run_parity(case: Case | None = None, particles: ParticleSet | None = None, *
         rows = []
         nf = sim.n_fluid
         dx = case.resolution.lattice_spacing
+        start = sim.fluid_pos[np.argsort(sim.fluid_id, kind="stable")].copy()
         for step in range(deck.n_steps + 1):
             if step > 0:
                 t0 = time.perf_counter()
@@ -115,7 +117,8 @@ def run_parity(case: Case | None = None, particles: ParticleSet | None = None, *
             dpos = np.abs(frame.positions[:nf] - sim.fluid_pos[fo]).max() / dx
             dfl = np.abs(rho[:nf] / sim.fluid_rho[fo] - 1.0).max()
             dso = np.abs(rho[nf:] / sim.solid_rho[so] - 1.0).max() if sim.n_solid else 0.0
-            rows.append(ParityRow(step, float(dpos), float(dfl), float(dso)))
+            moved = np.sqrt(((sim.fluid_pos[fo] - start) ** 2).sum(axis=1)).max() / dx
+            rows.append(ParityRow(step, float(dpos), float(dfl), float(dso), float(moved)))
     finally:
         if tmp is not None:
             tmp.cleanup()
@@ -126,10 +129,11 @@ def run_parity(case: Case | None = None, particles: ParticleSet | None = None, *
 def format_parity(result: ParityResult) -> str:
     lines = [f"parity: {result.n_fluid} fluid + {result.n_solid} solid particles, "
              f"LAMMPS on {result.lammps_procs} rank(s)",
-             "  step   max|dx|/dx   max|drho/rho| fluid   max|drho/rho| solid"]
+             "  step   max|dx|/dx   max|drho/rho| fluid   max|drho/rho| solid   moved/dx"]
     for r in result.rows:
         lines.append(f"  {r.step:4d}   {r.max_position_error:10.3e}   "
-                     f"{r.max_fluid_density_error:19.3e}   {r.max_solid_density_error:19.3e}")
+                     f"{r.max_fluid_density_error:19.3e}   {r.max_solid_density_error:19.3e}   "
+                     f"{r.max_displacement:8.3f}")
     lines.append(f"wall time: pfsph {result.pfsph_seconds:.2f} s (set-up and steps), "
                  f"LAMMPS {result.lammps_seconds:.2f} s (whole lmp process)")
     return "\n".join(lines)
