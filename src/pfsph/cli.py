@@ -218,11 +218,16 @@ def _bench(args) -> int:
 
     from .bench import run_benchmark
     from .lammps.runner import LammpsNotAvailable
+    for flag, value in (("--steps", args.steps), ("--scaling-steps", args.scaling_steps),
+                        ("--threads", args.threads), ("--np", args.n_procs),
+                        ("--repeats", args.repeats)):
+        if value < 1:
+            return _error(f"{flag} {value}: must be at least 1")
     try:
         out = run_benchmark(steps=args.steps, scaling_steps=args.scaling_steps,
                             threads=args.threads, n_procs=args.n_procs,
                             with_lammps=not args.no_lammps, scaling=not args.no_scaling,
-                            repeats=max(1, args.repeats))
+                            repeats=args.repeats)
     except LammpsNotAvailable as exc:
         return _error(str(exc), 3)
     except (RuntimeError, TimeoutError) as exc:   # a LAMMPS run or a study run failed
