@@ -4,6 +4,7 @@ the pipeline case -> sweep -> measurement -> stored result -> figures on a tiny 
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -177,6 +178,37 @@ def test_table2_pipeline_on_a_tiny_run(tmp_path):
     assert row_line.endswith(" *")
     assert rough_figures.plot_fig12(result, tmp_path / "f12.png").stat().st_size > 10_000
     assert rough_figures.plot_fig13(result, tmp_path / "f13.png").stat().st_size > 5_000
+
+
+def test_table3_pipeline_on_a_tiny_run(tmp_path):
+    # one Table III droplet, 2e-5 s after release (still hanging above the blocks): the
+    # row carries Eq. 30's p_c of its grade, Eq. 31's Delta P of its measured R_eq and
+    # the paper's angles of its radius; stored, summarised and printed
+    params = {"fluid_fluid_strength": 7e-6, "surface_tension": 0.072, "lattice_spacing": 1e-4,
+              "hydrophobic": {"solid_fluid_strength": 0.0, "theta": 122.7, "verified": False},
+              "hydrophilic": {"solid_fluid_strength": 2e-6, "theta": 84.7, "verified": False}}
+    result = rough.run_table3(tmp_path / "runs", grades=("medium",), radii_mm=(0.5,),
+                              params=params, lattice_spacing=1e-4, progress=False,
+                              results_dir=tmp_path, end_time=2e-5, plate_half_width=1.2e-3)
+    (row,) = result["rows"]
+    assert row["status"] == "finished" and row["state"] == NO_CONTACT
+    l, d = 2e-4, 2.5e-4                                   # medium: SPEC.md S5
+    f = l**2 / (l + d) ** 2
+    assert row["critical_pressure"] == pytest.approx(
+        -0.072 * f * math.cos(math.radians(122.7)) / ((1 - f) * l / 4), rel=1e-12)
+    # R_eq from sum m / rho: on this coarse lattice (dx = R0 / 5) 9 % above R0
+    assert row["equivalent_radius"] == pytest.approx(0.5e-3, rel=0.12)
+    assert row["laplace_pressure"] == pytest.approx(2 * 0.072 / row["equivalent_radius"], rel=1e-12)
+    assert (row["paper_theta_x"], row["paper_theta_z"]) == (123.4, 124.1)
+    assert row["paper_equivalent_radius"] == pytest.approx(0.44e-3)
+    stored = json.loads((tmp_path / "table3.json").read_text())
+    assert stored["rows"][0]["critical_pressure"] == row["critical_pressure"]
+    # Delta P = 265 Pa > p_c + 30 = 222 Pa: one droplet above the band, not Wenzel
+    assert stored["summary"]["above_band"] == 1 and stored["summary"]["above_band_wenzel"] == 0
+    text = rough_tables.format_table3(result)
+    line = [ln for ln in text.splitlines() if ln.strip().startswith("medium")][0]
+    assert f"{row['critical_pressure']:6.1f}" in line and "123.4" in line
+    assert "Delta P > p_c + 30 Pa: 0 of 1 Wenzel" in text
 
 
 def test_tanner_fit_recovers_a_known_exponent():
