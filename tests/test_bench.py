@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+import statistics
 
 import pytest
 
@@ -33,7 +34,8 @@ def test_benchmark_reports_what_it_timed(tmp_path, capsys):
     printed = capsys.readouterr().out.strip().splitlines()
     assert len(out["pfsph_s_per_step_all"]) == len(out["lammps_s_per_step_all"]) == 2
     assert out["ratio"] == pytest.approx(out["lammps_s_per_step"] / out["pfsph_s_per_step"])
-    assert min(out["pfsph_s_per_step_all"]) <= out["pfsph_s_per_step"] <= max(out["pfsph_s_per_step_all"])
+    assert out["pfsph_s_per_step"] == statistics.median(out["pfsph_s_per_step_all"])
+    assert out["lammps_s_per_step"] == statistics.median(out["lammps_s_per_step_all"])
     p = build_particles(reference_case())
     assert (out["n_fluid"], out["n_solid"]) == (p.n_fluid, p.n_solid)
     assert printed[-1] == f"pfsph / LAMMPS speed ratio: {out['ratio']:.2f}"

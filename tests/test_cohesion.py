@@ -45,7 +45,7 @@ def test_cohesive_pressure_scales_with_strength_density_and_support():
     assert half == pytest.approx(2 * p, rel=1e-12)
 
 
-def test_bulk_density_balances_eos_and_matches_sessile_run():
+def test_bulk_density_balances_eos_and_cohesive_pressure():
     case = sessile_case(0.0, 2, fluid_fluid_strength=S_FF)
     est = cohesion_estimate(case)
     rho, mat = est["bulk_density"], case.material

@@ -58,7 +58,9 @@ def _filament_extent(tmp_path, solid_density, solid_fluid_strength):
     d["forces"]["solid_fluid_strength"] = solid_fluid_strength
     d["time"]["end_time"] = 0.015
     out = tmp_path / f"{solid_density}_{solid_fluid_strength:g}"
-    run_case(case_from_dict(d), out, progress=False)
+    result = run_case(case_from_dict(d), out, progress=False)
+    if result.status != "finished":       # not an AssertionError: see the xfail below
+        raise RuntimeError(f"filament run {out.name}: {result.status}")
     first, last = (read_snapshot(p) for p in (list_snapshots(out)[0], list_snapshots(out)[-1]))
     def extent(snap):
         z = snap.positions[snap.fields["kind"] == 0, 2]
@@ -66,10 +68,11 @@ def _filament_extent(tmp_path, solid_density, solid_fluid_strength):
     return extent(first), extent(last)
 
 
-def _flat_theta(study, solid_fluid_strength):
+def _flat_theta(study, solid_density, solid_fluid_strength):
     """theta_0 on a flat plate for this s_sf, as stored by the smooth-plate calibration
-    ``study`` (made with the example's s_ff and dx)."""
+    ``study`` (made with the example's s_ff and dx and this solid density mode)."""
     stored = load_result(study, EXAMPLE.parents[1] / "results")
+    assert stored["model"]["solid_density"] == solid_density
     case = tomllib.loads(EXAMPLE.read_text())
     assert stored["fluid_fluid_strength"] == case["forces"]["fluid_fluid_strength"]
     assert stored["lattice_spacing"] == case["resolution"]["lattice_spacing"]
@@ -81,7 +84,7 @@ def _flat_theta(study, solid_fluid_strength):
 @pytest.mark.parametrize("solid_fluid_strength", [3.0e-6, 6.0e-6])
 def test_reference_solid_wicks_only_below_the_hemiwicking_angle(tmp_path, solid_fluid_strength):
     theta_c = hemiwicking_angle(RoughSurface(**PAPER_SURFACES["sinusoidal_fine"]))
-    wicks = _flat_theta("table1_solid_reference", solid_fluid_strength) < theta_c
+    wicks = _flat_theta("table1_solid_reference", "reference", solid_fluid_strength) < theta_c
     start, end = _filament_extent(tmp_path, "reference", solid_fluid_strength)
     if wicks:
         assert end > 2.0 * start      # theta_0 = 45.9 deg: measured 2.4 mm from 0.9 mm
@@ -89,12 +92,21 @@ def test_reference_solid_wicks_only_below_the_hemiwicking_angle(tmp_path, solid_
         assert end < 0.75 * start     # theta_0 = 107.2 deg: beads up, 0.56 mm
 
 
-@pytest.mark.xfail(strict=True, reason="summed solid density: the under-dense uncovered solid "
-                   "pulls the liquid along sub-kernel grooves at any s_sf (README, Table II slow)")
-def test_summed_solid_density_follows_the_hemiwicking_rule(tmp_path):
-    # s_sf = 0: theta_0 = 131 deg on a flat plate, far above theta_c = 64.3 deg, so a
-    # continuum liquid beads up; pfsph's filament runs along the groove (2.7 mm from 0.9)
+def test_summed_solid_density_without_adhesion_is_above_the_hemiwicking_angle():
+    # the premise of the next test: s_sf = 0 gives theta_0 = 131 deg on a flat plate,
+    # far above theta_c = 64.3 deg, so a continuum liquid does not wick
     theta_c = hemiwicking_angle(RoughSurface(**PAPER_SURFACES["sinusoidal_fine"]))
-    assert _flat_theta("table1_calibrated_sff", 0.0) > theta_c
+    assert _flat_theta("table1_calibrated_sff", "summation", 0.0) > theta_c + 30.0
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="summed solid density: the under-dense uncovered solid pulls the "
+                   "liquid along sub-kernel grooves at any s_sf (README, Table II slow)")
+def test_summed_solid_density_follows_the_hemiwicking_rule(tmp_path):
+    # a continuum liquid beads up; pfsph's filament runs along the groove (2.7 mm from
+    # 0.9 mm).  Only the last line may fail as expected (raises=AssertionError): a run
+    # that does not finish or starts wrong raises RuntimeError and fails the test
     start, end = _filament_extent(tmp_path, "summation", 0.0)
+    if not 0.8e-3 < start < 1.0e-3:
+        raise RuntimeError(f"the filament starts {start * 1e3:.2f} mm long, not 0.9 mm")
     assert end < start

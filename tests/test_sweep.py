@@ -194,7 +194,9 @@ def test_cli_bad_options_exit_2_nothing_written(tmp_path, capsys, options, needl
 
 # ------------------------------------------------------------------ interrupt and resume
 def _group_alive(pgid: int) -> list[int]:
-    """Processes (not zombies) of a process group."""
+    """Processes (not zombies) of a process group (Linux /proc: without it this check
+    would find nothing and pass, so it fails instead)."""
+    assert Path("/proc/self/stat").exists(), "this test reads the process table from /proc"
     alive = []
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:

@@ -51,7 +51,7 @@ def test_adaptive_run_lands_on_its_end_time(tmp_path):
 
 
 def test_fixed_step_above_the_acceleration_limit_stops_the_run():
-    # strong gravity: |a| = 1e6 m/s^2 gives 0.25 sqrt(h / 3|a|) = 1.5e-6 s < dt = 5e-6 s
+    # strong gravity: |a| = 1e6 m/s^2 gives 0.25 sqrt(h / 3|a|) = 2.7e-6 s < dt = 5e-6 s
     sim = Simulation.from_case(_droplet({"time_step": 5e-6, "steps": 3},
                                         gravity={"magnitude": 1e6}))
     with pytest.raises(SimulationError, match="exceeds the acceleration limit of Eq. 17b"):

@@ -115,7 +115,6 @@ def format_table2(result) -> str:
     return "\n".join(lines)
 
 
-
 def format_table3(result) -> str:
     p = result["parameters"]
     lines = [f"Table III: hydrophobic dual-rectangular surfaces, {_placement_label(result)}, s_sf = "
@@ -139,7 +138,6 @@ def format_table3(result) -> str:
                  + (f" ({s['below_band_mouth_only']} Cassie or wet in the pit mouths only)"
                     if "below_band_mouth_only" in s else ""))
     return "\n".join(lines)
-
 
 
 def format_table4(result) -> str:
