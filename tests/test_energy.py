@@ -7,7 +7,7 @@ with the summed density (Eq. 13) and the symmetric pressure term, the total ener
 
 is constant in time, where e(rho) = int_rho0^rho P / rho'^2 drho' is the EOS's
 internal energy per unit mass (Eq. 14-15) and U(r) = int_r^h F(r') dr' the potential
-of the pair force (Eq. 11-12, F > 0 repulsive).  The modified velocity Verlet of
+of the pair force (Eq. 11-12, F > 0 repulsive; :func:`pfsph.forces.pair_energy_curve`).  The modified velocity Verlet of
 Eq. 16 is then symplectic: the energy error stays small and shrinks as dt^2.  The energy here is computed independently of the solver (NumPy, a k-d tree
 for the pairs, closed-form integrals checked against quadrature).
 """
@@ -25,21 +25,6 @@ from pfsph.simulation import Simulation
 DX, RADIUS = 1e-4, 5e-4
 
 
-def _shape_integral(q):
-    """int_q^1 psi(s) ds of Eq. 12 (psi in units of its support)."""
-    q = np.asarray(q, dtype=np.float64)
-    outer = 0.5 * (1.0 - q) ** 4
-    inner = (0.5 - q) - 2.0 * (0.125 - q**3) + 1.5 * (0.0625 - q**4) + 1.0 / 32.0
-    return np.where(q >= 1.0, 0.0, np.where(q >= 0.5, outer, inner))
-
-
-def pair_potential(r, support_radius, strength, ratio):
-    """U(r) = int_r^h F dr' for F = s [A psi(r; h/2) - psi(r; h)] (Eq. 11)."""
-    half = 0.5 * support_radius
-    return strength * (ratio * half * _shape_integral(r / half)
-                       - support_radius * _shape_integral(r / support_radius))
-
-
 def internal_energy(rho, rho0, sound_speed, gamma):
     """e(rho) = int_rho0^rho P / rho'^2 drho', P = c^2 rho0 / gamma [(rho/rho0)^gamma - 1]."""
     p0 = sound_speed**2 * rho0 / gamma
@@ -48,12 +33,9 @@ def internal_energy(rho, rho0, sound_speed, gamma):
     return antiderivative(rho) - antiderivative(rho0)
 
 
-def test_closed_form_integrals_against_quadrature():
-    h, s, a = 3.42 * DX, 7e-6, 8.0
-    for r in (0.05 * h, 0.3 * h, 0.5 * h, 0.7 * h, 0.99 * h):
-        want = integrate.quad(lambda x: float(forces.pair_force_curve(x, h, s, a)), r, h,
-                              points=[0.25 * h, 0.5 * h], epsabs=0, epsrel=1e-12)[0]
-        assert pair_potential(r, h, s, a) == pytest.approx(want, rel=1e-9, abs=1e-22)
+def test_internal_energy_against_quadrature():
+    # (the pair potential, forces.pair_energy_curve, is checked against quadrature in
+    # tests/test_lammps_deck.py, where it fills the energy column of LAMMPS tables)
     rho0, c, gamma = 1000.0, 4.5, 3.0
     for rho in (900.0, 1100.0, 1400.0):
         want = integrate.quad(lambda x: c**2 * rho0 / gamma * ((x / rho0) ** gamma - 1) / x**2,
@@ -69,7 +51,8 @@ def total_energy(sim) -> dict:
                                                        mat.sound_speed, mat.eos_exponent)))
     pairs = cKDTree(pos).query_pairs(sim.h, output_type="ndarray")
     r = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=1)
-    potential = float(np.sum(pair_potential(r, sim.h, f.fluid_fluid_strength, f.fluid_fluid_ratio)))
+    potential = float(np.sum(forces.pair_energy_curve(r, sim.h, f.fluid_fluid_strength,
+                                                         f.fluid_fluid_ratio)))
     return {"kinetic": kinetic, "total": kinetic + internal + potential}
 
 

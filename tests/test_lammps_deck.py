@@ -23,7 +23,7 @@ from pfsph.lammps import (
     write_input_script,
     write_pair_table,
 )
-from pfsph.lammps.deck import pair_energy_curve
+from pfsph.forces import pair_energy_curve
 
 # Paper values (SPEC.md §1)
 SPACING = 5e-5

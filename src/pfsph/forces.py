@@ -52,6 +52,31 @@ def pair_force_curve(r, support_radius, strength, ratio):
                        - spline_shape_array(r, support_radius))
 
 
+def _spline_tail_integral(r, support) -> np.ndarray:
+    """Psi(r; H) = int_r^H psi(r'; H) dr' of the un-normalised cubic spline psi of
+    Eq. 12 (peak 1, support H), analytically:
+
+        q >= 1:        0
+        1/2 <= q < 1:  H (1 - q)^4 / 2
+        q < 1/2:       H [3/8 - (q - 2 q^3 + 3/2 q^4)]
+
+    (int_0^1 psi dq = 3/8; both branches equal H/32 at q = 1/2).
+    """
+    q = np.asarray(r, dtype=np.float64) / support
+    inner = 0.375 - (q - 2.0 * q**3 + 1.5 * q**4)
+    outer = 0.5 * (1.0 - q) ** 4
+    return support * np.where(q < 0.5, inner, np.where(q < 1.0, outer, 0.0))
+
+
+def pair_energy_curve(r, support_radius, strength, ratio) -> np.ndarray:
+    """E(r) = int_r^h F(r') dr' of the PF-SPH pair force F = s [A psi(r; h/2) - psi(r; h)]
+    (joules), so that F = -dE/dr and E(h) = 0.  Analytic integral of the piecewise
+    cubic, consistent with :func:`pair_force_curve`; the energy column of LAMMPS tables
+    (:mod:`pfsph.lammps.deck`) and the energy budget of tests/test_energy.py."""
+    return strength * (ratio * _spline_tail_integral(r, 0.5 * support_radius)
+                       - _spline_tail_integral(r, support_radius))
+
+
 # ---------------------------------------------------------------- tabulated F (LAMMPS)
 # ``[model] pair_force = "table"`` evaluates F exactly as LAMMPS' ``pair_style table
 # linear N`` does with a table written in its ``RSQ`` format with N points (then

@@ -34,7 +34,7 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from pfsph.forces import PairTable
+from pfsph.forces import PairTable, pair_energy_curve
 
 FLUID_TYPE = 1
 SOLID_TYPE = 2
@@ -90,30 +90,6 @@ def _rows_text(columns: Sequence[np.ndarray], formats: Sequence[str]) -> str:
     buffer = io.StringIO()
     np.savetxt(buffer, table, fmt=list(formats), delimiter=" ")
     return buffer.getvalue()
-
-
-def _spline_tail_integral(r, support) -> np.ndarray:
-    """Psi(r; H) = int_r^H psi(r'; H) dr' of the un-normalised cubic spline psi of
-    Eq. 12 (peak 1, support H), analytically:
-
-        q >= 1:        0
-        1/2 <= q < 1:  H (1 - q)^4 / 2
-        q < 1/2:       H [3/8 - (q - 2 q^3 + 3/2 q^4)]
-
-    (int_0^1 psi dq = 3/8; both branches equal H/32 at q = 1/2).
-    """
-    q = np.asarray(r, dtype=np.float64) / support
-    inner = 0.375 - (q - 2.0 * q**3 + 1.5 * q**4)
-    outer = 0.5 * (1.0 - q) ** 4
-    return support * np.where(q < 0.5, inner, np.where(q < 1.0, outer, 0.0))
-
-
-def pair_energy_curve(r, support_radius, strength, ratio) -> np.ndarray:
-    """E(r) = int_r^h F(r') dr' of the PF-SPH pair force F = s [A psi(r; h/2) - psi(r; h)]
-    (joules), so that F = -dE/dr and E(h) = 0.  Analytic integral of the piecewise
-    cubic, consistent with :func:`pfsph.forces.pair_force_curve`."""
-    return strength * (ratio * _spline_tail_integral(r, 0.5 * support_radius)
-                       - _spline_tail_integral(r, support_radius))
 
 
 # --------------------------------------------------------------------------- data file
