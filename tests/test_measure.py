@@ -129,17 +129,22 @@ def _bulk_block(strength, n=16):
     return Simulation.from_case(case), n
 
 
+def _lattice_shell(support_radius) -> np.ndarray:
+    """Distances from a lattice site to its neighbours within the support radius."""
+    ijk = np.array([(i, j, k) for i in range(-4, 5) for j in range(-4, 5) for k in range(-4, 5)
+                    if (i, j, k) != (0, 0, 0)])
+    r = DX * np.sqrt((ijk**2).sum(axis=1))
+    return r[r < support_radius]
+
+
 def test_virial_pressure_of_uniform_block_is_the_eos_pressure():
     sim, n = _bulk_block(0.0)
     vp = virial_pressure(sim, [0.5 * n * DX] * 3, 3 * DX)
     p_eos = float(sim.fluid_pres.mean())
     rho = float(sim.fluid_rho.mean())
     # exact: W_i = -(m P / rho^2) m sum_j r_ij . grad W_ij over the lattice
-    lattice_sum = sum(kernel_derivative(DX * math.sqrt(i * i + j * j + k * k), sim.h, sim.kernel)
-                      * DX * math.sqrt(i * i + j * j + k * k)
-                      for i in range(-4, 5) for j in range(-4, 5) for k in range(-4, 5)
-                      if (i, j, k) != (0, 0, 0))
-    per_particle = -sim.mass**2 * p_eos / rho**2 * lattice_sum
+    per_particle = -sim.mass**2 * p_eos / rho**2 * sum(
+        kernel_derivative(r, sim.h, sim.kernel) * r for r in _lattice_shell(sim.h))
     expect = vp.n_particles * per_particle / (3 * 4 / 3 * math.pi * (3 * DX) ** 3)
     assert vp.pressure == pytest.approx(expect, rel=1e-9)
     # physics: the virial of the SPH pressure forces is the EOS pressure, to the
@@ -157,9 +162,7 @@ def test_virial_pressure_includes_the_cohesive_pair_force():
     sim, n = _bulk_block(strength)
     vp = virial_pressure(sim, [0.5 * n * DX] * 3, 3 * DX)
     ratio = sim.case.forces.fluid_fluid_ratio
-    shell = [DX * math.sqrt(i * i + j * j + k * k) for i in range(-4, 5) for j in range(-4, 5)
-             for k in range(-4, 5) if (i, j, k) != (0, 0, 0)]
-    shell = np.array([r for r in shell if r < sim.h])
+    shell = _lattice_shell(sim.h)
     p_eos, rho = float(sim.fluid_pres.mean()), float(sim.fluid_rho.mean())
     eos_part = -sim.mass**2 * p_eos / rho**2 * sum(kernel_derivative(r, sim.h, sim.kernel) * r
                                                    for r in shell)
