@@ -52,6 +52,9 @@ def measure_state(case, positions, velocities, density, kind) -> dict:
         clearance = edge_clearance(dpos, spos, case.domain.periodic_x, case.domain.periodic_z)
         out.update(edge_clearance=clearance if np.isfinite(clearance) else None,
                    reaches_solid_edge=bool(clearance < h))
+        # fluid that went into the solid (more than dx/4 inside a solid body)
+        from ..particles import inside_solid_bodies
+        out["n_in_solid"] = int(inside_solid_bodies(case, fpos).sum())
         rough = [b for b in case.bodies if b.kind == "rough_surface"]
         if rough:
             from .wetting import classify_wetting
@@ -91,7 +94,7 @@ def measure_snapshot(out_dir, step: int | None = None) -> dict:
 #: the columns of :func:`measure_history`'s table and CSV (SI units, angles in degrees)
 HISTORY_COLUMNS = ("step", "time", "theta_x", "theta_z", "height", "equivalent_radius",
                    "centre_y", "rms_speed", "mean_density", "wet_fraction", "wet_reach",
-                   "floor_fraction", "n_stray")
+                   "floor_fraction", "n_stray", "n_in_solid")
 
 
 def measure_history(out_dir, every: int = 1) -> list[dict]:
@@ -156,6 +159,9 @@ def format_measurement(m: dict) -> str:
         if m.get("reaches_solid_edge"):
             lines.append(f"  WARNING          the liquid is {m['edge_clearance'] * mm:.3f} mm from the "
                          f"end of the solid: the contact line is set by the plate's size")
+        if m.get("n_in_solid"):
+            lines.append(f"  WARNING          {m['n_in_solid']} fluid particles are inside the solid "
+                         f"(more than dx/4 inside its bounds): they went into the wall")
         if "wetting_state" in m:
             lines.append(f"  wetting state    {m['wetting_state']}: liquid in {m['wet_fraction']:.1%} of "
                          f"the {m['depression_sites']} depression sites under the contact area"
