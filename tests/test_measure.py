@@ -195,34 +195,36 @@ def test_edge_clearance_of_a_cap_and_of_liquid_run_to_the_plate_end():
     assert edge_clearance(wicked, solid, periodic_x=True, periodic_z=True) == math.inf
 
 
-def test_fluid_inside_a_solid_body_is_counted():
-    from pfsph.particles import inside_solid_bodies
-    from pfsph.studies.rough import rough_case
-    # flat plate, top at y = 0, 0.4 mm thick, |x|, |z| <= 0.8 mm (dx = 1e-4 m)
-    plate = case_from_dict({
-        "resolution": {"lattice_spacing": 1e-4},
-        "bodies": [{"kind": "fluid_sphere", "centre": [0.0, 6e-4, 0.0], "radius": 3e-4},
-                   {"kind": "solid_plate", "x_range": [-8e-4, 8e-4], "z_range": [-8e-4, 8e-4],
-                    "top": 0.0, "thickness": 4e-4}],
-        "time": {"time_step": 1e-6, "steps": 1}})
+def test_fluid_inside_the_solid_lattice_is_counted():
+    from pfsph.geometry import solid_plate
+    from pfsph.measure.droplet import inside_solid_lattice
+    from pfsph.rough import PAPER_SURFACES, RoughSurface, rough_surface_points
+    dx = 1e-4
+    # flat plate: top layer at y = 0, 5 layers, columns at x, z = -8 ... 8 dx
+    plate = solid_plate((-8e-4, 8e-4), (-8e-4, 8e-4), 0.0, 4e-4, dx)
     pts = np.array([[0.0, 1e-4, 0.0],        # on the wall: out
                     [0.0, -0.2e-4, 0.0],     # less than dx/4 below the top layer: out
                     [0.0, -0.3e-4, 0.0],     # in
                     [5e-5, -2.5e-4, 5e-5],   # deep in, between lattice sites: in
-                    [9e-4, -2e-4, 0.0],      # beside the plate: out
+                    [8.2e-4, -2e-4, 0.0],    # 0.2 dx outside the outer column: out
                     [7.7e-4, -2e-4, 0.0],    # between the outer two columns: in
-                    [0.0, -3.8e-4, 0.0]])    # within dx/4 of the plate's bottom: out
-    np.testing.assert_array_equal(inside_solid_bodies(plate, pts),
+                    [0.0, -3.8e-4, 0.0]])    # within dx/4 of the bottom layer: out
+    np.testing.assert_array_equal(inside_solid_lattice(plate, pts, dx),
                                   [False, False, True, True, False, True, False])
-    # fine dual-rectangular surface (blocks 0.15 mm, pits 0.2 mm wide, 0.2 mm deep),
-    # a block centred at x = z = 0
-    rough = rough_case("dual_rectangular_fine", 0.0, radius=3e-4, lattice_spacing=1e-4,
-                       plate_half_width=6e-4, over="block")
-    surface = [b for b in rough.bodies if b.kind == "rough_surface"][0].rough_surface()
-    pit_x = surface.width / 2 + surface.gap / 2
-    pts = np.array([[0.0, -0.3e-4, 0.0],            # inside the block: in
-                    [0.0, -0.2e-4, 0.0],            # within dx/4 of its top: out
-                    [pit_x, -1.5e-4, 0.0],          # in the pit (x between blocks): out
-                    [pit_x, -2.3e-4, pit_x]])       # under the pit floor, more than dx/4: in
-    assert surface.surface(np.array([pit_x]), np.array([0.0]))[0] == pytest.approx(-2e-4)
-    np.testing.assert_array_equal(inside_solid_bodies(rough, pts), [True, False, False, True])
+    # medium bars (0.2 mm wide, 0.25 mm apart, 0.2 mm high) at dx = 5e-5: a bar's outer
+    # columns are where the lattice puts them, not at the nominal edge x = +-0.1 mm
+    dx = 5e-5
+    surface = RoughSurface(**PAPER_SURFACES["rectangular_medium"])
+    solid = rough_surface_points(surface, (-1e-3, 1e-3), (-5e-4, 5e-4), 2e-4, dx)
+    block = solid[(np.abs(solid[:, 0]) < 2e-4) & (solid[:, 1] > -1e-4)]
+    wall = block[:, 0].max()                                  # the bar's outer column
+    y = -1e-4 + 0.5 * dx                                      # half-way up the bar
+    pts = np.array([[wall - 0.5 * dx, y, 0.0],                # inside the bar: in
+                    [wall + 0.3 * dx, y, 0.0],                # beside it, in the gap: out
+                    [wall + 0.9 * dx, y, 0.0],                # where liquid sits: out
+                    [wall - 0.2 * dx, y, 0.0]])               # within dx/4 of the wall: out
+    np.testing.assert_array_equal(inside_solid_lattice(solid, pts, dx), [True, False, False, False])
+    # no solid, or a bad margin
+    assert not inside_solid_lattice(np.zeros((0, 3)), pts, dx).any()
+    with pytest.raises(ValueError, match="margin"):
+        inside_solid_lattice(solid, pts, dx, margin=0.5)

@@ -155,29 +155,6 @@ def build_particles(case: Case) -> ParticleSet:
                        solid_v)
 
 
-def inside_solid_bodies(case: Case, points) -> np.ndarray:
-    """Mask of ``points`` more than a quarter lattice spacing inside a static solid
-    body (plate, box or rough surface, whose outer particles lie on its bounds; moving
-    bodies are left out).  Liquid kept out by the wall's pressure and pair forces stays
-    about one spacing outside the outer solid layer: fluid particles found here went
-    into the solid's lattice (``pfsph measure`` counts them as ``n_in_solid``)."""
-    p = np.asarray(points, dtype=np.float64)
-    half = 0.25 * case.resolution.lattice_spacing   # the margin
-    inside = np.zeros(len(p), dtype=bool)
-    for body in case.bodies:
-        if body.is_fluid or np.any(np.asarray(body.velocity, float)):
-            continue
-        if body.kind == "rough_surface":
-            inside |= inside_solid(body.rough_surface(), p + np.array([0.0, half, 0.0]),
-                                   (body.x_range[0] + half, body.x_range[1] - half),
-                                   (body.z_range[0] + half, body.z_range[1] - half),
-                                   body.thickness - 2.0 * half)
-        else:
-            lo, hi = body_bounds(body)
-            inside |= np.all((p > lo + half) & (p < hi - half), axis=1)
-    return inside
-
-
 def _check_moving_solids(solid_pos, solid_vel, support_radius, dom):
     """Solid bodies translate rigidly; their constant solid-solid density part (see
     :mod:`pfsph.physics`) stays exact only if bodies with different velocities never

@@ -226,3 +226,39 @@ def sessile_angle(fluid_positions, solid_positions, support_radius, lattice_spac
     plane = plate_reference_plane(solid_positions, offset)
     return contact_angle(fluid_positions[members], plane, lattice_spacing=lattice_spacing,
                          surface_offset=offset)
+
+
+def inside_solid_lattice(solid_positions, points, lattice_spacing, margin=0.25) -> np.ndarray:
+    """Mask of ``points`` inside the solid: the box point +- margin x dx lies in lattice
+    cells whose 8 corners all hold solid particles.  The solid particles are taken to
+    sit on one lattice (as the builders place them, anchored at the first one); moving
+    or misaligned ones only leave cells incomplete, so they never make a point count.
+    Liquid kept out by the wall sits about one spacing outside the outer solid layer:
+    a fluid particle counted here went into the wall."""
+    s = np.asarray(solid_positions, dtype=np.float64)
+    p = np.asarray(points, dtype=np.float64)
+    out = np.zeros(len(p), dtype=bool)
+    if len(s) == 0 or len(p) == 0:
+        return out
+    if not 0.0 <= margin < 0.5:
+        raise ValueError(f"margin = {margin!r}: must be in [0, 0.5) lattice spacings")
+    origin = s[0]
+    sites = np.rint((s - origin) / lattice_spacing).astype(np.int64)
+    lo = sites.min(axis=0)
+    shape = sites.max(axis=0) - lo + 1
+    solid = np.zeros(tuple(shape), dtype=bool)
+    solid[tuple((sites - lo).T)] = True
+    u = (p - origin) / lattice_spacing - lo
+    first = np.floor(u - margin).astype(np.int64)
+    last = np.floor(u + margin).astype(np.int64) + 1          # at most first + 2
+    cand = np.flatnonzero(np.all(first >= 0, axis=1) & np.all(last < shape, axis=1))
+    ok = np.ones(len(cand), dtype=bool)
+    f, l = first[cand], last[cand]
+    for offset in np.ndindex(3, 3, 3):
+        corner = f + np.asarray(offset)
+        used = np.all(corner <= l, axis=1)
+        c = np.minimum(corner, shape - 1)
+        ok &= ~used | solid[c[:, 0], c[:, 1], c[:, 2]]
+    out[cand] = ok
+    return out
+

@@ -16,8 +16,8 @@ import numpy as np
 
 from ..case import load_case
 from ..particles import ParticleSet
-from .droplet import (droplet_members, edge_clearance, equivalent_radius, plate_reference_plane,
-                      contact_angle, sph_volume)
+from .droplet import (droplet_members, edge_clearance, equivalent_radius, inside_solid_lattice,
+                      plate_reference_plane, contact_angle, sph_volume)
 from .virial import virial_pressure
 
 
@@ -52,9 +52,8 @@ def measure_state(case, positions, velocities, density, kind) -> dict:
         clearance = edge_clearance(dpos, spos, case.domain.periodic_x, case.domain.periodic_z)
         out.update(edge_clearance=clearance if np.isfinite(clearance) else None,
                    reaches_solid_edge=bool(clearance < h))
-        # fluid that went into the solid (more than dx/4 inside a solid body)
-        from ..particles import inside_solid_bodies
-        out["n_in_solid"] = int(inside_solid_bodies(case, fpos).sum())
+        # fluid that went into the solid (more than dx/4 inside its outer particle layer)
+        out["n_in_solid"] = int(inside_solid_lattice(spos, fpos, dx).sum())
         rough = [b for b in case.bodies if b.kind == "rough_surface"]
         if rough:
             from .wetting import classify_wetting
@@ -161,7 +160,7 @@ def format_measurement(m: dict) -> str:
                          f"end of the solid: the contact line is set by the plate's size")
         if m.get("n_in_solid"):
             lines.append(f"  WARNING          {m['n_in_solid']} fluid particles are inside the solid "
-                         f"(more than dx/4 inside its bounds): they went into the wall")
+                         f"(more than dx/4 inside its outer particle layer): they went into the wall")
         if "wetting_state" in m:
             lines.append(f"  wetting state    {m['wetting_state']}: liquid in {m['wet_fraction']:.1%} of "
                          f"the {m['depression_sites']} depression sites under the contact area"
