@@ -50,6 +50,29 @@ def test_builder_columns_follow_the_analytic_surface(name):
     assert tops.min() <= s.top - s.depth + DX
 
 
+@pytest.mark.parametrize("name", ["sinusoidal_fine", "sinusoidal_coarse", "dual_sinusoidal_medium"])
+def test_sinusoid_columns_against_eq_25_26_written_out(name):
+    # independent of RoughSurface.surface: Eq. 25 / 26 (SPEC.md S3) with A = 0.2 mm,
+    # shifted so that the crest is at y = 0; each column's top particle is the highest
+    # lattice layer at or below S, and the solid count is the sum over the columns
+    geo = PAPER_SURFACES[name]
+    a, t = geo["height"], geo["period"]
+    s = RoughSurface(**geo)
+    xr, zr = _whole_periods(s, n=2)
+    pts = rough_surface_points(s, xr, zr, THICK, DX)
+    keys, tops = solid_columns(pts, DX)
+    x, z = keys[:, 0] * DX, keys[:, 1] * DX
+    if name.startswith("dual"):
+        surf = a / 2 * np.cos(2 * np.pi * x / t) + a / 2 * np.cos(2 * np.pi * z / t) - a
+        lowest = -2 * a
+    else:
+        surf = a / 2 * np.cos(2 * np.pi * x / t) - a / 2
+        lowest = -a
+    assert np.allclose(tops, DX * np.floor(surf / DX + 1e-9), atol=1e-12)
+    y_min = DX * math.ceil((lowest - THICK) / DX - 1e-9)
+    assert len(pts) == int(np.sum(np.rint((tops - y_min) / DX) + 1))
+
+
 @pytest.mark.parametrize("pattern, width, gap", [("rectangular", 1.5e-4, 2e-4),
                                                   ("dual_rectangular", 1.5e-4, 2e-4),
                                                   ("dual_rectangular", 2e-4, 2.5e-4)])
@@ -118,6 +141,29 @@ def _rough_case(**surface):
     return {"case": {"name": "r"}, "resolution": {"lattice_spacing": 1e-4},
             "bodies": [{"kind": "fluid_sphere", "centre": [0.0, 5e-4, 0.0], "radius": 3e-4}, body],
             "time": {"steps": 1}}
+
+
+def test_a_periodic_box_must_hold_whole_periods_of_the_texture():
+    # dual blocks, period l + d = 0.7 mm: a 2.1 mm periodic box tiles, 2.0 mm leaves a seam
+    def with_domain(x_half, periodic_z=False):
+        d = _rough_case()
+        d["domain"] = {"lower": [-x_half, -1e-3, -1.05e-3], "upper": [x_half, 1.5e-3, 1.05e-3],
+                       "periodic_x": True, "periodic_z": periodic_z}
+        return d
+    assert case_from_dict(with_domain(1.05e-3)).domain.periodic_x
+    with pytest.raises(CaseError, match=r"periodic_x = true: the box is 0.002 m long on x, "
+                                        r"not a whole number of bodies\[1\]'s surface period 0.0007 m"):
+        case_from_dict(with_domain(1e-3))
+    assert case_from_dict(with_domain(1.05e-3, periodic_z=True)).domain.periodic_z
+    bars = with_domain(1.05e-3)
+    bars["bodies"][1]["pattern"] = "rectangular"
+    bars["domain"]["upper"][2] = 1.1e-3           # bars run along z: any z length tiles
+    bars["domain"]["lower"][2] = -1.1e-3
+    bars["domain"]["periodic_z"] = True
+    assert case_from_dict(bars).domain.periodic_z
+    blocks = {**bars, "bodies": [bars["bodies"][0], {**bars["bodies"][1], "pattern": "dual_rectangular"}]}
+    with pytest.raises(CaseError, match="periodic_z = true: the box is 0.0022 m long on z"):
+        case_from_dict(blocks)
 
 
 def test_rough_surface_case_builds_the_same_particles_as_the_builder():

@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from pfsph.case import CaseError
 from pfsph.measure.wetting import NO_CONTACT
 from pfsph.particles import build_particles
 from pfsph.rough import PAPER_SURFACES, RoughSurface, hemiwicking_angle
@@ -176,6 +177,9 @@ def test_table2_pipeline_on_a_tiny_run(tmp_path):
     wetting = {**edged, "parameters": {**params, "hydrophobic": {**params["hydrophobic"], "theta": 50.0}}}
     assert rough_tables.WICK_NOTE not in rough_tables.format_table2(wetting)
     assert row_line.endswith(" *")
+    # epsilon = |theta_x - theta_z| (Eq. 22) beside the paper's |130.3 - 125.5| = 4.8
+    assert row["epsilon"] == pytest.approx(abs(row["theta_x"] - row["theta_z"]), abs=1e-9)
+    assert f"{row['epsilon']:4.1f}   4.8" in row_line
     assert rough_figures.plot_fig12(result, tmp_path / "f12.png").stat().st_size > 10_000
     assert rough_figures.plot_fig13(result, tmp_path / "f13.png").stat().st_size > 5_000
 
@@ -208,7 +212,12 @@ def test_table3_pipeline_on_a_tiny_run(tmp_path):
     text = rough_tables.format_table3(result)
     line = [ln for ln in text.splitlines() if ln.strip().startswith("medium")][0]
     assert f"{row['critical_pressure']:6.1f}" in line and "123.4" in line
+    # beside ours the paper's Delta P of R0 = 0.5 mm, p_c of the medium grade and its
+    # state (R_eq = 0.44 mm <= 0.64 mm: Wenzel, SPEC.md S5)
+    assert f"{row['laplace_pressure']:6.1f} (330.7)" in line and "(193.5)" in line
+    assert line.rstrip().endswith("Wenzel") and f"{NO_CONTACT:13s}" in line
     assert "Delta P > p_c + 30 Pa: 0 of 1 Wenzel" in text
+    assert f"wall time of the stored runs {row['wall_time']:.0f} s" in text
 
 
 def test_tanner_fit_recovers_a_known_exponent():
@@ -333,6 +342,70 @@ def test_studies_without_a_stored_calibration_give_one_line(study, tmp_path, cap
     assert not (tmp_path / "o").exists()
 
 
+def _calibration(tmp_path, surface_tension=True):
+    """A stored Table I study 't1' (and, unless told, a surface-tension calibration at
+    its s_ff) in ``tmp_path``."""
+    rows = [{"solid_fluid_strength": s, "theta": t} for s, t in ((0.0, 170.0), (3e-6, 80.0))]
+    _store(tmp_path, "t1", {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows})
+    if surface_tension:
+        _store(tmp_path, "surface_tension_calibration_1",
+               {"fluid_fluid_strength": 5.3e-6, "sigma": 0.075})
+
+
+@pytest.mark.parametrize("argv, needle, surface_tension", [
+    (["table3", "--radii", "-0.5"], "radius = -0.0005: must be a positive length", True),
+    (["table3", "--grades", "fine", "--radii", "0"], "radius = 0.0: must be a positive length", True),
+    (["table4", "--radii", "1.8"], "would start in the roughness", True),
+    (["resolution", "--spacings", "0"], "spacings: 0.0 is not a positive lattice spacing", True),
+    (["resolution", "--spacings=-5e-5"], "spacings: -5e-05 is not a positive", True),
+    (["table3"], "no stored surface-tension calibration at s_ff = 5.3e-06 N", False),
+    (["table4"], "no stored surface-tension calibration", False),
+])
+def test_bad_study_input_is_one_line_before_any_run(argv, needle, surface_tension, tmp_path, capsys):
+    from pfsph.cli import main
+    _calibration(tmp_path, surface_tension)
+    assert main(["study", argv[0], "--results", str(tmp_path), "-o", str(tmp_path / "o"),
+                 "--calibration", "t1", *argv[1:]]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith("pfsph: error:") and needle in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_unknown_surface_name_lists_the_allowed_ones():
+    with pytest.raises(CaseError, match="surface = 'bumpy_fine': allowed rectangular_fine, "):
+        rough.rough_case("bumpy_fine", 0.0)
+
+
+def test_paper_table3_states_follow_spec_s5():
+    # SPEC.md S5: Wenzel for R_eq <= 0.64 mm on all grades; Cassie above on the fine
+    # one; Cassie for R_eq >= 0.92 mm on all; the paper is silent in between
+    state = rough_tables.paper_table3_state
+    assert [state(g, 0.64) for g in rough.GRADES] == ["Wenzel"] * 3
+    assert [state(g, 0.73) for g in rough.GRADES] == ["Cassie", None, None]
+    assert [state(g, 0.83) for g in rough.GRADES] == ["Cassie", None, None]
+    assert [state(g, 0.92) for g in rough.GRADES] == ["Cassie"] * 3
+    assert state("fine", None) is None
+
+
+def test_table4_summary_compares_only_runs_with_a_paper_row():
+    row = {"radius": 0.7e-3, "placement": "contact", "over": "pit", "theta_x": 120.0,
+           "theta_z": 121.0, "state": "Wenzel", "wet_fraction": 0.8, "floor_fraction": 0.6,
+           "paper_theta_x": 121.7, "paper_theta_z": 122.1, "paper_state": "Wenzel", "wall_time": 10.0}
+    extra = {**row, "radius": 1.0e-3, "paper_theta_x": None, "paper_theta_z": None,
+             "paper_state": None, "wall_time": 5.0}
+    failed = {**extra, "status": "failed", "theta_x": None, "theta_z": None, "state": None}
+    rows = [row, extra, failed]
+    summary = rough.table4_summary(rows)
+    assert summary == {"state_matches": 1, "compared": 1, "runs": 3}
+    wrong = rough.table4_summary([{**row, "state": "Cassie"}, failed])
+    assert wrong == {"state_matches": 0, "compared": 1, "runs": 2}
+    text = rough_tables.format_table4({"rows": rows, "summary": summary, "study_wall_time_s": 7.0})
+    assert "states matching the paper: 1 of 1 (2 runs without a paper row)" in text
+    assert "wall time of the stored runs 20 s" in text and "last call 7 s" in text
+    (line,) = [ln for ln in text.splitlines() if ln.strip().startswith("1.00") and "nan" in ln]
+    assert line.rstrip().endswith("-")
+
+
 def test_table4_runs_only_the_chosen_placements_and_positions(monkeypatch):
     class Built(Exception):
         pass
@@ -341,7 +414,7 @@ def test_table4_runs_only_the_chosen_placements_and_positions(monkeypatch):
         raise Built(sorted(cases))
 
     monkeypatch.setattr(rough, "_run", capture)
-    params = {"fluid_fluid_strength": 5.3e-6,
+    params = {"fluid_fluid_strength": 5.3e-6, "surface_tension": 0.075,
               "hydrophobic": {"solid_fluid_strength": 1e-7, "theta": 122.7, "verified": True}}
     with pytest.raises(Built) as built:
         rough.run_table4("unused", radii_mm=(1.4,), placements=("dropped",), positions=("pit",),

@@ -331,6 +331,19 @@ def _parse_domain(s: _Section, bodies, h) -> Domain:
         axis = "xyz"[flags.index(True)]
         raise CaseError(f"domain.periodic_{axis} = true: a periodic axis needs explicit "
                         "domain.lower and domain.upper")
+    for n, b in enumerate(bodies):        # a rough texture must tile a periodic box
+        if b.kind != "rough_surface":
+            continue
+        period = b.width + b.gap if b.pattern.endswith("rectangular") else b.period
+        axes = (0, 2) if b.pattern.startswith("dual") else (0,)
+        for a in axes:
+            if flags[a]:
+                length = upper[a] - lower[a]
+                if abs(length / period - round(length / period)) > 1e-6 or round(length / period) < 1:
+                    raise CaseError(
+                        f"domain.periodic_{'xyz'[a]} = true: the box is {length:g} m long on "
+                        f"{'xyz'[a]}, not a whole number of bodies[{n}]'s surface period "
+                        f"{period:g} m; the texture would have a seam")
     for n, (lo, hi) in enumerate(zip(lows, highs)):
         for a in range(3):
             periodic = flags[a]

@@ -19,7 +19,7 @@ y <= S(x, z) on the lattice down to ``thickness`` below the lowest point of S.
 A particle at centre x stands for the lattice cell [x - dx/2, x + dx/2]; a block of
 width l holds the particles whose centres lie in the half-open interval
 [c - l/2, c + l/2), so a block l wide holds l/dx particle columns when l is a
-multiple of dx (rounding-safe: edges get a 1e-6 dx nudge).
+multiple of dx (rounding-safe: edges get a nudge of 1e-6 l).
 """
 from __future__ import annotations
 

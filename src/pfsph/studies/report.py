@@ -84,8 +84,8 @@ def _text_section(title, text, figures, fig_dir) -> list[str]:
 def _rough_section(r, fig_dir) -> list[str]:
     from . import resolution, rough, rough_figures, rough_tables
     name = r["study"]
-    head = (f"commit `{(r.get('git_commit') or 'unknown')[:10]}`, {r['date']}, wall time of "
-            f"the runs {sum((row.get('wall_time') or 0) for row in r['rows']):.0f} s (2 cores)")
+    # the printed tables end with their wall time (rough_tables.wall_time_line)
+    head = f"commit `{(r.get('git_commit') or 'unknown')[:10]}`, {r['date']}, 2 cores"
     if name.startswith("table2"):
         figs = [("Fig. 12", rough_figures.plot_fig12(r, fig_dir / f"fig12_{name}.png")),
                 ("Fig. 13", rough_figures.plot_fig13(r, fig_dir / f"fig13_{name}.png"))]

@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import math
 
-from ..case import Material
+from ..case import CaseError, Material
 from ..info import cohesion_estimate
 from .common import SOUND_SPEED_SCALINGS, load_result, solid_density_of, store_result
 from .rough import _row, _run, calibrated_parameters, rough_case
+from .rough_tables import wall_time_line
 
 #: Fig. 14: lattice spacing (m) -> (theta_x, theta_z) in degrees
 PAPER_RESOLUTION = {5e-5: (151.52, 150.84), 2.5e-5: (149.36, 150.28)}
@@ -43,6 +44,9 @@ def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, 
     the compression of the coarse run (the time step then shrinks as dx^1.5).
     ``sound_speed``: c at dx0 (default 4.5 m/s); e.g. the fine run's c at dx0 as a
     control that separates the effect of c from that of dx."""
+    bad = [dx for dx in spacings if not (dx > 0 and math.isfinite(dx))]
+    if bad:
+        raise CaseError(f"spacings: {bad[0]!r} is not a positive lattice spacing in m")
     params = params or calibrated_parameters(results_dir)
     dx0 = params["lattice_spacing"]
     c0 = Material().sound_speed
@@ -109,4 +113,5 @@ def format_resolution(result) -> str:
             continue
         lines.append(f"{head}  {r['theta_x']:7.2f}  {r['theta_z']:7.2f}  "
                      f"{r['state']:8s} {paper[0]:.2f} / {paper[1]:.2f}")
+    lines.append(wall_time_line(result))
     return "\n".join(lines)

@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 import time
 
-from ..case import case_from_dict
+from ..case import CaseError, case_from_dict
 from ..integrator import sound_speed_limit
 from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, laplace_pressure
 from .common import (STUDY_MAX_COMPRESSION, load_result, solid_density_of,
@@ -143,16 +143,22 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
     the summation density of the roughness edges matters).  ``sound_speed``:
     [material] sound_speed (default 4.5 m/s)."""
     dx = lattice_spacing
+    if isinstance(surface, str) and surface not in PAPER_SURFACES:
+        raise CaseError(f"surface = {surface!r}: allowed {', '.join(SURFACES)}")
     geo = RoughSurface(**PAPER_SURFACES[surface]) if isinstance(surface, str) else surface
+    for key, value in (("radius", radius), ("lattice_spacing", dx)):
+        if not (isinstance(value, (int, float)) and value > 0 and math.isfinite(value)):
+            raise CaseError(f"{key} = {value!r}: must be a positive length in m")
     if over not in ("block", "pit"):
-        raise ValueError(f"over = {over!r}: 'block' or 'pit'")
+        raise CaseError(f"over = {over!r}: 'block' or 'pit'")
     if placement not in PLACEMENTS:
-        raise ValueError(f"placement = {placement!r}: one of {', '.join(PLACEMENTS)}")
+        raise CaseError(f"placement = {placement!r}: one of {', '.join(PLACEMENTS)}")
     cx, cz = (0.0, 0.0) if over == "block" else geo.pit_centre_offset()
     cy = drop_height if placement == "dropped" else radius + gap_spacings * dx
     if cy - radius < gap_spacings * dx * (1 - 1e-9):
-        raise ValueError(f"drop_height = {drop_height:g} m: the droplet (R0 = {radius:g} m) "
-                         "would start in the roughness")
+        raise CaseError(f"drop_height = {drop_height:g} m: the droplet (R0 = {radius:g} m) "
+                        f"would start in the roughness (its bottom must be at least "
+                        f"{gap_spacings} dx above the tops)")
     half = plate_half_width or max(2e-3, 1.6 * radius)
     # the lattice start's capillary time grows as R^1.5; the fall takes sqrt(2 h / g)
     scale = max(1.0, (radius / 0.8e-3) ** 1.5)
@@ -298,6 +304,16 @@ def _slow_schedule() -> dict:
 
 
 # ------------------------------------------------------------------ Table III / IV
+def _check_surface_tension(params):
+    """Tables III and IV need sigma for p_c (Eq. 30) and Delta P (Eq. 31): refuse to
+    start their runs without a stored surface-tension calibration at the study's s_ff."""
+    if params.get("surface_tension") is None:
+        raise CaseError(
+            f"no stored surface-tension calibration at s_ff = {params['fluid_fluid_strength']:.4g} N "
+            "(results/surface_tension_calibration_N.json), needed for p_c and Delta P: run "
+            "'pfsph calibrate surface-tension --strength S' first")
+
+
 def _transition_rows(results, keys, params, grade_of):
     sigma = params["surface_tension"]
     theta0 = params["hydrophobic"]["theta"]
@@ -317,6 +333,7 @@ def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], par
                name="table3", **case_options) -> dict:
     """Table III / Fig. 17-18: hydrophobic dual-rectangular surfaces, R0 = 0.5-1.6 mm."""
     params = params or calibrated_parameters(results_dir)
+    _check_surface_tension(params)
     s = params["hydrophobic"]["solid_fluid_strength"]
     cases, keys = {}, {}
     for g in grades:
@@ -369,6 +386,14 @@ def transition_summary(rows, band=30.0, pit_layers=4) -> dict:
             "below_band_mouth_only": sum(r["state"] == C or mouth_only(r, pit_layers) for r in low)}
 
 
+def table4_summary(rows) -> dict:
+    """States matching the paper's Table IV, over the runs that have a paper row (a
+    radius or placement the paper did not run is not compared)."""
+    compared = [r for r in rows if r.get("paper_state") is not None]
+    return {"state_matches": sum(r["state"] == r["paper_state"] for r in compared),
+            "compared": len(compared), "runs": len(rows)}
+
+
 def run_table4(out_dir, *, radii_mm=(0.7, 1.4), placements=("contact", "dropped"),
                positions=("pit", "block"), params=None, lattice_spacing=5e-5, workers=1,
                scheduler=None, progress=True, results_dir=None, name="table4",
@@ -380,6 +405,7 @@ def run_table4(out_dir, *, radii_mm=(0.7, 1.4), placements=("contact", "dropped"
     stored earlier under ``name`` that this call does not redo are kept (a study run
     in parts)."""
     params = params or calibrated_parameters(results_dir)
+    _check_surface_tension(params)
     s = params["hydrophobic"]["solid_fluid_strength"]
     cases, keys = {}, {}
     for r in radii_mm:
@@ -402,8 +428,7 @@ def run_table4(out_dir, *, radii_mm=(0.7, 1.4), placements=("contact", "dropped"
                          lattice_spacing, solid_density)
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
                "study_wall_time_s": wall, "solid_density": solid_density,
-               "summary": {"state_matches": sum(r["state"] == r["paper_state"] for r in rows),
-                           "runs": len(rows)}}
+               "summary": table4_summary(rows)}
     if any(r["placement"] == "slow" for r in rows):
         payload["slow_schedule"] = _slow_schedule()
     payload["stored_as"] = str(store_result(name, payload, results_dir))

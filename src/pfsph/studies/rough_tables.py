@@ -9,7 +9,7 @@ import functools
 
 from ..rough import PAPER_SURFACES, RoughSurface, hemiwicking_angle
 from .common import solid_density_label, solid_density_of
-from .rough import _slow_schedule
+from .rough import PAPER_TABLE3, _slow_schedule
 
 
 def _placement_label(result) -> str:
@@ -86,6 +86,36 @@ def _strengths_line(result) -> str:
     return line
 
 
+def _epsilon(row) -> float:
+    """epsilon = |theta_x - theta_z| (Eq. 22, 29) of a row (stored with the row; rows
+    stored without it get it from their angles)."""
+    eps = row.get("epsilon")
+    return abs(row["theta_x"] - row["theta_z"]) if eps is None else eps
+
+
+def wall_time_line(result) -> str:
+    """The summed wall time of the stored runs (a study run in parts adds its calls)
+    and of this call."""
+    runs = sum(r.get("wall_time") or 0 for r in result["rows"])
+    line = f"  wall time of the stored runs {runs:.0f} s ({runs / 3600:.2f} h)"
+    if result.get("study_wall_time_s") is not None:
+        line += f"; last call {result['study_wall_time_s']:.0f} s"
+    return line
+
+
+def paper_table3_state(grade, equivalent_radius_mm):
+    """The paper's state of a Table III droplet (SPEC.md S5: Wenzel for R_eq <= 0.64
+    mm on all three grades, Cassie above it on the fine one and for R_eq >= 0.92 mm on
+    all; None where the paper does not say: medium and coarse, 0.64 < R_eq < 0.92 mm)."""
+    if equivalent_radius_mm is None:
+        return None
+    if equivalent_radius_mm <= 0.64 + 1e-9:
+        return "Wenzel"
+    if grade == "fine" or equivalent_radius_mm >= 0.92 - 1e-9:
+        return "Cassie"
+    return None
+
+
 def format_table2(result) -> str:
     p = result["parameters"]
     lines = [f"Table II: effective contact angles on rough surfaces, R0 = 0.8 mm, dx = "
@@ -94,8 +124,8 @@ def format_table2(result) -> str:
                 f", solid density: {solid_density_label(result)}")
              + f", {_placement_label(result)}",
              _strengths_line(result),
-             "  surface                  lambda  theta_c  wett.    theta_x  paper  theta_z  paper   "
-             "state (wet, floor)         paper"]
+             "  surface                  lambda  theta_c  wett.    theta_x  paper  theta_z  paper  "
+             "eps paper   state (wet, floor)         paper"]
     for r in result["rows"]:
         head = (f"  {r['surface']:24s} {r['roughness_ratio']:.4f}  {_theta_c(r['surface']):5.1f}   "
                 f"{_short(r['wettability'])}  ")
@@ -104,14 +134,15 @@ def format_table2(result) -> str:
             continue
         lines.append(head +
                      f"{r['theta_x']:7.1f} {r['paper_theta_x']:6.1f}  {r['theta_z']:7.1f} "
-                     f"{r['paper_theta_z']:6.1f}   {r['state'] or '-':14s} {_wet(r)}"
+                     f"{r['paper_theta_z']:6.1f}  {_epsilon(r):4.1f} "
+                     f"{abs(r['paper_theta_x'] - r['paper_theta_z']):5.1f}   {r['state'] or '-':14s} {_wet(r)}"
                      f"   {r['paper_state']}{_edge(r)}")
     lines += _edge_note(result["rows"]) + _wick_note(result)
     s = result["summary"]
     lines.append(f"  states matching the paper: {s['state_matches']} of {s['finished']}; angles within "
                  f"5 deg: {s['angles_within_5deg']} of {s['angles']} ({s['droplets_both_within_5deg']} "
                  f"droplets with both)")
-    lines.append(f"  wall time of the runs {sum(r['wall_time'] or 0 for r in result['rows']):.0f} s")
+    lines.append(wall_time_line(result))
     return "\n".join(lines)
 
 
@@ -120,23 +151,31 @@ def format_table3(result) -> str:
     lines = [f"Table III: hydrophobic dual-rectangular surfaces, {_placement_label(result)}, s_sf = "
              f"{p['hydrophobic']['solid_fluid_strength']:.4g} N (theta_0 = {p['hydrophobic']['theta']:.1f} deg), "
              f"sigma = {p['surface_tension'] * 1e3:.1f} mN/m",
-             "  grade   R0[mm] R_eq[mm] (paper)  dP[Pa]  p_c[Pa]  theta_x paper  theta_z paper  state (wet, floor)"]
+             "  grade   R0[mm] R_eq[mm] (paper)  dP[Pa] (paper)  p_c[Pa] (paper)  theta_x paper  "
+             "theta_z paper  state (wet, floor)          paper"]
     for r in result["rows"]:
         if r["theta_x"] is None:
             lines.append(f"  {r['grade']:7s} {r['radius'] * 1e3:5.2f}  run {r['status']}")
             continue
         pr = r["paper_equivalent_radius"]
+        nan = float("nan")
+        i = PAPER_TABLE3["radii_mm"].index(round(r["radius"] * 1e3, 6)) \
+            if round(r["radius"] * 1e3, 6) in PAPER_TABLE3["radii_mm"] else None
+        paper_dp = nan if i is None else PAPER_TABLE3["delta_p"][i]
+        paper_state = paper_table3_state(r["grade"], pr * 1e3 if pr else None)
         lines.append(f"  {r['grade']:7s} {r['radius'] * 1e3:5.2f}  {r['equivalent_radius'] * 1e3:6.3f} "
-                     f"({pr * 1e3 if pr else float('nan'):4.2f})  {r['laplace_pressure']:6.1f}  "
-                     f"{r['critical_pressure']:6.1f}   {r['theta_x']:6.1f} {r['paper_theta_x'] or float('nan'):6.1f}"
-                     f"   {r['theta_z']:6.1f} {r['paper_theta_z'] or float('nan'):6.1f}   {r['state']} "
-                     f"{_wet(r)}{_edge(r)}")
+                     f"({pr * 1e3 if pr else nan:4.2f})  {r['laplace_pressure']:6.1f} ({paper_dp:5.1f})  "
+                     f"{r['critical_pressure']:6.1f} ({PAPER_TABLE3['p_c'].get(r['grade'], nan):5.1f})  "
+                     f"{r['theta_x']:6.1f} {r['paper_theta_x'] or nan:6.1f}   {r['theta_z']:6.1f} "
+                     f"{r['paper_theta_z'] or nan:6.1f}   {r['state'] or '-':13s} {_wet(r):17s}  "
+                     f"{paper_state or '-'}{_edge(r)}")
     lines += _edge_note(result["rows"])
     s = result["summary"]
     lines.append(f"  Delta P > p_c + 30 Pa: {s['above_band_wenzel']} of {s['above_band']} Wenzel; "
                  f"Delta P < p_c - 30 Pa: {s['below_band_cassie']} of {s['below_band']} Cassie"
                  + (f" ({s['below_band_mouth_only']} Cassie or wet in the pit mouths only)"
                     if "below_band_mouth_only" in s else ""))
+    lines.append(wall_time_line(result))
     return "\n".join(lines)
 
 
@@ -148,10 +187,14 @@ def format_table4(result) -> str:
         if r["theta_x"] is None:
             lines.append(f"  {r['radius'] * 1e3:5.2f}   {r['placement']:9s}  {r['over']:5s}  run {r['status']}")
             continue
+        nan = float("nan")
         lines.append(f"  {r['radius'] * 1e3:5.2f}   {r['placement']:9s}  {r['over']:5s}  {r['theta_x']:6.1f} "
-                     f"{r['paper_theta_x']:6.1f}   {r['theta_z']:6.1f} {r['paper_theta_z']:6.1f}   "
-                     f"{r['state']:13s} {_wet(r):17s}  {r['paper_state']}{_edge(r)}")
+                     f"{r['paper_theta_x'] or nan:6.1f}   {r['theta_z']:6.1f} {r['paper_theta_z'] or nan:6.1f}   "
+                     f"{r['state'] or '-':13s} {_wet(r):17s}  {r['paper_state'] or '-'}{_edge(r)}")
     lines += _edge_note(result["rows"])
     s = result["summary"]
-    lines.append(f"  states matching the paper: {s['state_matches']} of {s['runs']}")
+    compared = s.get("compared", s["runs"])
+    lines.append(f"  states matching the paper: {s['state_matches']} of {compared}"
+                 + (f" ({s['runs'] - compared} runs without a paper row)" if compared != s["runs"] else ""))
+    lines.append(wall_time_line(result))
     return "\n".join(lines)
