@@ -218,6 +218,15 @@ def test_table3_pipeline_on_a_tiny_run(tmp_path):
     assert line.rstrip().endswith("Wenzel") and f"{NO_CONTACT:13s}" in line
     assert "Delta P > p_c + 30 Pa: 0 of 1 Wenzel" in text
     assert f"wall time of the stored runs {row['wall_time']:.0f} s" in text
+    # Fig. 17-18: one panel (one grade) with our p_c and the paper's (193.49 Pa), our
+    # droplet at (R_eq, Delta P) and the paper's ten droplets
+    (ax,) = rough_figures.transition_figure(result).axes
+    ys = [tuple(ln.get_ydata()) for ln in ax.lines]
+    assert (row["critical_pressure"],) * 2 in ys and (193.49, 193.49) in ys
+    points = {(round(float(ln.get_xdata()[0]), 6), round(float(ln.get_ydata()[0]), 6))
+              for ln in ax.lines if len(ln.get_xdata()) == 1}
+    assert (round(row["equivalent_radius"] * 1e3, 6), round(row["laplace_pressure"], 6)) in points
+    assert {(0.44, 330.68), (1.5, 97.0)} <= points and len(points) == 11
 
 
 def test_tanner_fit_recovers_a_known_exponent():

@@ -7,6 +7,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from .common import new_figure, save_figure
+from .rough import PAPER_TABLE3
+from .rough_tables import paper_table3_state
 
 
 def _marker(ax, x, y, state, colour, shape, label=None):
@@ -70,7 +72,8 @@ def transition_figure(result):
     """Fig. 17-18: Delta P = 2 sigma / R_eq of every droplet against R_eq, with the
     critical pressure p_c (Eq. 30) of its grade (line) and the +-30 Pa band.  One panel
     per grade, since the three grades share the radii and so Delta P; filled Cassie,
-    open Wenzel, plus Cassie-Wenzel, each droplet labelled with its wet fraction phi."""
+    open Wenzel, plus Cassie-Wenzel, each droplet labelled with its wet fraction phi;
+    the paper's droplets and p_c in grey."""
     colours = {"fine": "tab:blue", "medium": "tab:orange", "coarse": "tab:green"}
     by_grade = {g: [r for r in result["rows"] if r.get("grade", "fine") == g and r.get("laplace_pressure")]
                 for g in colours}
@@ -82,6 +85,16 @@ def transition_figure(result):
         pc = rows[0]["critical_pressure"]
         ax.axhline(pc, color=colour, lw=1, label=f"p_c = {pc:.0f} Pa")
         ax.axhspan(pc - 30, pc + 30, color=colour, alpha=0.1, label="p_c +- 30 Pa")
+        # the paper: its droplets (R_eq, Delta P) with the states SPEC.md S5 gives
+        # (squares; a dot where the paper does not say) and its p_c (dashed)
+        paper_pc = PAPER_TABLE3["p_c"][grade]
+        ax.axhline(paper_pc, color="grey", lw=1, ls="--", label=f"paper p_c = {paper_pc:.0f} Pa")
+        for req, dp in zip(PAPER_TABLE3["req_mm"], PAPER_TABLE3["delta_p"]):
+            state = paper_table3_state(grade, req)
+            if state is None:
+                ax.plot([req], [dp], ".", color="grey", ms=5)
+            else:
+                _marker(ax, req, dp, state, "grey", "s")
         for r in rows:
             x, y = r["equivalent_radius"] * 1e3, r["laplace_pressure"]
             _marker(ax, x, y, r["state"], colour, "o")
@@ -91,7 +104,9 @@ def transition_figure(result):
         ax.set_xlim(0.35, 1.65)
         ax.set_xticks([0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6])
         ax.set_xlabel("R_eq [mm]")
-        ax.set_title(f"{grade}: filled Cassie, open Wenzel, + Cassie-Wenzel; phi", fontsize=8)
+        ax.set_title(grade, fontsize=9)
         ax.legend(fontsize=7, loc="upper right")
     axes[0].set_ylabel("Delta P = 2 sigma / R_eq [Pa]")
+    fig.suptitle("filled Cassie, open Wenzel, + Cassie-Wenzel (label: wet fraction phi); colour: "
+                 "pfsph, grey squares: the paper (states of SPEC.md S5; dot: not stated)", fontsize=8)
     return fig
