@@ -144,9 +144,10 @@ def _rough_case(**surface):
 
 
 def test_a_periodic_box_must_hold_whole_periods_of_the_texture():
-    # dual blocks, period l + d = 0.7 mm: a 2.1 mm periodic box tiles, 2.0 mm leaves a seam
+    # dual blocks, period l + d = 0.7 mm: a 2.1 mm periodic box tiles, 2.0 mm leaves a
+    # seam; the texture must span the periodic box (less one spacing at its top end)
     def with_domain(x_half, periodic_z=False):
-        d = _rough_case()
+        d = _rough_case(x_range=[-x_half, x_half], z_range=[-1.05e-3, 1.05e-3])
         d["domain"] = {"lower": [-x_half, -1e-3, -1.05e-3], "upper": [x_half, 1.5e-3, 1.05e-3],
                        "periodic_x": True, "periodic_z": periodic_z}
         return d
@@ -154,12 +155,20 @@ def test_a_periodic_box_must_hold_whole_periods_of_the_texture():
     with pytest.raises(CaseError, match=r"periodic_x = true: the box is 0.002 m long on x, "
                                         r"not a whole number of bodies\[1\]'s surface period 0.0007 m"):
         case_from_dict(with_domain(1e-3))
+    short = with_domain(1.05e-3)
+    short["bodies"][1]["x_range"] = [-1.05e-3, 0.9e-3]       # 1.5 spacings short of the top
+    with pytest.raises(CaseError, match=r"bodies\[1\].x_range = \[-0.00105, 0.0009\]: a rough_surface "
+                                        r"in a box periodic on x must span it"):
+        case_from_dict(short)
+    short["bodies"][1]["x_range"] = [-1.05e-3, 0.95e-3]      # one spacing short: the wrap fills it
+    assert case_from_dict(short).domain.periodic_x
     assert case_from_dict(with_domain(1.05e-3, periodic_z=True)).domain.periodic_z
     bars = with_domain(1.05e-3)
     bars["bodies"][1]["pattern"] = "rectangular"
     bars["domain"]["upper"][2] = 1.1e-3           # bars run along z: any z length tiles
     bars["domain"]["lower"][2] = -1.1e-3
     bars["domain"]["periodic_z"] = True
+    bars["bodies"][1]["z_range"] = [-1.1e-3, 1.1e-3]
     assert case_from_dict(bars).domain.periodic_z
     blocks = {**bars, "bodies": [bars["bodies"][0], {**bars["bodies"][1], "pattern": "dual_rectangular"}]}
     with pytest.raises(CaseError, match="periodic_z = true: the box is 0.0022 m long on z"):

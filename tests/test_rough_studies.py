@@ -367,7 +367,7 @@ def _calibration(tmp_path, surface_tension=True):
     (["table4", "--radii", "1.8"], "would start in the roughness", True),
     (["resolution", "--spacings", "0"], "spacings: 0.0 is not a positive lattice spacing", True),
     (["resolution", "--spacings=-5e-5"], "spacings: -5e-05 is not a positive", True),
-    (["table3"], "no stored surface-tension calibration at s_ff = 5.3e-06 N", False),
+    (["table3"], "no stored surface-tension calibration at s_ff = 5.3e-06 N (", False),
     (["table4"], "no stored surface-tension calibration", False),
 ])
 def test_bad_study_input_is_one_line_before_any_run(argv, needle, surface_tension, tmp_path, capsys):
@@ -377,6 +377,8 @@ def test_bad_study_input_is_one_line_before_any_run(argv, needle, surface_tensio
                  "--calibration", "t1", *argv[1:]]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and err.startswith("pfsph: error:") and needle in err
+    if not surface_tension:      # where it looked, and the command that stores what it needs
+        assert f"({tmp_path}/surface_tension_calibration_N.json)" in err and "--target" in err
     assert not (tmp_path / "o").exists()
 
 
@@ -461,7 +463,9 @@ def test_transition_figure_has_one_panel_per_grade_with_each_droplet_at_its_pres
     assert len(fig.axes) == 2
     for ax, (grade, pc) in zip(fig.axes, (("fine", 253.9), ("coarse", 225.7))):
         assert ax.get_title().startswith(grade)
-        points = [ln for ln in ax.get_lines() if len(ln.get_xdata()) == 1]
+        ours = [ln for ln in ax.get_lines() if ln.get_color() != "grey"]
+        paper = [ln for ln in ax.get_lines() if ln.get_color() == "grey"]
+        points = [ln for ln in ours if len(ln.get_xdata()) == 1]
         assert sorted((float(ln.get_xdata()[0]), float(ln.get_ydata()[0])) for ln in points) == \
             pytest.approx(sorted((r["equivalent_radius"] * 1e3, r["laplace_pressure"])
                                  for r in rows if r["grade"] == grade))
@@ -469,6 +473,12 @@ def test_transition_figure_has_one_panel_per_grade_with_each_droplet_at_its_pres
         assert by_x[1.01].get_markerfacecolor() != "none"          # Cassie: filled
         assert by_x[0.46].get_markerfacecolor() == "none"          # Wenzel: open
         assert by_x[0.74].get_marker() == "+"                      # Cassie-Wenzel
-        assert [float(y) for ln in ax.get_lines() if len(ln.get_xdata()) != 1
+        assert [float(y) for ln in ours if len(ln.get_xdata()) != 1
                 for y in set(ln.get_ydata())] == [pc]               # the p_c line
+        # in grey the paper's droplets (R_eq, Delta P of Table III) and its p_c
+        assert sorted((float(ln.get_xdata()[0]), float(ln.get_ydata()[0])) for ln in paper
+                      if len(ln.get_xdata()) == 1) == sorted(zip(rough.PAPER_TABLE3["req_mm"],
+                                                                 rough.PAPER_TABLE3["delta_p"]))
+        assert [float(y) for ln in paper if len(ln.get_xdata()) != 1
+                for y in set(ln.get_ydata())] == [rough.PAPER_TABLE3["p_c"][grade]]
         assert [t.get_text() for t in ax.texts] == ["0.84", "0.20", "0.30"]

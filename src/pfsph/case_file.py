@@ -169,7 +169,8 @@ def case_from_dict(data: dict, default_name: str = "case", base_dir=None) -> Cas
 
     gravity = _parse_gravity(_Section(data.get("gravity", {}), "gravity"))
     bodies = _parse_bodies(data.get("bodies", []), h)
-    domain = _parse_domain(_Section(data.get("domain", {}), "domain"), bodies, h)
+    domain = _parse_domain(_Section(data.get("domain", {}), "domain"), bodies, h,
+                           resolution.lattice_spacing)
     time = _parse_time(_Section(data.get("time", {}), "time"), resolution, material)
     out_s = _Section(data.get("output", {}), "output")
     output = Output(
@@ -313,7 +314,7 @@ def _required(s: _Section, key, kind, check=None):
     return value
 
 
-def _parse_domain(s: _Section, bodies, h) -> Domain:
+def _parse_domain(s: _Section, bodies, h, dx) -> Domain:
     lows, highs = zip(*(body_bounds(b) for b in bodies))
     lo_b, hi_b = np.min(lows, axis=0), np.max(highs, axis=0)
     periodic_x = s.get("periodic_x", bool, False)
@@ -336,14 +337,22 @@ def _parse_domain(s: _Section, bodies, h) -> Domain:
             continue
         period = b.width + b.gap if b.pattern.endswith("rectangular") else b.period
         axes = (0, 2) if b.pattern.startswith("dual") else (0,)
-        for a in axes:
-            if flags[a]:
-                length = upper[a] - lower[a]
-                if abs(length / period - round(length / period)) > 1e-6 or round(length / period) < 1:
-                    raise CaseError(
-                        f"domain.periodic_{'xyz'[a]} = true: the box is {length:g} m long on "
-                        f"{'xyz'[a]}, not a whole number of bodies[{n}]'s surface period "
-                        f"{period:g} m; the texture would have a seam")
+        for a in (0, 2):
+            if not flags[a]:
+                continue
+            length, name = upper[a] - lower[a], "xyz"[a]
+            rng = b.x_range if a == 0 else b.z_range
+            if rng[0] > lower[a] + 1e-6 * dx or rng[1] < upper[a] - dx * (1 + 1e-6):
+                raise CaseError(
+                    f"bodies[{n}].{name}_range = {_show(rng)}: a rough_surface in a box periodic "
+                    f"on {name} must span it ([{lower[a]:g}, {upper[a]:g}] less one lattice "
+                    "spacing at the top end); a shorter one leaves a bare strip at the wrap")
+            if a in axes and (abs(length / period - round(length / period)) > 1e-6
+                              or round(length / period) < 1):
+                raise CaseError(
+                    f"domain.periodic_{name} = true: the box is {length:g} m long on "
+                    f"{name}, not a whole number of bodies[{n}]'s surface period "
+                    f"{period:g} m; the texture would have a seam")
     for n, (lo, hi) in enumerate(zip(lows, highs)):
         for a in range(3):
             periodic = flags[a]

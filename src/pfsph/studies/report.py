@@ -85,7 +85,8 @@ def _rough_section(r, fig_dir) -> list[str]:
     from . import resolution, rough, rough_figures, rough_tables
     name = r["study"]
     # the printed tables end with their wall time (rough_tables.wall_time_line)
-    head = f"commit `{(r.get('git_commit') or 'unknown')[:10]}`, {r['date']}, 2 cores"
+    head = (f"commit `{(r.get('git_commit') or 'unknown')[:10]}`, {r['date']}; the runs' wall "
+            "times are summed, each run on the 2-core machine")
     if name.startswith("table2"):
         figs = [("Fig. 12", rough_figures.plot_fig12(r, fig_dir / f"fig12_{name}.png")),
                 ("Fig. 13", rough_figures.plot_fig13(r, fig_dir / f"fig13_{name}.png"))]

@@ -31,13 +31,14 @@ s_ff = 3.5e-6, s_sf = 0 and 1.3e-6 (see results/ and report/REPORT.md).
 from __future__ import annotations
 
 import math
+import numbers
 import time
 
 from ..case import CaseError, case_from_dict
 from ..integrator import sound_speed_limit
 from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, laplace_pressure
-from .common import (STUDY_MAX_COMPRESSION, load_result, solid_density_of,
-                     store_result)
+from .common import (DEFAULT_RESULTS_DIR, STUDY_MAX_COMPRESSION, load_result,
+                     solid_density_of, store_result)
 
 GRADES = ("fine", "medium", "coarse")
 KINDS = ("rectangular", "dual_rectangular", "sinusoidal", "dual_sinusoidal")
@@ -147,7 +148,8 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
         raise CaseError(f"surface = {surface!r}: allowed {', '.join(SURFACES)}")
     geo = RoughSurface(**PAPER_SURFACES[surface]) if isinstance(surface, str) else surface
     for key, value in (("radius", radius), ("lattice_spacing", dx)):
-        if not (isinstance(value, (int, float)) and value > 0 and math.isfinite(value)):
+        if not (isinstance(value, numbers.Real) and not isinstance(value, bool)
+                and value > 0 and math.isfinite(value)):
             raise CaseError(f"{key} = {value!r}: must be a positive length in m")
     if over not in ("block", "pit"):
         raise CaseError(f"over = {over!r}: 'block' or 'pit'")
@@ -304,14 +306,19 @@ def _slow_schedule() -> dict:
 
 
 # ------------------------------------------------------------------ Table III / IV
-def _check_surface_tension(params):
+def _check_surface_tension(params, results_dir=None):
     """Tables III and IV need sigma for p_c (Eq. 30) and Delta P (Eq. 31): refuse to
-    start their runs without a stored surface-tension calibration at the study's s_ff."""
+    start their runs without a stored surface-tension calibration at the study's s_ff
+    (:func:`calibrated_parameters` reads surface_tension_calibration_N, the studies of
+    ``pfsph calibrate surface-tension --target``)."""
     if params.get("surface_tension") is None:
+        sff = params.get("fluid_fluid_strength")
+        where = results_dir or DEFAULT_RESULTS_DIR
         raise CaseError(
-            f"no stored surface-tension calibration at s_ff = {params['fluid_fluid_strength']:.4g} N "
-            "(results/surface_tension_calibration_N.json), needed for p_c and Delta P: run "
-            "'pfsph calibrate surface-tension --strength S' first")
+            f"no stored surface-tension calibration at s_ff = "
+            f"{'?' if sff is None else format(sff, '.4g')} N ({where}/surface_tension_calibration_N.json), "
+            "needed for p_c and Delta P: run 'pfsph calibrate surface-tension --target SIGMA_mN_per_m' "
+            "without --name, which stores its steps under that name; one must be at this s_ff")
 
 
 def _transition_rows(results, keys, params, grade_of):
@@ -333,7 +340,7 @@ def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], par
                name="table3", **case_options) -> dict:
     """Table III / Fig. 17-18: hydrophobic dual-rectangular surfaces, R0 = 0.5-1.6 mm."""
     params = params or calibrated_parameters(results_dir)
-    _check_surface_tension(params)
+    _check_surface_tension(params, results_dir)
     s = params["hydrophobic"]["solid_fluid_strength"]
     cases, keys = {}, {}
     for g in grades:
@@ -405,7 +412,7 @@ def run_table4(out_dir, *, radii_mm=(0.7, 1.4), placements=("contact", "dropped"
     stored earlier under ``name`` that this call does not redo are kept (a study run
     in parts)."""
     params = params or calibrated_parameters(results_dir)
-    _check_surface_tension(params)
+    _check_surface_tension(params, results_dir)
     s = params["hydrophobic"]["solid_fluid_strength"]
     cases, keys = {}, {}
     for r in radii_mm:

@@ -124,7 +124,7 @@ def format_table2(result) -> str:
                 f", solid density: {solid_density_label(result)}")
              + f", {_placement_label(result)}",
              _strengths_line(result),
-             "  surface                  lambda  theta_c  wett.    theta_x  paper  theta_z  paper  "
+             "  surface                  lambda  theta_c  wett.    theta_x  paper  theta_z  paper   "
              "eps paper   state (wet, floor)         paper"]
     for r in result["rows"]:
         head = (f"  {r['surface']:24s} {r['roughness_ratio']:.4f}  {_theta_c(r['surface']):5.1f}   "
@@ -167,7 +167,7 @@ def format_table3(result) -> str:
                      f"({pr * 1e3 if pr else nan:4.2f})  {r['laplace_pressure']:6.1f} ({paper_dp:5.1f})  "
                      f"{r['critical_pressure']:6.1f} ({PAPER_TABLE3['p_c'].get(r['grade'], nan):5.1f})  "
                      f"{r['theta_x']:6.1f} {r['paper_theta_x'] or nan:6.1f}   {r['theta_z']:6.1f} "
-                     f"{r['paper_theta_z'] or nan:6.1f}   {r['state'] or '-':13s} {_wet(r):17s}  "
+                     f"{r['paper_theta_z'] or nan:6.1f}   {r['state'] or '-':13s} {_wet(r):18s}  "
                      f"{paper_state or '-'}{_edge(r)}")
     lines += _edge_note(result["rows"])
     s = result["summary"]
@@ -190,7 +190,7 @@ def format_table4(result) -> str:
         nan = float("nan")
         lines.append(f"  {r['radius'] * 1e3:5.2f}   {r['placement']:9s}  {r['over']:5s}  {r['theta_x']:6.1f} "
                      f"{r['paper_theta_x'] or nan:6.1f}   {r['theta_z']:6.1f} {r['paper_theta_z'] or nan:6.1f}   "
-                     f"{r['state'] or '-':13s} {_wet(r):17s}  {r['paper_state'] or '-'}{_edge(r)}")
+                     f"{r['state'] or '-':13s} {_wet(r):18s}  {r['paper_state'] or '-'}{_edge(r)}")
     lines += _edge_note(result["rows"])
     s = result["summary"]
     compared = s.get("compared", s["runs"])
