@@ -175,6 +175,30 @@ def test_a_periodic_box_must_hold_whole_periods_of_the_texture():
         case_from_dict(blocks)
 
 
+def test_show_case_draws_the_rough_geometry_without_running(tmp_path, capsys):
+    # `pfsph show CASE.toml`: the initial particles of the case, the roughness included,
+    # drawn to a PNG next to it; nothing is run; a bad case is one line
+    import tomli_w
+    from pfsph.cli import main
+    from pfsph.show import render_case_png
+    d = _rough_case()
+    (tmp_path / "r.toml").write_text(tomli_w.dumps(d))
+    ps = build_particles(case_from_dict(d))
+    info = render_case_png(tmp_path / "r.toml", tmp_path / "direct.png")
+    assert (info["n_fluid"], info["n_solid"]) == (ps.n_fluid, ps.n_solid)
+    assert info["particle_spacing"] == pytest.approx(1e-4) and info["n_section_solid"] > 0
+    assert main(["show", str(tmp_path / "r.toml")]) == 0
+    png = tmp_path / "r.png"
+    assert capsys.readouterr().out.strip() == str(png)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    assert not (tmp_path / "r").exists()                      # no run directory
+    d["bodies"][1]["pattern"] = "wavy"
+    (tmp_path / "bad.toml").write_text(tomli_w.dumps(d))
+    assert main(["show", str(tmp_path / "bad.toml")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "bodies[1].pattern" in err and not (tmp_path / "bad.png").exists()
+
+
 def test_rough_surface_case_builds_the_same_particles_as_the_builder():
     case = case_from_dict(_rough_case())
     ps = build_particles(case)

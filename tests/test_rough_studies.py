@@ -324,6 +324,23 @@ def test_the_resolution_study_run_in_parts_keeps_the_other_spacing(tmp_path):
     assert resolution._merge_stored_resolution("res", tmp_path, fine, params, "summation") == fine
 
 
+def test_resolution_table_prints_ours_beside_the_paper_and_the_wall_time():
+    from pfsph.studies import resolution
+    rows = [{"lattice_spacing": 5e-5, "sound_speed": 4.5, "bulk_compression_estimate": 0.26,
+             "theta_x": 146.04, "theta_z": 143.31, "state": "Cassie", "status": "finished",
+             "paper": resolution.PAPER_RESOLUTION[5e-5], "wall_time": 420.0},
+            {"lattice_spacing": 2.5e-5, "sound_speed": 4.5, "bulk_compression_estimate": 0.63,
+             "theta_x": None, "theta_z": None, "state": None, "status": "failed",
+             "paper": resolution.PAPER_RESOLUTION[2.5e-5], "wall_time": 3000.0}]
+    text = resolution.format_resolution({"rows": rows, "study_wall_time_s": 3500.0})
+    (coarse,) = [ln for ln in text.splitlines() if ln.strip().startswith("5e-05")]
+    px, pz = resolution.PAPER_RESOLUTION[5e-5]
+    assert "146.04" in coarse and "143.31" in coarse and f"{px:.2f} / {pz:.2f}" in coarse
+    (fine,) = [ln for ln in text.splitlines() if ln.strip().startswith("2.5e-05")]
+    assert fine.rstrip().endswith("run failed")
+    assert text.splitlines()[-1] == "  wall time of the stored runs 3420 s (0.95 h); last call 3500 s"
+
+
 def test_resolution_sound_speeds_fixed_compression_and_a_control():
     from pfsph.studies.resolution import sound_speeds
     assert sound_speeds((5e-5, 2.5e-5), 5e-5) == {5e-5: 4.5, 2.5e-5: 4.5}
