@@ -106,7 +106,10 @@ def wall_time_line(result) -> str:
 def paper_table3_state(grade, equivalent_radius_mm):
     """The paper's state of a Table III droplet (SPEC.md S5: Wenzel for R_eq <= 0.64
     mm on all three grades, Cassie above it on the fine one and for R_eq >= 0.92 mm on
-    all; None where the paper does not say: medium and coarse, 0.64 < R_eq < 0.92 mm)."""
+    all; None where the paper does not say: medium and coarse, 0.64 < R_eq < 0.92 mm).
+    The paper's text is not quite consistent at 0.64 mm: it also says that fine droplets
+    switch to Wenzel at R_eq < 0.62 mm and that the 0.64 mm one "can be in both Cassie
+    and Wenzel states"; SPEC S5's Wenzel is kept."""
     if equivalent_radius_mm is None:
         return None
     if equivalent_radius_mm <= 0.64 + 1e-9:
