@@ -306,6 +306,13 @@ def _slow_schedule() -> dict:
 
 
 # ------------------------------------------------------------------ Table III / IV
+def paper_table3_index(radius_mm):
+    """The column of PAPER_TABLE3 of a droplet of R0 = ``radius_mm`` (None: not one of
+    the paper's radii)."""
+    r = round(radius_mm, 6)
+    return PAPER_TABLE3["radii_mm"].index(r) if r in PAPER_TABLE3["radii_mm"] else None
+
+
 def _check_surface_tension(params, results_dir=None):
     """Tables III and IV need sigma for p_c (Eq. 30) and Delta P (Eq. 31): refuse to
     start their runs without a stored surface-tension calibration at the study's s_ff
@@ -350,7 +357,7 @@ def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], par
                                     lattice_spacing=lattice_spacing,
                                     fluid_fluid_strength=params["fluid_fluid_strength"],
                                     **case_options)
-            i = PAPER_TABLE3["radii_mm"].index(r) if r in PAPER_TABLE3["radii_mm"] else None
+            i = paper_table3_index(r)
             keys[key] = {"grade": g, "radius": r * 1e-3,
                          "paper_theta_x": None if i is None else PAPER_TABLE3["theta_x"][g][i],
                          "paper_theta_z": None if i is None else PAPER_TABLE3["theta_z"][g][i],

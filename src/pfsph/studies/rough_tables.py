@@ -9,7 +9,7 @@ import functools
 
 from ..rough import PAPER_SURFACES, RoughSurface, hemiwicking_angle
 from .common import solid_density_label, solid_density_of
-from .rough import PAPER_TABLE3, _slow_schedule
+from .rough import PAPER_TABLE3, _slow_schedule, paper_table3_index
 
 
 def _placement_label(result) -> str:
@@ -95,7 +95,7 @@ def _epsilon(row) -> float:
 
 def wall_time_line(result) -> str:
     """The summed wall time of the stored runs (a study run in parts adds its calls)
-    and of this call."""
+    and that of the last call."""
     runs = sum(r.get("wall_time") or 0 for r in result["rows"])
     line = f"  wall time of the stored runs {runs:.0f} s ({runs / 3600:.2f} h)"
     if result.get("study_wall_time_s") is not None:
@@ -162,8 +162,7 @@ def format_table3(result) -> str:
             continue
         pr = r["paper_equivalent_radius"]
         nan = float("nan")
-        i = PAPER_TABLE3["radii_mm"].index(round(r["radius"] * 1e3, 6)) \
-            if round(r["radius"] * 1e3, 6) in PAPER_TABLE3["radii_mm"] else None
+        i = paper_table3_index(r["radius"] * 1e3)
         paper_dp = nan if i is None else PAPER_TABLE3["delta_p"][i]
         paper_state = paper_table3_state(r["grade"], pr * 1e3 if pr else None)
         lines.append(f"  {r['grade']:7s} {r['radius'] * 1e3:5.2f}  {r['equivalent_radius'] * 1e3:6.3f} "
