@@ -92,6 +92,19 @@ def _store(tmp_path, name, payload):
     (tmp_path / f"{name}.json").write_text(json.dumps(payload))
 
 
+def _calibration(tmp_path, name="t1", surface_tension=True, solid_density=None):
+    """A stored Table I study ``name`` (in ``solid_density`` mode when given; and, unless
+    told, a surface-tension calibration at its s_ff) in ``tmp_path``."""
+    rows = [{"solid_fluid_strength": s, "theta": t} for s, t in ((0.0, 170.0), (3e-6, 80.0))]
+    study = {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows}
+    if solid_density is not None:
+        study["model"] = {"solid_density": solid_density}
+    _store(tmp_path, name, study)
+    if surface_tension:
+        _store(tmp_path, "surface_tension_calibration_1",
+               {"fluid_fluid_strength": 5.3e-6, "sigma": 0.075})
+
+
 def test_calibrated_parameters_interpolate_or_take_the_verified_runs(tmp_path):
     rows = [{"solid_fluid_strength": s, "theta": t} for s, t in
             ((0.0, 131.0), (1e-6, 110.0), (2e-6, 80.0))]
@@ -119,9 +132,7 @@ def test_calibrated_parameters_interpolate_or_take_the_verified_runs(tmp_path):
 @pytest.mark.parametrize("study", ["tanner", "cox-voinov"])
 def test_summation_only_studies_refuse_a_reference_calibration(study, tmp_path, capsys):
     from pfsph.cli import main
-    rows = [{"solid_fluid_strength": s, "theta": t} for s, t in ((0.0, 170.0), (3e-6, 80.0))]
-    _store(tmp_path, "t1ref", {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows,
-                               "model": {"solid_density": "reference"}})
+    _calibration(tmp_path, "t1ref", surface_tension=False, solid_density="reference")
     assert main(["study", study, "--results", str(tmp_path), "-o", str(tmp_path / "o"),
                  "--calibration", "t1ref"]) == 2
     err = capsys.readouterr().err.strip()
@@ -132,9 +143,7 @@ def test_summation_only_studies_refuse_a_reference_calibration(study, tmp_path, 
 
 def test_resolution_study_refuses_a_non_positive_sound_speed(tmp_path, capsys):
     from pfsph.cli import main
-    rows = [{"solid_fluid_strength": s, "theta": t} for s, t in ((0.0, 170.0), (3e-6, 80.0))]
-    _store(tmp_path, "t1ref", {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows,
-                               "model": {"solid_density": "reference"}})
+    _calibration(tmp_path, "t1ref", surface_tension=False, solid_density="reference")
     assert main(["study", "resolution", "--results", str(tmp_path), "-o", str(tmp_path / "o"),
                  "--calibration", "t1ref", "--sound-speed", "0"]) == 2
     err = capsys.readouterr().err.strip()
@@ -368,16 +377,6 @@ def test_studies_without_a_stored_calibration_give_one_line(study, tmp_path, cap
     assert not (tmp_path / "o").exists()
 
 
-def _calibration(tmp_path, surface_tension=True):
-    """A stored Table I study 't1' (and, unless told, a surface-tension calibration at
-    its s_ff) in ``tmp_path``."""
-    rows = [{"solid_fluid_strength": s, "theta": t} for s, t in ((0.0, 170.0), (3e-6, 80.0))]
-    _store(tmp_path, "t1", {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows})
-    if surface_tension:
-        _store(tmp_path, "surface_tension_calibration_1",
-               {"fluid_fluid_strength": 5.3e-6, "sigma": 0.075})
-
-
 @pytest.mark.parametrize("argv, needle, surface_tension", [
     (["table3", "--radii", "-0.5"], "radius = -0.0005: must be a positive length", True),
     (["table3", "--grades", "fine", "--radii", "0"], "radius = 0.0: must be a positive length", True),
@@ -389,7 +388,7 @@ def _calibration(tmp_path, surface_tension=True):
 ])
 def test_bad_study_input_is_one_line_before_any_run(argv, needle, surface_tension, tmp_path, capsys):
     from pfsph.cli import main
-    _calibration(tmp_path, surface_tension)
+    _calibration(tmp_path, surface_tension=surface_tension)
     assert main(["study", argv[0], "--results", str(tmp_path), "-o", str(tmp_path / "o"),
                  "--calibration", "t1", *argv[1:]]) == 2
     err = capsys.readouterr().err.strip()

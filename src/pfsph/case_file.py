@@ -335,7 +335,7 @@ def _parse_domain(s: _Section, bodies, h, dx) -> Domain:
     for n, b in enumerate(bodies):        # a rough texture must tile a periodic box
         if b.kind != "rough_surface":
             continue
-        period = b.width + b.gap if b.pattern.endswith("rectangular") else b.period
+        period = b.rough_surface().spatial_period
         axes = (0, 2) if b.pattern.startswith("dual") else (0,)
         for a in (0, 2):
             if not flags[a]:
