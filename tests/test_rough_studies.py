@@ -322,6 +322,13 @@ def test_the_resolution_study_run_in_parts_keeps_the_other_spacing(tmp_path):
     fine = [{"lattice_spacing": 2.5e-5, "sound_speed": 4.5 * 2 ** 0.5, "theta_x": 150.0}]
     merged = resolution._merge_stored_resolution("res", tmp_path, fine, params, "reference")
     assert [(r["lattice_spacing"], r["theta_x"]) for r in merged] == [(5e-5, 145.0), (2.5e-5, 150.0)]
+    # the kept row takes the scaling of the call that made it (stored without one: fixed)
+    assert merged[0]["sound_speed_scaling"] == "fixed"
+    _store(tmp_path, "res", {"parameters": params, "rows": [coarse], "solid_density": "reference",
+                             "sound_speed_scaling": "compression"})
+    kept = resolution._merge_stored_resolution("res", tmp_path, fine, params, "reference")[0]
+    assert kept["sound_speed_scaling"] == "compression" and "sound_speed_scaling" not in coarse
+    _store(tmp_path, "res", {"parameters": params, "rows": [coarse], "solid_density": "reference"})
     # a row at the same dx and c is replaced, one at another c kept beside it
     redo = [{"lattice_spacing": 5e-5, "sound_speed": 4.5, "theta_x": 146.0}]
     assert resolution._merge_stored_resolution("res", tmp_path, redo, params, "reference") == redo
@@ -338,7 +345,8 @@ def test_resolution_table_prints_ours_beside_the_paper_and_the_wall_time():
     rows = [{"lattice_spacing": 5e-5, "sound_speed": 4.5, "bulk_compression_estimate": 0.26,
              "theta_x": 146.04, "theta_z": 143.31, "state": "Cassie", "status": "finished",
              "paper": resolution.PAPER_RESOLUTION[5e-5], "wall_time": 420.0},
-            {"lattice_spacing": 2.5e-5, "sound_speed": 4.5, "bulk_compression_estimate": 0.63,
+            {"lattice_spacing": 2.5e-5, "sound_speed": 6.36, "bulk_compression_estimate": 0.63,
+             "sound_speed_scaling": "compression",
              "theta_x": None, "theta_z": None, "state": None, "status": "failed",
              "paper": resolution.PAPER_RESOLUTION[2.5e-5], "wall_time": 3000.0}]
     text = resolution.format_resolution({"rows": rows, "study_wall_time_s": 3500.0})
@@ -347,6 +355,8 @@ def test_resolution_table_prints_ours_beside_the_paper_and_the_wall_time():
     assert "146.04" in coarse and "143.31" in coarse and f"{px:.2f} / {pz:.2f}" in coarse
     (fine,) = [ln for ln in text.splitlines() if ln.strip().startswith("2.5e-05")]
     assert fine.rstrip().endswith("run failed")
+    # each row says how its c was chosen; a row without the field takes the study's
+    assert fine.split()[2] == "compression" and coarse.split()[2] == "fixed"
     assert text.splitlines()[-1] == "  wall time of the stored runs 3420 s (0.95 h); last call 3500 s"
 
 

@@ -62,14 +62,17 @@ def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, 
                                       sound_speed=speed[dx], **case_options)
              for dx in spacings}
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
-    rows = [{"lattice_spacing": dx, "sound_speed": speed[dx], "paper": PAPER_RESOLUTION.get(dx),
+    rows = [{"lattice_spacing": dx, "sound_speed": speed[dx], "sound_speed_scaling": sound_speed_scaling,
+             "paper": PAPER_RESOLUTION.get(dx),
              "bulk_compression_estimate": cohesion_estimate(cases[run_name(dx)])["bulk_compression"],
              **_row(results[run_name(dx)])}
             for dx in spacings]
     solid_density = case_options.get("solid_density", "summation")
     rows = _merge_stored_resolution(name, results_dir, rows, params, solid_density)
+    scalings = {r.get("sound_speed_scaling", "fixed") for r in rows}
     payload = {"parameters": params, "rows": rows, "study_wall_time_s": wall,
-               "sound_speed_scaling": sound_speed_scaling, "solid_density": solid_density}
+               "sound_speed_scaling": scalings.pop() if len(scalings) == 1 else "per row",
+               "solid_density": solid_density}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
 
@@ -77,7 +80,8 @@ def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, 
 def _merge_stored_resolution(name, results_dir, rows, params, solid_density):
     """This call's rows plus those of an earlier call under the same name whose
     (dx, c) this call did not redo, if both used the same strengths at dx0 and the
-    same solid density: the study run in parts (e.g. ``--spacings 2.5e-5`` alone)."""
+    same solid density: the study run in parts (e.g. ``--spacings 2.5e-5`` alone).
+    A kept row without its own ``sound_speed_scaling`` takes the earlier call's."""
     old = load_result(name, results_dir)
     if old is None or solid_density_of(old) != solid_density:
         return rows
@@ -96,18 +100,21 @@ def _merge_stored_resolution(name, results_dir, rows, params, solid_density):
         return (round(r["lattice_spacing"] * 1e9), round(r.get("sound_speed", c0) * 1e6))
 
     done = {key(r) for r in rows}
-    kept = [r for r in old["rows"] if key(r) not in done]
+    old_scaling = old.get("sound_speed_scaling", "fixed")
+    kept = [{"sound_speed_scaling": old_scaling, **r} for r in old["rows"] if key(r) not in done]
     return sorted(kept + rows, key=lambda r: (-r["lattice_spacing"], r.get("sound_speed", c0)))
 
 
 def format_resolution(result) -> str:
     lines = ["Fig. 14: fine dual-rectangular hydrophobic droplet at two resolutions "
              f"(sound speed {result.get('sound_speed_scaling', 'fixed')})",
-             "  dx [m]    c [m/s]  bulk comp.  theta_x  theta_z  state    paper theta_x / theta_z"]
+             "  dx [m]    c [m/s]  c scaling    bulk comp.  theta_x  theta_z  state    "
+             "paper theta_x / theta_z"]
     for r in result["rows"]:
         paper = r["paper"] or (float("nan"), float("nan"))
+        scaling = r.get("sound_speed_scaling", result.get("sound_speed_scaling", "fixed"))
         head = (f"  {r['lattice_spacing']:<8.3g}  {r.get('sound_speed', 4.5):<7.3g}  "
-                f"{r.get('bulk_compression_estimate', float('nan')):<10.3g}")
+                f"{scaling:<11s}  {r.get('bulk_compression_estimate', float('nan')):<10.3g}")
         if r["theta_x"] is None:
             lines.append(f"{head}  run {r['status']}")
             continue
