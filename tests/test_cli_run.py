@@ -338,7 +338,14 @@ def test_info_counts_and_time_step_limits(tmp_path):
                   r"viscous (\S+) s", text)
     assert m, text
     assert m.group(1) == f"{sound:.4g}"
-    assert float(m.group(2)) > 0 and float(m.group(3)) > 0
+    # Eq. 17b and 17c written out over the initial state's accelerations and densities
+    from pfsph.simulation import Simulation
+    sim = Simulation.from_case(case)
+    a_max = np.sqrt(np.einsum("ij,ij->i", sim.fluid_acc, sim.fluid_acc)).max()
+    assert a_max > 0
+    assert m.group(2) == f"{0.25 * np.sqrt(h / (3.0 * a_max)):.4g}"
+    mu = case.material.viscosity
+    assert m.group(3) == f"{sim.fluid_rho.min() * h**2 / (9.0 * mu):.4g}"
     assert re.search(rf"time step\s+{DT:.4g} s", text)
 
     # mean neighbours within h per fluid particle, counted independently

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import quad
 from scipy.spatial import cKDTree
 
 from pfsph import forces
@@ -55,6 +56,20 @@ def test_bulk_density_balances_eos_and_cohesive_pressure():
     # (for the record, not asserted: a settled droplet of this case has a mean summation
     # density of 1281 kg/m^3, its surface less compressed, its interior more)
     assert rho > mat.reference_density          # the cohesion compresses the liquid
+    # independently: P_F = K x^2 with x = rho/rho0 and K = (2 pi/3) n0^2 int F r^3 dr by
+    # adaptive quadrature; Eq. 14 with gamma = 3 then makes the balance the cubic
+    # P0 (x^3 - 1) + K x^2 = 0, whose one root above 1 is the bulk density
+    assert mat.eos_exponent == 3.0
+    n0 = mat.reference_density / case.resolution.particle_mass
+    integral = sum(quad(lambda r: forces.pair_force_curve(np.array([r]), H, S_FF, RATIO)[0] * r**3,
+                        a, b, epsabs=0.0, epsrel=1e-12)[0]
+                   for a, b in ((0.0, H / 4), (H / 4, H / 2), (H / 2, H)))
+    k = 2.0 * math.pi / 3.0 * n0**2 * integral
+    p0 = mat.sound_speed**2 * mat.reference_density / 3.0
+    roots = np.roots([p0, k, 0.0, -p0])
+    (x,) = [z.real for z in roots if abs(z.imag) < 1e-9 and z.real > 1.0]
+    assert rho == pytest.approx(x * mat.reference_density, rel=1e-8)
+    assert est["cohesive_pressure"] == pytest.approx(k, rel=1e-10)
 
 
 def test_compression_grows_with_resolution_unless_sound_speed_scales():

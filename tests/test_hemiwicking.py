@@ -72,10 +72,12 @@ def _flat_theta(study, solid_density, solid_fluid_strength):
     """theta_0 on a flat plate for this s_sf, as stored by the smooth-plate calibration
     ``study`` (made with the example's s_ff and dx and this solid density mode)."""
     stored = load_result(study, EXAMPLE.parents[1] / "results")
-    assert stored["model"]["solid_density"] == solid_density
     case = tomllib.loads(EXAMPLE.read_text())
-    assert stored["fluid_fluid_strength"] == case["forces"]["fluid_fluid_strength"]
-    assert stored["lattice_spacing"] == case["resolution"]["lattice_spacing"]
+    # RuntimeError, not AssertionError: a wrong premise must fail the xfail test too
+    if (stored["model"]["solid_density"] != solid_density
+            or stored["fluid_fluid_strength"] != case["forces"]["fluid_fluid_strength"]
+            or stored["lattice_spacing"] != case["resolution"]["lattice_spacing"]):
+        raise RuntimeError(f"results/{study}.json was not made with the example's model, s_ff and dx")
     (row,) = [r for r in stored["rows"]
               if math.isclose(r["solid_fluid_strength"], solid_fluid_strength, abs_tol=1e-12)]
     return row["theta"]
@@ -85,6 +87,9 @@ def _flat_theta(study, solid_density, solid_fluid_strength):
 def test_reference_solid_wicks_only_below_the_hemiwicking_angle(tmp_path, solid_fluid_strength):
     theta_c = hemiwicking_angle(RoughSurface(**PAPER_SURFACES["sinusoidal_fine"]))
     wicks = _flat_theta("table1_solid_reference", "reference", solid_fluid_strength) < theta_c
+    # the two strengths straddle theta_c (more adhesion, lower theta_0), so both
+    # branches below are exercised; a recalibration that moved them fails here
+    assert wicks == (solid_fluid_strength == 6.0e-6)
     start, end = _filament_extent(tmp_path, "reference", solid_fluid_strength)
     if wicks:
         assert end > 2.0 * start      # theta_0 = 45.9 deg: measured 2.4 mm from 0.9 mm
@@ -92,20 +97,19 @@ def test_reference_solid_wicks_only_below_the_hemiwicking_angle(tmp_path, solid_
         assert end < 0.75 * start     # theta_0 = 107.2 deg: beads up, 0.56 mm
 
 
-def test_summed_solid_density_without_adhesion_is_above_the_hemiwicking_angle():
-    # the premise of the next test: s_sf = 0 gives theta_0 = 131 deg on a flat plate,
-    # far above theta_c = 64.3 deg, so a continuum liquid does not wick
-    theta_c = hemiwicking_angle(RoughSurface(**PAPER_SURFACES["sinusoidal_fine"]))
-    assert _flat_theta("table1_calibrated_sff", "summation", 0.0) > theta_c + 30.0
-
-
 @pytest.mark.xfail(strict=True, raises=AssertionError,
                    reason="summed solid density: the under-dense uncovered solid pulls the "
                    "liquid along sub-kernel grooves at any s_sf (README, Table II slow)")
 def test_summed_solid_density_follows_the_hemiwicking_rule(tmp_path):
     # a continuum liquid beads up; pfsph's filament runs along the groove (2.7 mm from
-    # 0.9 mm).  Only the last line may fail as expected (raises=AssertionError): a run
-    # that does not finish or starts wrong raises RuntimeError and fails the test
+    # 0.9 mm).  Only the last line may fail as expected (raises=AssertionError): a broken
+    # premise, a run that does not finish or one that starts wrong raises RuntimeError
+    # and fails the test.  The premise: s_sf = 0 gives theta_0 = 131 deg on a flat
+    # plate, far above theta_c = 64.3 deg, so a continuum liquid does not wick
+    theta_c = hemiwicking_angle(RoughSurface(**PAPER_SURFACES["sinusoidal_fine"]))
+    theta_0 = _flat_theta("table1_calibrated_sff", "summation", 0.0)
+    if not theta_0 > theta_c + 30.0:
+        raise RuntimeError(f"theta_0 = {theta_0:.1f} deg is not well above theta_c = {theta_c:.1f}")
     start, end = _filament_extent(tmp_path, "summation", 0.0)
     if not 0.8e-3 < start < 1.0e-3:
         raise RuntimeError(f"the filament starts {start * 1e3:.2f} mm long, not 0.9 mm")

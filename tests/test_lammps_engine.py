@@ -2,6 +2,8 @@
 LAMMPS-compatible mode with LAMMPS (real LAMMPS runs from the PyPI wheels)."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -10,6 +12,7 @@ from pfsph.case import CaseError, case_from_dict
 from pfsph.lammps import engine, export
 from pfsph.lammps.parity import parity_case, run_parity
 from pfsph.lammps.runner import LammpsNotAvailable
+from pfsph.particles import build_particles
 from pfsph.run import load_diagnostics, load_snapshot, run_case
 
 import tomli_w
@@ -87,7 +90,10 @@ def test_export_any_case_lists_model_differences(tmp_path):
     assert runs == [["run", "0", "post", "no"], ["run", "4"], ["run", "6"]]
     assert ["unfix", viscous[0][1]] in commands
     # the default model is not LAMMPS': every difference is named
-    assert len(deck.notes) == 5
+    # (kernel, density kernel, EOS exponent, analytic pair force, relaxation damping)
+    heads = sorted(note.split(":")[0] for note in deck.notes)
+    assert heads == sorted(["pressure/viscosity kernel", "density kernel", "EOS exponent",
+                            "pair force", "relaxation"]), deck.notes
     assert "wendland_c2" in text and "gamma = 3" in text
     # data file: every particle, ids = pfsph id + 1
     data = (tmp_path / "deck" / "particles.data").read_text()
@@ -108,8 +114,23 @@ def test_export_needs_a_fixed_time_step(tmp_path):
 def test_cli_export(tmp_path, capsys):
     case_file = write_case(tmp_path, tiny_case().to_dict())
     assert cli.main(["export", "lammps", str(case_file), "-o", str(tmp_path / "d")]) == 0
-    assert (tmp_path / "d" / "in.pfsph").exists()
     assert "in.pfsph" in capsys.readouterr().out
+    # the command writes the deck of export_case for the same case, file for file, with
+    # every particle of the case in the data file
+    deck = export.export_case(tiny_case(), tmp_path / "api")
+    names = sorted(p.name for p in (tmp_path / "api").iterdir() if p.is_file())
+    assert names == sorted(p.name for p in (tmp_path / "d").iterdir() if p.is_file())
+    assert "in.pfsph" in names and "particles.data" in names
+    for name in names:
+        ours, api = ((tmp_path / d / name).read_text() for d in ("d", "api"))
+        if name == "export.json":                # names its own directory
+            ours, api = (json.loads(t) for t in (ours, api))
+            ours.pop("directory"), api.pop("directory")
+        assert ours == api, name
+    particles = build_particles(tiny_case())
+    data = (tmp_path / "d" / "particles.data").read_text()
+    assert f"{particles.n_fluid + particles.n_solid} atoms" in data
+    assert (deck.n_fluid, deck.n_solid) == (particles.n_fluid, particles.n_solid)
 
 
 # --------------------------------------------------------------------------- --engine lammps

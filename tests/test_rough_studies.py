@@ -88,6 +88,34 @@ def test_every_paper_surface_has_table_ii_values():
                for g in rough.GRADES)
 
 
+def test_paper_table2_states_follow_the_papers_text():
+    # SPEC S3, from the text of paper sections V-VI: hydrophobic rectangular all Cassie;
+    # dual-rectangular fine Cassie, medium and coarse Wenzel; sinusoidal fine Cassie,
+    # medium Cassie-Wenzel, coarse Wenzel; dual-sinusoidal Wenzel; hydrophilic all Wenzel
+    C, W, CW = "Cassie", "Wenzel", "Cassie-Wenzel"
+    phobic = {("rectangular", g): C for g in rough.GRADES}
+    phobic |= {("dual_rectangular", "fine"): C, ("dual_rectangular", "medium"): W,
+               ("dual_rectangular", "coarse"): W, ("sinusoidal", "fine"): C,
+               ("sinusoidal", "medium"): CW, ("sinusoidal", "coarse"): W}
+    phobic |= {("dual_sinusoidal", g): W for g in rough.GRADES}
+    for (kind, grade), state in phobic.items():
+        (_, _, ours_phobic), (_, _, ours_philic) = rough.PAPER_TABLE2[f"{kind}_{grade}"]
+        assert (ours_phobic, ours_philic) == (state, W), (kind, grade)
+    assert len(phobic) == len(rough.PAPER_TABLE2)
+
+
+def test_paper_table3_laplace_pressures_are_two_sigma_over_req():
+    # the paper's Delta P column is Eq. 31, 2 sigma / R_eq, with its sigma = 72.75 mN/m
+    # (test_rough.py: the same sigma gives its p_c); R_eq is rounded to 0.01 mm, hence
+    # the tolerance, ~0.5 % at R_eq = 0.44 mm
+    t3 = rough.PAPER_TABLE3
+    for req, dp in zip(t3["req_mm"], t3["delta_p"]):
+        assert dp == pytest.approx(2 * 0.07275 / (req * 1e-3), rel=0.005 * 0.44 / req)
+    # R_eq and Delta P rise and fall with R0 as a cap's must
+    assert list(t3["req_mm"]) == sorted(t3["req_mm"])
+    assert list(t3["delta_p"]) == sorted(t3["delta_p"], reverse=True)
+
+
 def _store(tmp_path, name, payload):
     (tmp_path / f"{name}.json").write_text(json.dumps(payload))
 
@@ -209,8 +237,22 @@ def test_table3_pipeline_on_a_tiny_run(tmp_path):
     f = l**2 / (l + d) ** 2
     assert row["critical_pressure"] == pytest.approx(
         -0.072 * f * math.cos(math.radians(122.7)) / ((1 - f) * l / 4), rel=1e-12)
-    # R_eq from sum m / rho: on this coarse lattice (dx = R0 / 5) 9 % above R0
+    # R_eq from sum m / rho: on this coarse lattice (dx = R0 / 5) 9 % above R0; exactly
+    # the mean over the snapshots of the last ms (here all of them) of the radius of
+    # the sphere of the fluid's SPH volume
     assert row["equivalent_radius"] == pytest.approx(0.5e-3, rel=0.12)
+    from pfsph.case_file import load_case
+    from pfsph.io.vtk import read_snapshot
+    from pfsph.run import list_snapshots
+    (run_dir,) = {p.parent for p in (tmp_path / "runs").rglob("case.toml")}
+    mass = load_case(run_dir / "case.toml").resolution.particle_mass
+    radii = []
+    for path in list_snapshots(run_dir):
+        snap = read_snapshot(path)
+        volume = np.sum(mass / snap.fields["density"][snap.fields["kind"] == 0])
+        radii.append((3 * volume / (4 * math.pi)) ** (1 / 3))
+    assert row["n_stray"] == 0 and len(radii) > 1
+    assert row["equivalent_radius"] == pytest.approx(np.mean(radii), rel=1e-9)
     assert row["laplace_pressure"] == pytest.approx(2 * 0.072 / row["equivalent_radius"], rel=1e-12)
     assert (row["paper_theta_x"], row["paper_theta_z"]) == (123.4, 124.1)
     assert row["paper_equivalent_radius"] == pytest.approx(0.44e-3)
