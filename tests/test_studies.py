@@ -99,7 +99,7 @@ def small_sessile(tmp_path_factory):
     from pfsph.measure.snapshot import measure_snapshot
     from pfsph.studies.table1 import sessile_case
     out = {}
-    for ssf in (0.0, 2.8e-6):
+    for ssf in (0.0, 1.3e-6, 2.8e-6):
         case = sessile_case(ssf, 2, radius=0.3e-3, end_time=0.009, min_time=0.009,
                             plate_half_width=0.8e-3)
         d = tmp_path_factory.mktemp(f"ssf{ssf:g}")
@@ -126,6 +126,10 @@ def test_solid_fluid_attraction_wets_more(small_sessile):
     # Table I study for why pfsph wets more)
     assert small_sessile[2.8e-6]["theta"] < small_sessile[0.0]["theta"] - 40.0
     assert small_sessile[2.8e-6]["footprint_radius"] > small_sessile[0.0]["footprint_radius"]
+    # and in between, in Table I's order: theta falls and the footprint grows with s_sf
+    thetas = [small_sessile[s]["theta"] for s in (0.0, 1.3e-6, 2.8e-6)]
+    feet = [small_sessile[s]["footprint_radius"] for s in (0.0, 1.3e-6, 2.8e-6)]
+    assert thetas[0] > thetas[1] > thetas[2] and feet[0] < feet[1] < feet[2], (thetas, feet)
 
 
 def test_report_shows_stored_studies_beside_the_paper(tmp_path):
