@@ -89,9 +89,12 @@ def test_every_paper_surface_has_table_ii_values():
 
 
 def test_paper_table2_states_follow_the_papers_text():
-    # SPEC S3, from the text of paper sections V-VI: hydrophobic rectangular all Cassie;
-    # dual-rectangular fine Cassie, medium and coarse Wenzel; sinusoidal fine Cassie,
-    # medium Cassie-Wenzel, coarse Wenzel; dual-sinusoidal Wenzel; hydrophilic all Wenzel
+    # the paper's text (Sec. V A: "All droplets on hydrophobic rectangular surfaces are in
+    # a Cassie state"; the fine dual-rectangular droplet Cassie at ~151 deg, "the droplets
+    # on medium- and coarse-roughness surfaces are in the Wenzel state"; Sec. V B: fine
+    # sinusoidal Cassie, medium sinusoidal Cassie-Wenzel, "coarse sinusoidal and
+    # dual-sinusoidal surfaces" Wenzel, read as every dual-sinusoidal one; Sec. VI:
+    # "Wenzel droplets form on all considered microscopically hydrophilic surfaces")
     C, W, CW = "Cassie", "Wenzel", "Cassie-Wenzel"
     phobic = {("rectangular", g): C for g in rough.GRADES}
     phobic |= {("dual_rectangular", "fine"): C, ("dual_rectangular", "medium"): W,
@@ -106,11 +109,11 @@ def test_paper_table2_states_follow_the_papers_text():
 
 def test_paper_table3_laplace_pressures_are_two_sigma_over_req():
     # the paper's Delta P column is Eq. 31, 2 sigma / R_eq, with its sigma = 72.75 mN/m
-    # (test_rough.py: the same sigma gives its p_c); R_eq is rounded to 0.01 mm, hence
-    # the tolerance, ~0.5 % at R_eq = 0.44 mm
+    # (test_rough.py: the same sigma gives its p_c), computed from the printed R_eq: all
+    # ten agree within 0.05 % (the worst 269.33 against 269.44 Pa at 0.54 mm)
     t3 = rough.PAPER_TABLE3
     for req, dp in zip(t3["req_mm"], t3["delta_p"]):
-        assert dp == pytest.approx(2 * 0.07275 / (req * 1e-3), rel=0.005 * 0.44 / req)
+        assert dp == pytest.approx(2 * 0.07275 / (req * 1e-3), rel=1e-3)
     # R_eq and Delta P rise and fall with R0 as a cap's must
     assert list(t3["req_mm"]) == sorted(t3["req_mm"])
     assert list(t3["delta_p"]) == sorted(t3["delta_p"], reverse=True)
@@ -364,8 +367,14 @@ def test_the_resolution_study_run_in_parts_keeps_the_other_spacing(tmp_path):
     fine = [{"lattice_spacing": 2.5e-5, "sound_speed": 4.5 * 2 ** 0.5, "theta_x": 150.0}]
     merged = resolution._merge_stored_resolution("res", tmp_path, fine, params, "reference")
     assert [(r["lattice_spacing"], r["theta_x"]) for r in merged] == [(5e-5, 145.0), (2.5e-5, 150.0)]
-    # the kept row takes the scaling of the call that made it (stored without one: fixed)
+    # a kept row without a scaling of its own takes the stored file's (that of the call
+    # that stored it last; none stored: fixed), one with its own keeps it
     assert merged[0]["sound_speed_scaling"] == "fixed"
+    _store(tmp_path, "res", {"parameters": params, "solid_density": "reference",
+                             "sound_speed_scaling": "fixed",
+                             "rows": [dict(coarse, sound_speed_scaling="compression")]})
+    kept = resolution._merge_stored_resolution("res", tmp_path, fine, params, "reference")[0]
+    assert kept["sound_speed_scaling"] == "compression"
     _store(tmp_path, "res", {"parameters": params, "rows": [coarse], "solid_density": "reference",
                              "sound_speed_scaling": "compression"})
     kept = resolution._merge_stored_resolution("res", tmp_path, fine, params, "reference")[0]
@@ -399,6 +408,9 @@ def test_resolution_table_prints_ours_beside_the_paper_and_the_wall_time():
     assert fine.rstrip().endswith("run failed")
     # each row says how its c was chosen; a row without the field takes the study's
     assert fine.split()[2] == "compression" and coarse.split()[2] == "fixed"
+    assert resolution.scaling_summary(rows) == "per row"
+    assert resolution.scaling_summary(rows[1:]) == "compression"
+    assert resolution.scaling_summary(rows[:1]) == "fixed"
     assert text.splitlines()[-1] == "  wall time of the stored runs 3420 s (0.95 h); last call 3500 s"
 
 

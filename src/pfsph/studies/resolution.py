@@ -69,19 +69,25 @@ def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, 
             for dx in spacings]
     solid_density = case_options.get("solid_density", "summation")
     rows = _merge_stored_resolution(name, results_dir, rows, params, solid_density)
-    scalings = {r.get("sound_speed_scaling", "fixed") for r in rows}
     payload = {"parameters": params, "rows": rows, "study_wall_time_s": wall,
-               "sound_speed_scaling": scalings.pop() if len(scalings) == 1 else "per row",
-               "solid_density": solid_density}
+               "sound_speed_scaling": scaling_summary(rows), "solid_density": solid_density}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
+
+
+def scaling_summary(rows) -> str:
+    """The study's sound-speed scaling: that of every row, or ``"per row"``."""
+    scalings = {r.get("sound_speed_scaling", "fixed") for r in rows}
+    return scalings.pop() if len(scalings) == 1 else "per row"
 
 
 def _merge_stored_resolution(name, results_dir, rows, params, solid_density):
     """This call's rows plus those of an earlier call under the same name whose
     (dx, c) this call did not redo, if both used the same strengths at dx0 and the
     same solid density: the study run in parts (e.g. ``--spacings 2.5e-5`` alone).
-    A kept row without its own ``sound_speed_scaling`` takes the earlier call's."""
+    A kept row without its own ``sound_speed_scaling`` (stored before rows carried
+    one) takes the stored file's, i.e. that of the call that stored it last, or
+    ``"unknown"`` where that file's rows were of several."""
     old = load_result(name, results_dir)
     if old is None or solid_density_of(old) != solid_density:
         return rows
@@ -101,6 +107,8 @@ def _merge_stored_resolution(name, results_dir, rows, params, solid_density):
 
     done = {key(r) for r in rows}
     old_scaling = old.get("sound_speed_scaling", "fixed")
+    if old_scaling == "per row":
+        old_scaling = "unknown"
     kept = [{"sound_speed_scaling": old_scaling, **r} for r in old["rows"] if key(r) not in done]
     return sorted(kept + rows, key=lambda r: (-r["lattice_spacing"], r.get("sound_speed", c0)))
 
