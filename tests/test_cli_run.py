@@ -21,6 +21,7 @@ import pfsph
 from pfsph.case import case_from_dict, load_case
 from pfsph.io.vtk import read_snapshot
 from pfsph.particles import build_particles
+from pfsph.simulation import Simulation
 from case_edits import set_body, set_section
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -339,7 +340,6 @@ def test_info_counts_and_time_step_limits(tmp_path):
     assert m, text
     assert m.group(1) == f"{sound:.4g}"
     # Eq. 17b and 17c written out over the initial state's accelerations and densities
-    from pfsph.simulation import Simulation
     sim = Simulation.from_case(case)
     a_max = np.sqrt(np.einsum("ij,ij->i", sim.fluid_acc, sim.fluid_acc)).max()
     assert a_max > 0

@@ -9,10 +9,12 @@ import math
 import numpy as np
 import pytest
 
-from pfsph.case import CaseError
+from pfsph.case import CaseError, load_case
+from pfsph.io.vtk import read_snapshot
 from pfsph.measure.wetting import NO_CONTACT
 from pfsph.particles import build_particles
 from pfsph.rough import PAPER_SURFACES, RoughSurface, hemiwicking_angle
+from pfsph.run import list_snapshots
 from pfsph.studies import rough, rough_figures, rough_tables
 
 DX = 5e-5
@@ -244,9 +246,6 @@ def test_table3_pipeline_on_a_tiny_run(tmp_path):
     # the mean over the snapshots of the last ms (here all of them) of the radius of
     # the sphere of the fluid's SPH volume
     assert row["equivalent_radius"] == pytest.approx(0.5e-3, rel=0.12)
-    from pfsph.case_file import load_case
-    from pfsph.io.vtk import read_snapshot
-    from pfsph.run import list_snapshots
     (run_dir,) = {p.parent for p in (tmp_path / "runs").rglob("case.toml")}
     mass = load_case(run_dir / "case.toml").resolution.particle_mass
     radii = []
@@ -299,7 +298,6 @@ def test_tanner_fit_recovers_a_known_exponent():
 def test_tanner_two_stage_pipeline_on_a_tiny_droplet(tmp_path):
     """Stage 2 starts from stage 1's last snapshot, with the new s_sf; the heights
     are measured on every stage-2 snapshot."""
-    from pfsph.case import load_case
     from pfsph.studies import tanner
     params = {"fluid_fluid_strength": 7e-6, "surface_tension": 0.072, "lattice_spacing": 1e-4,
               "hydrophobic": {"solid_fluid_strength": 0.0, "theta": 122.7, "verified": False},
