@@ -239,9 +239,13 @@ def test_resume_after_sigkill_is_bitwise_identical(reference_run, tmp_path):
         read_snapshot(vtu)
     ckpts = sorted((out_b / "checkpoints").glob("*.npz"))
     assert ckpts[-1].name == "checkpoint_00000040.npz"
+    walls = []
     for ckpt in ckpts:
         with np.load(ckpt) as state:
             [state[k] for k in state.files]
+            walls.append(float(state["run_wall_time_s"]))
+    # each checkpoint stores the run's wall time up to it: 0 at the start, then growing
+    assert walls[0] < walls[-1] and np.all(np.diff(walls) > 0) and walls[-1] > 0, walls
 
     resumed = pfsph_cli("resume", "B", "--quiet", cwd=tmp_path)
     assert resumed.returncode == 0, resumed.stderr
@@ -249,6 +253,12 @@ def test_resume_after_sigkill_is_bitwise_identical(reference_run, tmp_path):
     meta = json.loads((out_b / "meta.json").read_text())
     assert meta["status"] == "finished" and meta["resumed_from"] == 40 and meta["steps"] == STEPS
     assert meta["threads"] == 2
+    # the whole run's wall time: the killed segment up to step 40 plus the resumed one
+    assert meta["run_wall_time_s"] > meta["wall_time_s"] > 0.0
+    assert meta["run_wall_time_s"] - meta["wall_time_s"] >= walls[-1] - 1e-9
+    assert meta["run_wall_time_s"] - meta["wall_time_s"] <= walls[-1] + 0.05
+    fresh = json.loads((out_a / "meta.json").read_text())
+    assert fresh["run_wall_time_s"] == fresh["wall_time_s"]      # not resumed: one segment
 
     assert snapshot_steps(out_b) == snapshot_steps(out_a) == [0, 20, 40, 60]
     for step in snapshot_steps(out_a):

@@ -266,6 +266,12 @@ def test_sigkill_mid_sweep_then_resume_redoes_nothing_finished(tmp_path):
         assert json.loads((out / "runs" / name / "meta.json").read_text())["status"] == "finished"
     for name in interrupted:
         assert results[name]["resumed_from"] >= 100
+        # the stored wall time is the whole run's: the killed segment's share up to the
+        # checkpoint plus the resumed segment
+        assert results[name]["wall_time"] > results[name]["segment_wall_time"] > 0.0
+    for name in before:
+        res = json.loads(before[name][0])
+        assert res["wall_time"] == res["segment_wall_time"] > 0.0     # one segment
     table = dict(line.split(None, 1) for line in proc.stdout.splitlines()[1:])
     assert all(("stored" in table[n]) == (f"{n}.json" in before) for n in names), proc.stdout
     sweep_json = json.loads((out / "sweep.json").read_text())

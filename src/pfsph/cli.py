@@ -202,10 +202,18 @@ def _dispatch(args) -> int:
     raise AssertionError(args.command)
 
 
+def _whole_run(result) -> str:
+    """For a resumed run: the wall time of the whole run, when its checkpoint stored it."""
+    total = result.run_wall_time
+    if total is None or total - result.wall_time < 0.05:
+        return ""
+    return f" ({total:.1f} s for the whole run)"
+
+
 def _report(result) -> int:
     if result.status == "finished":
         print(f"finished: {result.steps} steps, t = {result.time * 1e3:.4g} ms, "
-              f"{result.wall_time:.1f} s wall; output in {result.out_dir}")
+              f"{result.wall_time:.1f} s wall{_whole_run(result)}; output in {result.out_dir}")
         return 0
     print(f"pfsph: run {result.status}: {result.message}", file=sys.stderr)
     if (result.out_dir / "checkpoints").is_dir():

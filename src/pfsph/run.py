@@ -48,8 +48,9 @@ class RunResult:
     status: str            # "finished" or "failed"
     steps: int
     time: float
-    wall_time: float
+    wall_time: float       # s, this call (the segment since the checkpoint it resumed from)
     message: str = ""
+    run_wall_time: float | None = None   # s, the whole run: see _Writer.run_wall_time
 
 
 # ------------------------------------------------------------------ output pieces
@@ -90,6 +91,19 @@ class _Writer:
         self.case = case
         self.rows: list[dict] = []
         self.snapshots: list[tuple[float, str]] = []
+        # wall time of the run before this segment: 0 for a fresh run, the value stored
+        # in the checkpoint a resumed run starts from (None: a checkpoint of a pfsph
+        # that did not store it)
+        self.wall_before: float | None = 0.0
+        self.segment_start = time.perf_counter()
+
+    def run_wall_time(self) -> float | None:
+        """Wall time of the whole run so far (s): the segments that led to the
+        checkpoint this one resumed from, plus this segment.  The time a stopped segment
+        ran past its last checkpoint is lost work and not counted."""
+        if self.wall_before is None:
+            return None
+        return self.wall_before + (time.perf_counter() - self.segment_start)
 
     def prepare(self):
         (self.out / "snapshots").mkdir(parents=True, exist_ok=True)
@@ -123,6 +137,8 @@ class _Writer:
         state = sim.state_arrays()
         state["diagnostics_json"] = np.array(json.dumps(self.rows, default=_jsonable))
         state["snapshots_json"] = np.array(json.dumps(self.snapshots))
+        total = 0.0 if sim.step_count == 0 else self.run_wall_time()  # no stepping yet
+        state["run_wall_time_s"] = np.array(np.nan if total is None else total)
         path = self.out / "checkpoints" / f"checkpoint_{sim.step_count:08d}.npz"
         atomic_save_npz(path, **state)
         for old in sorted(self.out.glob("checkpoints/checkpoint_*.npz"))[:-self.case.output.keep_checkpoints]:
@@ -219,6 +235,8 @@ def resume_run(out_dir, *, threads: int | None = None, progress: bool = True) ->
     writer = _Writer(out, case)
     writer.rows = json.loads(str(state["diagnostics_json"]))
     writer.snapshots = [tuple(s) for s in json.loads(str(state["snapshots_json"]))]
+    before = float(state["run_wall_time_s"]) if "run_wall_time_s" in state else np.nan
+    writer.wall_before = None if np.isnan(before) else before
     for snap in list_snapshots(out):            # written after the checkpoint: redo them
         if int(snap.stem.split("_")[1]) > sim.step_count:
             snap.unlink()
@@ -250,7 +268,7 @@ def _loop(sim: Simulation, writer: _Writer, show_progress: bool,
     adaptive_end = case.time.end_time if case.time.time_step is None else None
     bar = Progress(case.time.n_steps, enabled=show_progress, start_step=sim.step_count,
                    end_time=adaptive_end, start_time=sim.time)
-    t0 = time.perf_counter()
+    t0 = writer.segment_start = time.perf_counter()
     status, message = "finished", ""
     watch = _EquilibriumWatch(case, writer)
     if resumed:
@@ -277,12 +295,13 @@ def _loop(sim: Simulation, writer: _Writer, show_progress: bool,
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted at step {sim.step_count}"
     wall = time.perf_counter() - t0
+    total = None if writer.wall_before is None else writer.wall_before + wall
     bar.close()
     writer.write_diagnostics()
     writer.meta(status=status, message=message, steps=int(sim.step_count), time=float(sim.time),
-                wall_time_s=wall, n_rebuilds=int(sim.n_rebuilds),
+                wall_time_s=wall, run_wall_time_s=total, n_rebuilds=int(sim.n_rebuilds),
                 finished=time.strftime("%Y-%m-%dT%H:%M:%S"))
-    return RunResult(writer.out, status, sim.step_count, sim.time, wall, message)
+    return RunResult(writer.out, status, sim.step_count, sim.time, wall, message, total)
 
 
 class _EquilibriumWatch:

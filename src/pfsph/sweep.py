@@ -31,7 +31,9 @@ Output directory (a file system shared by the client and all workers)::
     OUT/results/<name>.json   written atomically by the worker when the run ends
 
 A result holds name, sweep, overrides, status ("finished"/"failed"), message, steps,
-time (simulated), wall_time (of the last segment, when resumed), resumed_from,
+time (simulated), wall_time (of the whole run: the segments that led to the checkpoint a
+resumed run started from plus the last one; the last segment's alone when the checkpoint
+predates that record), segment_wall_time (the last segment), resumed_from,
 threads, worker (host), pfsph_version, git_commit (of the package checkout, or null),
 measure (``measure(run_dir)``, default :func:`final_diagnostics`), case, finished_at.
 
@@ -134,13 +136,15 @@ def _run_task(spec: dict) -> dict:
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     threads = spec["threads"] or max(1, min(numba.config.NUMBA_NUM_THREADS,
                                             cores // spec["per_host"]))
-    status, message, steps, sim_time, wall, measured, resumed = "failed", "", 0, 0.0, 0.0, None, None
+    status, message, steps, sim_time, measured, resumed = "failed", "", 0, 0.0, None, None
+    wall = segment = 0.0
     try:
         same = _run_dir_case(run_dir) == spec["case"]
         meta = (_read_json(run_dir / "meta.json") or {}) if same else {}
         if meta.get("status") in ("finished", "failed") and "steps" in meta:
             status, message, steps = meta["status"], meta.get("message", ""), meta["steps"]
-            sim_time, wall = meta["time"], meta["wall_time_s"]
+            sim_time, segment = meta["time"], meta["wall_time_s"]
+            wall = meta.get("run_wall_time_s") or segment
             resumed = meta.get("resumed_from")
         else:
             if same and latest_checkpoint(run_dir) is not None:
@@ -149,7 +153,9 @@ def _run_task(spec: dict) -> dict:
             else:
                 case = case_from_dict(spec["case"], spec["case"]["case"]["name"])
                 r = run_case(case, run_dir, threads=threads, progress=False, overwrite=True)
-            status, message, steps, sim_time, wall = r.status, r.message, r.steps, r.time, r.wall_time
+            status, message, steps, sim_time, segment = (r.status, r.message, r.steps, r.time,
+                                                         r.wall_time)
+            wall = r.run_wall_time if r.run_wall_time is not None else segment
         if status == "finished":
             try:
                 measured = _jsonify((spec["measure"] or final_diagnostics)(run_dir))
@@ -159,7 +165,8 @@ def _run_task(spec: dict) -> dict:
         status, message = "failed", f"{type(exc).__name__}: {exc}" if not isinstance(
             exc, CaseError) else str(exc)
     return _write_result(spec, status=status, message=message, steps=steps, time=sim_time,
-                         wall_time=wall, resumed_from=resumed, threads=threads, measure=measured)
+                         wall_time=wall, segment_wall_time=segment, resumed_from=resumed,
+                         threads=threads, measure=measured)
 
 
 def _write_result(spec: dict, **fields) -> dict:
