@@ -21,6 +21,10 @@ a solid body, no-slip in the viscous term).  Their density is chosen by ``solid_
   Eq. 14.  A solid with no fluid within h has rho0 and P = 0.  Uncovered edges then
   exert no pull (unlike ``SUMMATION``) and covered walls push back as the liquid does
   (unlike ``REFERENCE``); adhesion comes from the pair force (s_sf) alone.
+* ``FLOORED``: ``SUMMATION`` with each solid particle's constant solid part raised to
+  at least that of a flat wall's particle at the same depth (:mod:`pfsph.solid_floor`):
+  roughness edges and corners then pull no harder than the flat plate of the
+  calibration.
 """
 from __future__ import annotations
 
@@ -39,7 +43,10 @@ FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 SUMMATION = 0
 REFERENCE = 1
 EXTRAPOLATED = 2
-SOLID_DENSITY_MODES = {"summation": SUMMATION, "reference": REFERENCE, "extrapolated": EXTRAPOLATED}
+FLOORED = 3
+SOLID_DENSITY_MODES = {"summation": SUMMATION, "reference": REFERENCE, "extrapolated": EXTRAPOLATED,
+                       "floored": FLOORED}
+SUMMED_MODES = (SUMMATION, FLOORED)     # the solid density is summed every step
 
 
 @njit(cache=True, inline="always")

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from . import integrator, neighbours, physics, staleness
+from . import integrator, neighbours, physics, solid_floor, staleness
 from .case import Case, CaseError
 from .forces import PairTable
 from .kernels import kernel_id
@@ -186,13 +186,17 @@ class Simulation:
         self.moving_solid = bool(ns and np.any(self.solid_vel))
         self.solid_speed = float(np.sqrt((self.solid_vel ** 2).sum(axis=1).max())) if ns else 0.0
         self._solid_shift = 0.0
-        if ns and self.solid_mode == physics.SUMMATION:
+        if ns and self.solid_mode in physics.SUMMED_MODES:
             ss = neighbours.verlet_list(self.solid_pos, self.solid_start, self.solid_pos,
                                         self.solid_start, self.grid, self.h, same_set=True)
             self.solid_part = physics.solid_self_density(self.solid_pos, ss.start, ss.count,
                                                          ss.index, self.mass,
                                                          self.h, self.density_kernel, self.length,
                                                          self.inv_length)
+            if self.solid_mode == physics.FLOORED:
+                self.solid_part = solid_floor.floored_solid_part(
+                    self.solid_part, self.solid_pos, res.lattice_spacing, self.h,
+                    self.density_kernel, self.mass)
         else:
             self.solid_part = np.full(ns, self.rho0)
         self.solid_rho = self.solid_part.copy()
@@ -312,7 +316,7 @@ class Simulation:
                               near_ff.count, near_ff.index, near_fs.count, near_fs.index)
         physics.pressure_terms(self.fluid_rho, self.rho0, self.c, self.gamma,
                                self.fluid_pres, self.fluid_q, self.fluid_inv_rho)
-        if self.n_solid and self.solid_mode == physics.SUMMATION:
+        if self.n_solid and self.solid_mode in physics.SUMMED_MODES:
             physics.solid_density(self.solid_pos, self.fluid_pos, self.active_solid, sf.start,
                                   sf.count, sf.index, self.solid_part, self.mass, self.h,
                                   self.density_kernel,
