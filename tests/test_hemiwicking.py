@@ -3,7 +3,8 @@
 A 1 mm filament of liquid released above one groove of the paper's fine sinusoid
 (A = T = 0.2 mm, 4 dx).  The continuum rule (Bico, Tordeux & Quere 2001,
 :func:`pfsph.rough.hemiwicking_angle`, 64.3 deg here) says it runs along the groove
-only if theta_0 < theta_c.  With the reference solid density pfsph follows the rule;
+only if theta_0 < theta_c.  With the reference and the floored solid density pfsph
+follows the rule;
 with the summed solid density the uncovered, under-dense solid pulls the liquid along
 the groove whatever s_sf (README, Table II slow).  The flat-plate theta_0 of each s_sf
 is the one stored by the smooth-plate calibrations (results/table1_*.json, the same
@@ -114,3 +115,17 @@ def test_summed_solid_density_follows_the_hemiwicking_rule(tmp_path):
     if not 0.8e-3 < start < 1.0e-3:
         raise RuntimeError(f"the filament starts {start * 1e3:.2f} mm long, not 0.9 mm")
     assert end < start
+
+
+def test_floored_solid_density_follows_the_hemiwicking_rule(tmp_path):
+    # the same filament with the solid parts floored at the flat wall's (pfsph.solid_floor):
+    # the crests (0.33 rho0 summed) pull no harder than a flat top layer, and a liquid
+    # with theta_0 = 124.9 deg on a flat plate (results/table1_floored.json), far above
+    # theta_c = 64.3 deg, beads up as a continuum liquid does (measured 0.37 mm from
+    # 0.9 mm; the summed mode runs to 2.9 mm at this s_sf)
+    strength = 4.602977341620882e-07
+    theta_c = hemiwicking_angle(RoughSurface(**PAPER_SURFACES["sinusoidal_fine"]))
+    assert _flat_theta("table1_floored", "floored", strength) > theta_c + 30.0
+    start, end = _filament_extent(tmp_path, "floored", strength)
+    assert 0.8e-3 < start < 1.0e-3
+    assert end < 0.75 * start
