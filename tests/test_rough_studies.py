@@ -426,8 +426,29 @@ def test_resolution_sound_speeds_fixed_compression_and_a_control():
 
 def test_rough_case_solid_density_option_reaches_the_model():
     assert rough.rough_case("rectangular_fine", 1e-7).model.solid_density == "summation"
-    case = rough.rough_case("rectangular_fine", 1e-7, solid_density="reference")
-    assert case.model.solid_density == "reference"
+    for mode in ("reference", "floored"):
+        case = rough.rough_case("rectangular_fine", 1e-7, solid_density=mode)
+        assert case.model.solid_density == mode
+
+
+@pytest.mark.parametrize("study", ["table2", "table3", "table4"])
+def test_study_solid_density_option_reaches_every_case(study, tmp_path, monkeypatch, capsys):
+    from pfsph.cli import main
+
+    class Built(Exception):
+        pass
+
+    def capture(name, cases, *args, **kwargs):
+        raise Built({c.model.solid_density for c in cases.values()}, len(cases))
+
+    monkeypatch.setattr(rough, "_run", capture)
+    _calibration(tmp_path)
+    with pytest.raises(Built) as built:
+        main(["study", study, "--results", str(tmp_path), "-o", str(tmp_path / "o"),
+              "--calibration", "t1", "--solid-density", "floored"])
+    assert built.value.args[0] == {"floored"} and built.value.args[1] > 0
+    # made with the summed density: the mismatch is said once, on stderr
+    assert "made with solid_density = summation; these cases use floored" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("study", ["table2", "table3", "table4", "resolution", "tanner", "cox-voinov"])

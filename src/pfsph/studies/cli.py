@@ -70,10 +70,9 @@ def add_cli(sub) -> None:
         q.add_argument("--calibration", default="table1_calibrated_sff",
                        help="stored Table I study at the calibrated s_ff whose interpolated / "
                             "verified s_sf for 122.7 and 84.7 deg are used")
-        if which != "table4":
-            q.add_argument("--solid-density", default=None, choices=tuple(SOLID_DENSITY_MODES),
-                           help="[model] solid_density of the cases (default: that of the "
-                                "calibration's Table I study)")
+        q.add_argument("--solid-density", default=None, choices=tuple(SOLID_DENSITY_MODES),
+                       help="[model] solid_density of the cases (default: that of the "
+                            "calibration's Table I study)")
         if which in ("table2", "table3"):
             q.add_argument("--placement", default="contact", choices=("contact", "slow"),
                            help="contact: released 2 dx above the tops, undamped; slow: the "
