@@ -92,7 +92,8 @@ def solid_density_of(result: dict) -> str:
 
 SOLID_DENSITY_LABELS = {"summation": "summation over fluid and solid",
                         "reference": "reference (rho0, P = 0)",
-                        "extrapolated": "extrapolated (the fluid's pressure, Adami et al. 2012)"}
+                        "extrapolated": "extrapolated (the fluid's pressure, Adami et al. 2012)",
+                        "floored": "floored (summation, no less than a flat wall's at the same depth)"}
 
 
 def solid_density_label(result: dict) -> str:
