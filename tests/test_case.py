@@ -97,7 +97,7 @@ BAD = [
     ("table_inner_radius_at_h", set_section("model", pair_force="table", table_inner_radius=H * (1 - 1e-7)),
      "case", ["model.table_inner_radius", "support_radius", "1 - 1e-6"]),
     ("unknown_solid_density", set_section("model", solid_density="mirror"), "case",
-     ["model.solid_density", "'mirror'", "'summation'", "'reference'", "'extrapolated'"]),
+     ["model.solid_density", "'mirror'", "'summation'", "'reference'", "'extrapolated'", "'floored'"]),
     ("body_outside_domain",
      set_section("domain", lower=[-1e-3, -1e-3, -1e-3], upper=[1e-3, 8e-4, 1e-3]), "case",
      ["bodies[0]", "domain box", "axis y", "0.001", "0.0008"]),

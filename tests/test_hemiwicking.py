@@ -3,8 +3,9 @@
 A 1 mm filament of liquid released above one groove of the paper's fine sinusoid
 (A = T = 0.2 mm, 4 dx).  The continuum rule (Bico, Tordeux & Quere 2001,
 :func:`pfsph.rough.hemiwicking_angle`, 64.3 deg here) says it runs along the groove
-only if theta_0 < theta_c.  With the reference and the floored solid density pfsph
-follows the rule;
+only if theta_0 < theta_c.  With the reference solid density pfsph follows the rule
+(both sides are tested), with the floored one it beads up above theta_c (only that side
+is tested);
 with the summed solid density the uncovered, under-dense solid pulls the liquid along
 the groove whatever s_sf (README, Table II slow).  The flat-plate theta_0 of each s_sf
 is the one stored by the smooth-plate calibrations (results/table1_*.json, the same

@@ -153,3 +153,86 @@ def test_simulation_with_the_floored_mode():
     assert np.any(floored.solid_rho[wet] > floored.solid_part[wet] + 50.0)
     p = physics.pressure_from_density(floored.solid_rho, floored.rho0, floored.c, floored.gamma)
     np.testing.assert_allclose(floored.solid_pres, p, rtol=1e-9, atol=1e-6)
+
+
+def test_thin_plate_middle_layer_is_raised_by_the_missing_bottom_row():
+    # 5 layers (Table I's and the rough bases' thickness): the middle particle misses
+    # the row 3 dx below as well as the one 3 dx above, so it sits below flat[2] by one
+    # row's sum (flat[3] - flat[2], 1.4e-4 of it) and is raised to flat[2]; the top
+    # and second layers are exactly the half-space values and stay
+    plate = _plate(layers=5)
+    part = _brute_density(plate, plate)
+    floored = floored_solid_part(part, plate, DX, H, WENDLAND, MASS)
+    flat = flat_wall_layer_densities(DX, H, WENDLAND, MASS)
+    inner = (np.abs(plate[:, 0]) < 10 * DX - H) & (np.abs(plate[:, 2]) < 10 * DX - H)
+    middle = inner & np.isclose(plate[:, 1], -2 * DX)
+    upper = inner & (plate[:, 1] > -1.5 * DX)
+    np.testing.assert_allclose(part[middle], flat[2] - (flat[3] - flat[2]), rtol=1e-12)
+    np.testing.assert_allclose(floored[middle], flat[2], rtol=1e-12)
+    assert 1e-4 < (flat[3] - flat[2]) / flat[2] < 2e-4
+    np.testing.assert_allclose(floored[upper], part[upper], rtol=1e-12)
+
+
+def test_periodic_axes_are_wrapped():
+    # a plate spanning a periodic box in x (and z): seen across the seam, its x sides
+    # are not edges, so the depths equal those of the middle copy of three copies
+    n = 8
+    plate = solid_plate((0.0, (n - 1) * DX), (0.0, (n - 1) * DX), 0.0, 6 * DX, DX)
+    length = n * DX
+    wrapped = depth_layers(plate, DX, periodic_lengths=(length, None, length))
+    tiled = np.vstack([plate + [i * length, 0.0, k * length] for i in (-1, 0, 1) for k in (-1, 0, 1)])
+    np.testing.assert_array_equal(wrapped, depth_layers(tiled, DX)[4 * len(plate):5 * len(plate)])
+    np.testing.assert_array_equal(wrapped, np.rint(-plate[:, 1] / DX).astype(int).clip(0, 3)
+                                  .clip(max=np.rint((plate[:, 1] + 6 * DX) / DX).astype(int)))
+    open_sides = depth_layers(plate, DX)
+    assert np.all(open_sides <= wrapped) and np.any(open_sides < wrapped)
+    # a periodic length that is not a whole number of spacings: treated as open
+    np.testing.assert_array_equal(depth_layers(plate, DX, periodic_lengths=(length + 0.5 * DX, None, None)),
+                                  depth_layers(plate, DX, periodic_lengths=(None, None, None)))
+
+
+def test_depths_are_found_per_body():
+    # a second plate half a spacing off the first one's lattice (a wall that has slid
+    # past a static one): refused as one lattice, floored body by body
+    lower = _plate(half=4, layers=5)
+    upper = lower + [0.5 * DX, 9 * DX, 0.0]
+    both = np.vstack([lower, upper])
+    part = _brute_density(both, both)
+    with pytest.raises(CaseError, match="0.5 dx off"):
+        floored_solid_part(part, both, DX, H, WENDLAND, MASS)
+    groups = np.repeat([0, 1], len(lower))
+    floored = floored_solid_part(part, both, DX, H, WENDLAND, MASS, groups=groups)
+    alone = floored_solid_part(part[:len(lower)], lower, DX, H, WENDLAND, MASS)
+    np.testing.assert_array_equal(floored[:len(lower)], alone)
+    np.testing.assert_allclose(floored[len(lower):], alone, rtol=1e-12)     # the same plate
+
+
+def test_a_run_with_a_moving_wall_resumes_with_its_solid_parts():
+    # a static and a sliding plate, periodic in x and z: a state taken after the wall
+    # moved (off the static lattice by 0.003 dx) resumes with the stored solid parts and
+    # continues bitwise
+    bodies = [{"kind": "solid_box", "lower": [0.0, -4 * DX, 0.0], "upper": [11 * DX, 0.0, 11 * DX]},
+              {"kind": "solid_box", "lower": [0.0, 8 * DX, 0.0], "upper": [11 * DX, 12 * DX, 11 * DX],
+               "velocity": [0.3, 0.0, 0.0]},
+              {"kind": "fluid_box", "lower": [0.0, DX, 0.0], "upper": [11 * DX, 7 * DX, 11 * DX]}]
+    d = {"resolution": {"lattice_spacing": DX}, "bodies": bodies, "model": {"solid_density": "floored"},
+         "forces": {"fluid_fluid_strength": 0.0, "solid_fluid_strength": 0.0},
+         "gravity": {"vector": [0.0, 0.0, 0.0]}, "material": {"viscosity": 0.1},
+         "domain": {"lower": [0.0, -6 * DX, 0.0], "upper": [12 * DX, 14 * DX, 12 * DX],
+                    "periodic_x": True, "periodic_z": True},
+         "time": {"time_step": 1e-7, "steps": 10}}
+    sim = Simulation.from_case(case_from_dict(d))
+    flat = flat_wall_layer_densities(DX, H, WENDLAND, MASS)
+    # periodic in x and z, 5 layers: the slabs' faces sit on flat[0], the next layers on
+    # flat[1] and the middle layers are raised to flat[2]
+    np.testing.assert_allclose(np.unique(np.round(sim.solid_part, 6)), flat[[0, 1, 2]], rtol=1e-8)
+    for _ in range(5):
+        sim.step()
+    sim.rebuild()
+    resumed = Simulation.from_state(sim.case, {k: np.copy(v) for k, v in sim.state_arrays().items()})
+    np.testing.assert_array_equal(resumed.solid_part, sim.solid_part)
+    for _ in range(3):
+        sim.step()
+        resumed.step()
+    np.testing.assert_array_equal(resumed.fluid_pos, sim.fluid_pos)
+    np.testing.assert_array_equal(resumed.solid_rho, sim.solid_rho)

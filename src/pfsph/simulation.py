@@ -193,10 +193,15 @@ class Simulation:
                                                          ss.index, self.mass,
                                                          self.h, self.density_kernel, self.length,
                                                          self.inv_length)
-            if self.solid_mode == physics.FLOORED:
+            if self.solid_mode == physics.FLOORED and _compute_initial:
+                # (from_state restores the checkpoint's solid_part: nothing to floor,
+                # and a wall that has moved is no longer on the static one's lattice)
+                bodies = np.unique(self.solid_vel, axis=0, return_inverse=True)[1].ravel()
                 self.solid_part = solid_floor.floored_solid_part(
                     self.solid_part, self.solid_pos, res.lattice_spacing, self.h,
-                    self.density_kernel, self.mass)
+                    self.density_kernel, self.mass, groups=bodies,
+                    periodic_lengths=[float(self.length[a]) if self.periodic[a] else None
+                                      for a in range(3)])
         else:
             self.solid_part = np.full(ns, self.rho0)
         self.solid_rho = self.solid_part.copy()

@@ -11,18 +11,22 @@ times harder, and make the edges stickier than the flat wall: the microscopic an
 then no longer the calibrated theta_0 along the whole surface, which Eq. 30 and the
 Cassie / Wenzel pictures assume.  This mode raises each solid particle's constant
 solid-solid part to at least the flat wall's value at its depth, so that edges pull
-no harder than a flat wall; a flat plate's top and inner particles are unchanged (only
-its own edges are raised), so the Table I calibration carries over.
+no harder than a flat wall.  A flat plate at least 2 floor(h/dx) + 1 layers thick keeps
+its summed values away from its own edges; in a thinner one (Table I's and the rough
+bases' 5 layers) the middle layer, which misses sites below the bottom face, is raised
+too, by about 1e-4 of its value.  The Table I calibration thus nearly carries over
+(measured: README, "Solid density").
 
 Depth.  Each solid particle's depth layer n (0 = the surface layer) is
 floor(d / dx) - 1, with d the distance from its lattice site to the nearest lattice
 site not occupied by solid (:func:`scipy.ndimage.distance_transform_edt` on the
-occupancy grid): d = dx for a flat top layer, 2 dx for the layer below.  The flat
-value of layer n, :func:`flat_wall_layer_densities`, is the lattice sum of m W over a
-half-space of sites whose top layer lies n dx above the particle.  A site beyond the
-grid counts as empty, so across a periodic side a depth can only come out too small,
-which lowers the floor (the mode then changes nothing there); it never raises a
-density above the flat wall's value.
+occupancy grid, wrapped across periodic sides; found per rigid body, as a wall moving
+past another is not on its lattice): d = dx for a flat top layer, 2 dx for the layer
+below.  The flat value of layer n, :func:`flat_wall_layer_densities`, is the lattice sum of m W over a
+half-space of sites whose top layer lies n dx above the particle.  An open side counts
+as empty, and a periodic axis whose length is not a whole number of spacings is
+treated as open: a depth can then only come out too small, which lowers the floor
+there; the floor never raises a density above the flat wall's value.
 
 This is a pfsph model option, not the paper's (which is silent on the solid density;
 see the README, "Model").
@@ -52,9 +56,13 @@ def flat_wall_layer_densities(lattice_spacing, support_radius, kernel, particle_
     return np.array([particle_mass * w[rows <= n].sum() for n in range(reach + 2)])
 
 
-def depth_layers(solid_positions, lattice_spacing):
-    """Depth layer of each solid particle (see module doc).  Raises CaseError when the
-    solid particles are not on one cubic lattice of spacing ``lattice_spacing``."""
+def depth_layers(solid_positions, lattice_spacing, periodic_lengths=(None, None, None), reach=6):
+    """Depth layer of each solid particle (see module doc).  ``periodic_lengths``: the
+    box length (m) of each periodic axis, None for the others; an axis whose length is
+    a whole number of spacings is wrapped, another one treated as open (which can only
+    make depths too small); depths are exact up to ``reach`` sites across a periodic
+    seam (deeper ones may come out smaller).  Raises CaseError when the particles are not on one cubic
+    lattice of spacing ``lattice_spacing`` or two share a site."""
     pos = np.asarray(solid_positions, dtype=np.float64)
     if len(pos) == 0:
         return np.zeros(0, dtype=np.int64)
@@ -67,19 +75,46 @@ def depth_layers(solid_positions, lattice_spacing):
                         f"of spacing lattice_spacing = {lattice_spacing:g} m; solid particle "
                         f"{worst} is {off[worst]:.3g} dx off it")
     sites = sites.astype(np.int64)
-    sites -= sites.min(axis=0) - 1                     # one empty layer of sites around
-    occupied = np.zeros(tuple(sites.max(axis=0) + 2), dtype=bool)
+    period = [None] * 3
+    for a, length in enumerate(periodic_lengths):
+        if length is not None:
+            n = length / lattice_spacing
+            if abs(n - round(n)) < LATTICE_TOLERANCE * max(1.0, n) and round(n) >= 1:
+                period[a] = int(round(n))
+    shape, reps = [], []
+    for a in range(3):
+        if period[a] is None:                          # open: one empty layer around
+            sites[:, a] -= sites[:, a].min() - 1
+            shape.append(int(sites[:, a].max()) + 2)
+            reps.append(1)
+        else:                                          # wrapped onto one period
+            sites[:, a] %= period[a]
+            shape.append(period[a])
+            reps.append(2 * int(np.ceil(reach / period[a])) + 1)
+    occupied = np.zeros(shape, dtype=bool)
     occupied[tuple(sites.T)] = True
     if int(occupied.sum()) != len(pos):
         raise CaseError("solid_density = 'floored': two solid particles share a lattice site")
-    distance = ndimage.distance_transform_edt(occupied)[tuple(sites.T)]
-    return np.floor(distance + 1e-9).astype(np.int64) - 1
+    # periodic axes: tile enough copies that every distance up to ``reach`` sites is
+    # seen across the seam, and read the middle copy
+    distance = ndimage.distance_transform_edt(np.tile(occupied, reps))
+    middle = tuple(sites[:, a] + (reps[a] // 2) * shape[a] for a in range(3))
+    return np.floor(distance[middle] + 1e-9).astype(np.int64) - 1
 
 
 def floored_solid_part(solid_part, solid_positions, lattice_spacing, support_radius, kernel,
-                       particle_mass):
+                       particle_mass, groups=None, periodic_lengths=(None, None, None)):
     """The constant solid-solid density part with each particle raised to at least the
-    flat wall's value at its depth layer (deeper than the table: the bulk value)."""
+    flat wall's value at its depth layer (deeper than the table: the bulk value).
+    ``groups``: a label per particle (e.g. one per rigid body: a wall that moves past a
+    static one is on its own lattice); depths are found within each group."""
     flat = flat_wall_layer_densities(lattice_spacing, support_radius, kernel, particle_mass)
-    layer = np.minimum(depth_layers(solid_positions, lattice_spacing), len(flat) - 1)
+    pos = np.asarray(solid_positions, dtype=np.float64)
+    layer = np.empty(len(pos), dtype=np.int64)
+    labels = np.zeros(len(pos), dtype=np.int64) if groups is None else np.asarray(groups)
+    for g in np.unique(labels):
+        members = np.flatnonzero(labels == g)
+        layer[members] = depth_layers(pos[members], lattice_spacing, periodic_lengths,
+                                      reach=len(flat) + 1)
+    layer = np.minimum(layer, len(flat) - 1)
     return np.maximum(np.asarray(solid_part, dtype=np.float64), flat[layer])
