@@ -497,6 +497,22 @@ def test_paper_table3_states_follow_spec_s5():
     assert state("fine", None) is None
 
 
+def test_table_headings_name_a_solid_density_other_than_summation():
+    params = {"fluid_fluid_strength": 5.3e-6, "surface_tension": 0.075,
+              "hydrophobic": {"solid_fluid_strength": 1e-7, "theta": 122.7},
+              "hydrophilic": {"solid_fluid_strength": 2e-6, "theta": 84.7}}
+    base = {"parameters": params, "rows": [], "lattice_spacing": 5e-5, "study_wall_time_s": 1.0,
+            "summary": {"state_matches": 0, "finished": 0, "angles_within_5deg": 0, "angles": 0,
+                        "droplets_both_within_5deg": 0, "runs": 0, "above_band": 0,
+                        "above_band_wenzel": 0, "below_band": 0, "below_band_cassie": 0,
+                        "below_band_mouth_only": 0}}
+    for fmt in (rough_tables.format_table2, rough_tables.format_table3, rough_tables.format_table4):
+        heading = fmt(base).splitlines()[0]
+        assert "solid density" not in heading
+        floored = fmt({**base, "solid_density": "floored"}).splitlines()[0]
+        assert "solid density: floored (summation, no less than a flat wall's" in floored
+
+
 def test_table4_summary_compares_only_runs_with_a_paper_row():
     row = {"radius": 0.7e-3, "placement": "contact", "over": "pit", "theta_x": 120.0,
            "theta_z": 121.0, "state": "Wenzel", "wet_fraction": 0.8, "floor_fraction": 0.6,

@@ -119,12 +119,17 @@ def paper_table3_state(grade, equivalent_radius_mm):
     return None
 
 
+def _solid_density_clause(result) -> str:
+    """', solid density: LABEL' for a study not run with the summed solid density."""
+    return ("" if solid_density_of(result) == "summation" else
+            f", solid density: {solid_density_label(result)}")
+
+
 def format_table2(result) -> str:
     p = result["parameters"]
     lines = [f"Table II: effective contact angles on rough surfaces, R0 = 0.8 mm, dx = "
              f"{result['lattice_spacing']:g} m, s_ff = {p['fluid_fluid_strength']:.4g} N"
-             + ("" if solid_density_of(result) == "summation" else
-                f", solid density: {solid_density_label(result)}")
+             + _solid_density_clause(result)
              + f", {_placement_label(result)}",
              _strengths_line(result),
              "  surface                  lambda  theta_c  wett.    theta_x  paper  theta_z  paper   "
@@ -151,7 +156,8 @@ def format_table2(result) -> str:
 
 def format_table3(result) -> str:
     p = result["parameters"]
-    lines = [f"Table III: hydrophobic dual-rectangular surfaces, {_placement_label(result)}, s_sf = "
+    lines = [f"Table III: hydrophobic dual-rectangular surfaces{_solid_density_clause(result)}, "
+             f"{_placement_label(result)}, s_sf = "
              f"{p['hydrophobic']['solid_fluid_strength']:.4g} N (theta_0 = {p['hydrophobic']['theta']:.1f} deg), "
              f"sigma = {p['surface_tension'] * 1e3:.1f} mN/m",
              "  grade   R0[mm] R_eq[mm] (paper)  dP[Pa] (paper)  p_c[Pa] (paper)  theta_x paper  "
@@ -183,6 +189,7 @@ def format_table3(result) -> str:
 
 def format_table4(result) -> str:
     lines = ["Table IV: fine dual-rectangular hydrophobic surface, placement and position"
+             + _solid_density_clause(result)
              + (f" ({_placement_label(result)})" if "slow_schedule" in result else ""),
              "  R0[mm]  placement  over    theta_x paper  theta_z paper  state (wet, floor)            paper"]
     for r in result["rows"]:
