@@ -22,8 +22,8 @@ floor(d / dx) - 1, with d the distance from its lattice site to the nearest latt
 site not occupied by solid (:func:`scipy.ndimage.distance_transform_edt` on the
 occupancy grid, wrapped across periodic sides; found per rigid body, as a wall moving
 past another is not on its lattice): d = dx for a flat top layer, 2 dx for the layer
-below.  The flat value of layer n, :func:`flat_wall_layer_densities`, is the lattice sum of m W over a
-half-space of sites whose top layer lies n dx above the particle.  An open side counts
+below.  The flat value of layer n, :func:`flat_wall_layer_densities`, is the lattice
+sum of m W over a half-space of sites whose top layer lies n dx above the particle.  An open side counts
 as empty, and a periodic axis whose length is not a whole number of spacings is
 treated as open: a depth can then only come out too small, which lowers the floor
 there; the floor never raises a density above the flat wall's value.
@@ -61,8 +61,8 @@ def depth_layers(solid_positions, lattice_spacing, periodic_lengths=(None, None,
     box length (m) of each periodic axis, None for the others; an axis whose length is
     a whole number of spacings is wrapped, another one treated as open (which can only
     make depths too small); depths are exact up to ``reach`` sites across a periodic
-    seam (deeper ones may come out smaller).  Raises CaseError when the particles are not on one cubic
-    lattice of spacing ``lattice_spacing`` or two share a site."""
+    seam (deeper ones may come out smaller).  Raises CaseError when the particles are
+    not on one cubic lattice of spacing ``lattice_spacing`` or two share a site."""
     pos = np.asarray(solid_positions, dtype=np.float64)
     if len(pos) == 0:
         return np.zeros(0, dtype=np.int64)
