@@ -23,9 +23,9 @@ site not occupied by solid (:func:`scipy.ndimage.distance_transform_edt` on the
 occupancy grid, wrapped across periodic sides; found per rigid body, as a wall moving
 past another is not on its lattice): d = dx for a flat top layer, 2 dx for the layer
 below.  The flat value of layer n, :func:`flat_wall_layer_densities`, is the lattice
-sum of m W over a half-space of sites whose top layer lies n dx above the particle.  An open side counts
-as empty, and a periodic axis whose length is not a whole number of spacings is
-treated as open: a depth can then only come out too small, which lowers the floor
+sum of m W over a half-space of sites whose top layer lies n dx above the particle.
+An open side counts as empty, and a periodic axis whose length is not a whole number
+of spacings is treated as open: a depth can then only come out too small, which lowers the floor
 there; the floor never raises a density above the flat wall's value.
 
 This is a pfsph model option, not the paper's (which is silent on the solid density;
