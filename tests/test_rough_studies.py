@@ -389,6 +389,71 @@ def test_the_resolution_study_run_in_parts_keeps_the_other_spacing(tmp_path):
     assert resolution._merge_stored_resolution("res", tmp_path, fine, params, "summation") == fine
 
 
+def test_resolution_study_takes_a_given_solid_fluid_strength_at_one_spacing(tmp_path, monkeypatch):
+    from pfsph.cli import main
+    from pfsph.studies import resolution
+
+    class Built(Exception):
+        pass
+
+    def capture(name, cases, *args, **kwargs):
+        raise Built({run: c.forces.solid_fluid_strength for run, c in cases.items()})
+
+    monkeypatch.setattr(resolution, "_run", capture)
+    _calibration(tmp_path)
+    params = rough.calibrated_parameters(tmp_path, "t1")
+    scaled = params["hydrophobic"]["solid_fluid_strength"]
+    with pytest.raises(Built) as built:
+        main(["study", "resolution", "--results", str(tmp_path), "-o", str(tmp_path / "o"),
+              "--calibration", "t1", "--spacings", str(DX), str(DX / 2),
+              "--solid-fluid-strength", f"{DX / 2}=4.75e-7"])
+    strengths = built.value.args[0]
+    # dx keeps the calibration's s_sf and its old run name; dx/2 takes the given value
+    # (not the scaled one) and a name of its own, so the scaled run is not overwritten
+    assert strengths[f"dx{DX:g}"] == pytest.approx(scaled, rel=1e-12)
+    assert strengths[f"dx{DX / 2:g}_ssf4.75e-07"] == 4.75e-7
+    assert len(strengths) == 2
+
+
+@pytest.mark.parametrize("value, needle", [
+    ("1e-5=4.75e-7", "dx = 1e-05 is not among the spacings"),
+    (f"{DX}=-1e-7", "must be a finite strength >= 0 in N"),
+    ("4.75e-7", "expected DX=S_SF"),
+    ("a=b", "expected DX=S_SF")])
+def test_resolution_study_refuses_a_bad_solid_fluid_strength(value, needle, tmp_path, capsys):
+    from pfsph.cli import main
+    _calibration(tmp_path)
+    assert main(["study", "resolution", "--results", str(tmp_path), "-o", str(tmp_path / "o"),
+                 "--calibration", "t1", "--spacings", str(DX),
+                 "--solid-fluid-strength", value]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and needle in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_resolution_rows_at_another_solid_fluid_strength_are_kept_beside(tmp_path):
+    from pfsph.studies import resolution
+    params = {"lattice_spacing": 5e-5, "fluid_fluid_strength": 5.3e-6,
+              "hydrophobic": {"solid_fluid_strength": 1e-7, "theta": 122.7, "verified": True}}
+    # stored before rows carried s_sf: it was the scaled one (5e-8 N at dx/2)
+    scaled = {"lattice_spacing": 2.5e-5, "sound_speed": 6.36, "theta_x": 140.0}
+    _store(tmp_path, "res", {"parameters": params, "rows": [scaled], "solid_density": "summation"})
+    given = [{"lattice_spacing": 2.5e-5, "sound_speed": 6.36, "solid_fluid_strength": 2e-7,
+              "solid_fluid_strength_given": True, "theta_x": 120.0}]
+    merged = resolution._merge_stored_resolution("res", tmp_path, given, params, "summation")
+    assert sorted(r["theta_x"] for r in merged) == [120.0, 140.0]
+    # a redo at the scaled value replaces the old row
+    redo = [dict(scaled, solid_fluid_strength=5e-8, theta_x=141.0)]
+    assert resolution._merge_stored_resolution("res", tmp_path, redo, params, "summation") == redo
+    shown = [dict(r, theta_z=r["theta_x"], state="Cassie", status="finished", paper=None,
+                  wall_time=1.0) for r in merged]
+    text = resolution.format_resolution({"parameters": params, "rows": shown})
+    (old,) = [ln for ln in text.splitlines() if "140.00" in ln]
+    (new,) = [ln for ln in text.splitlines() if "120.00" in ln]
+    assert old.split()[3] == "5e-08" and new.split()[3] == "2e-07*"
+    assert "s_sf given" in text
+
+
 def test_resolution_table_prints_ours_beside_the_paper_and_the_wall_time():
     from pfsph.studies import resolution
     rows = [{"lattice_spacing": 5e-5, "sound_speed": 4.5, "bulk_compression_estimate": 0.26,

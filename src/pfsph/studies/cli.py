@@ -102,6 +102,11 @@ def add_cli(sub) -> None:
                                 "c ~ dx^-1/2, which keeps the pair forces' bulk compression")
             q.add_argument("--sound-speed", type=float, default=None,
                            help="c (m/s) at the calibration's dx (default 4.5, the paper's)")
+            q.add_argument("--solid-fluid-strength", action="append", default=None,
+                           metavar="DX=S_SF",
+                           help="s_sf (N) at lattice spacing DX (m) in place of the calibration's "
+                                "scaled with dx, e.g. 2.5e-5=4.75e-7 (restores theta0 at dx/2); "
+                                "may be repeated")
         _common(q)
 
     tn = ssub.add_parser("tanner", help="Fig. 4: Tanner spreading after raising s_sf")
@@ -440,6 +445,16 @@ def _rough(args) -> int:
         kw = {"spacings": tuple(args.spacings)} if args.spacings else {}
         kw["sound_speed_scaling"] = args.sound_speed_scaling
         kw["sound_speed"] = args.sound_speed
+        if args.solid_fluid_strength:
+            kw["solid_fluid_strengths"] = given = {}
+            for item in args.solid_fluid_strength:
+                try:
+                    dx, value = (float(v) for v in item.split("="))
+                except ValueError:
+                    print(f"pfsph: error: --solid-fluid-strength {item}: expected DX=S_SF, e.g. "
+                          "2.5e-5=4.75e-7 (m and N)", file=sys.stderr)
+                    return 2
+                given[dx] = value
         result = resolution.run_resolution(args.out, **common, **kw)
         print(resolution.format_resolution(result))
     return 0

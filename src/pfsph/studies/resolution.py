@@ -31,7 +31,7 @@ def sound_speeds(spacings, lattice_spacing, scaling="fixed", sound_speed=None) -
 
 def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, scheduler=None,
                    progress=True, results_dir=None, name="resolution", sound_speed_scaling="fixed",
-                   sound_speed=None, **case_options) -> dict:
+                   sound_speed=None, solid_fluid_strengths=None, **case_options) -> dict:
     """Fig. 14: the fine dual-rectangular hydrophobic droplet at two resolutions.  The
     strengths scale with dx (sigma ~ s n^2 h^5 at fixed h/dx, SPEC.md §4; the paper's
     2.5e-5 m run used s_ff = 1.9e-6 N, i.e. 0.54 x 3.5e-6).
@@ -43,7 +43,11 @@ def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, 
     ``"compression"`` scales c ~ (dx0/dx)^(1/2), which keeps P_F / (rho0 c^2) and hence
     the compression of the coarse run (the time step then shrinks as dx^1.5).
     ``sound_speed``: c at dx0 (default 4.5 m/s); e.g. the fine run's c at dx0 as a
-    control that separates the effect of c from that of dx."""
+    control that separates the effect of c from that of dx.
+    ``solid_fluid_strengths``: {dx: s_sf in N} in place of the scaled s_sf at those
+    spacings, e.g. a value that restores the dx0 flat-plate theta0 on the finer lattice
+    (the strengths ~ dx keep sigma, not theta0; README, "Resolution").  Such a run is
+    named with ``_ssf<value>`` and its row says ``solid_fluid_strength_given``."""
     bad = [dx for dx in spacings if not (dx > 0 and math.isfinite(dx))]
     if bad:
         raise CaseError(f"spacings: {bad[0]!r} is not a positive lattice spacing in m")
@@ -51,18 +55,20 @@ def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, 
     dx0 = params["lattice_spacing"]
     c0 = Material().sound_speed
     speed = sound_speeds(spacings, dx0, sound_speed_scaling, sound_speed)
+    given = _given_strengths(solid_fluid_strengths, spacings)
+    strength = {dx: given.get(dx, scaled_solid_fluid_strength(params, dx)) for dx in spacings}
 
     def run_name(dx):        # the paper's c keeps the name (and the stored run) of old calls
-        return f"dx{dx:g}" if math.isclose(speed[dx], c0) else f"dx{dx:g}_c{speed[dx]:.4g}"
+        base = f"dx{dx:g}" if math.isclose(speed[dx], c0) else f"dx{dx:g}_c{speed[dx]:.4g}"
+        return f"{base}_ssf{strength[dx]:.4g}" if dx in given else base
 
-    cases = {run_name(dx): rough_case("dual_rectangular_fine",
-                                      params["hydrophobic"]["solid_fluid_strength"] * dx / dx0,
-                                      lattice_spacing=dx,
+    cases = {run_name(dx): rough_case("dual_rectangular_fine", strength[dx], lattice_spacing=dx,
                                       fluid_fluid_strength=params["fluid_fluid_strength"] * dx / dx0,
                                       sound_speed=speed[dx], **case_options)
              for dx in spacings}
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
     rows = [{"lattice_spacing": dx, "sound_speed": speed[dx], "sound_speed_scaling": sound_speed_scaling,
+             "solid_fluid_strength": strength[dx], "solid_fluid_strength_given": dx in given,
              "paper": PAPER_RESOLUTION.get(dx),
              "bulk_compression_estimate": cohesion_estimate(cases[run_name(dx)])["bulk_compression"],
              **_row(results[run_name(dx)])}
@@ -73,6 +79,26 @@ def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, 
                "sound_speed_scaling": scaling_summary(rows), "solid_density": solid_density}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
+
+
+def scaled_solid_fluid_strength(params, lattice_spacing) -> float:
+    """The calibration's hydrophobic s_sf (N) scaled with dx, as s_ff is (SPEC.md §4)."""
+    return params["hydrophobic"]["solid_fluid_strength"] * lattice_spacing / params["lattice_spacing"]
+
+
+def _given_strengths(solid_fluid_strengths, spacings) -> dict:
+    """Check ``{dx: s_sf}``: every dx among ``spacings``, every s_sf finite and >= 0."""
+    given = {}
+    for dx, value in (solid_fluid_strengths or {}).items():
+        match = [s for s in spacings if math.isclose(s, dx, rel_tol=1e-9)]
+        if not match:
+            raise CaseError(f"solid_fluid_strengths: dx = {dx!r} is not among the spacings "
+                            f"{', '.join(f'{s:g}' for s in spacings)}")
+        if not (math.isfinite(value) and value >= 0):
+            raise CaseError(f"solid_fluid_strengths: {value!r} at dx = {dx:g}: must be a "
+                            "finite strength >= 0 in N")
+        given[match[0]] = float(value)
+    return given
 
 
 def scaling_summary(rows) -> str:
@@ -102,31 +128,41 @@ def _merge_stored_resolution(name, results_dir, rows, params, solid_density):
         return rows
     c0 = Material().sound_speed
 
-    def key(r):
-        return (round(r["lattice_spacing"] * 1e9), round(r.get("sound_speed", c0) * 1e6))
+    def key(r):              # rows stored before they carried s_sf used the scaled one
+        s_sf = r.get("solid_fluid_strength", scaled_solid_fluid_strength(params, r["lattice_spacing"]))
+        return (round(r["lattice_spacing"] * 1e9), round(r.get("sound_speed", c0) * 1e6),
+                round(s_sf * 1e13))
 
     done = {key(r) for r in rows}
     old_scaling = old.get("sound_speed_scaling", "fixed")
     if old_scaling == "per row":
         old_scaling = "unknown"
     kept = [{"sound_speed_scaling": old_scaling, **r} for r in old["rows"] if key(r) not in done]
-    return sorted(kept + rows, key=lambda r: (-r["lattice_spacing"], r.get("sound_speed", c0)))
+    return sorted(kept + rows, key=lambda r: (-r["lattice_spacing"], key(r)[1:]))
 
 
 def format_resolution(result) -> str:
     lines = ["Fig. 14: fine dual-rectangular hydrophobic droplet at two resolutions "
              f"(sound speed {result.get('sound_speed_scaling', 'fixed')})",
-             "  dx [m]    c [m/s]  c scaling    bulk comp.  theta_x  theta_z  state    "
-             "paper theta_x / theta_z"]
+             "  dx [m]    c [m/s]  c scaling    s_sf [N]     bulk comp.  theta_x  theta_z  "
+             "state    paper theta_x / theta_z"]
+    params = result.get("parameters")
     for r in result["rows"]:
         paper = r["paper"] or (float("nan"), float("nan"))
         scaling = r.get("sound_speed_scaling", result.get("sound_speed_scaling", "fixed"))
+        s_sf = r.get("solid_fluid_strength")
+        if s_sf is None and params is not None:
+            s_sf = scaled_solid_fluid_strength(params, r["lattice_spacing"])
+        s_sf_text = "?" if s_sf is None else f"{s_sf:.4g}" + ("*" if r.get("solid_fluid_strength_given") else "")
         head = (f"  {r['lattice_spacing']:<8.3g}  {r.get('sound_speed', 4.5):<7.3g}  "
-                f"{scaling:<11s}  {r.get('bulk_compression_estimate', float('nan')):<10.3g}")
+                f"{scaling:<11s}  {s_sf_text:<11s}  "
+                f"{r.get('bulk_compression_estimate', float('nan')):<10.3g}")
         if r["theta_x"] is None:
             lines.append(f"{head}  run {r['status']}")
             continue
         lines.append(f"{head}  {r['theta_x']:7.2f}  {r['theta_z']:7.2f}  "
                      f"{r['state']:8s} {paper[0]:.2f} / {paper[1]:.2f}")
+    if any(r.get("solid_fluid_strength_given") for r in result["rows"]):
+        lines.append("  * s_sf given (--solid-fluid-strength), not the calibration's scaled with dx")
     lines.append(wall_time_line(result))
     return "\n".join(lines)
