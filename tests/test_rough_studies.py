@@ -415,20 +415,45 @@ def test_resolution_study_takes_a_given_solid_fluid_strength_at_one_spacing(tmp_
     assert len(strengths) == 2
 
 
-@pytest.mark.parametrize("value, needle", [
-    ("1e-5=4.75e-7", "dx = 1e-05 is not among the spacings"),
-    (f"{DX}=-1e-7", "must be a finite strength >= 0 in N"),
-    ("4.75e-7", "expected DX=S_SF"),
-    ("a=b", "expected DX=S_SF")])
-def test_resolution_study_refuses_a_bad_solid_fluid_strength(value, needle, tmp_path, capsys):
+@pytest.mark.parametrize("values, needle", [
+    (["1e-5=4.75e-7"], "dx = 1e-05 m: that dx is not among the spacings 5e-05"),
+    ([f"{DX}=-1e-7"], "must be a finite strength >= 0 in N"),
+    (["4.75e-7"], "expected DX=S_SF"),
+    ([f"{DX}=1e-7", f"{DX}=2e-7"], "given twice at DX = 5e-05 m"),
+    (["a=b"], "expected DX=S_SF")])
+def test_resolution_study_refuses_a_bad_solid_fluid_strength(values, needle, tmp_path, capsys):
     from pfsph.cli import main
     _calibration(tmp_path)
     assert main(["study", "resolution", "--results", str(tmp_path), "-o", str(tmp_path / "o"),
                  "--calibration", "t1", "--spacings", str(DX),
-                 "--solid-fluid-strength", value]) == 2
+                 *[a for v in values for a in ("--solid-fluid-strength", v)]]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and needle in err
     assert not (tmp_path / "o").exists()
+
+
+def test_resolution_rows_record_the_solid_fluid_strength_they_ran_with(tmp_path, monkeypatch):
+    from pfsph.studies import resolution
+    params = {"lattice_spacing": 5e-5, "fluid_fluid_strength": 5.3e-6,
+              "hydrophobic": {"solid_fluid_strength": 1e-7, "theta": 122.7, "verified": True}}
+    ran = {}
+
+    def fake_run(name, cases, *args, **kwargs):
+        ran.update({run: c.forces.solid_fluid_strength for run, c in cases.items()})
+        return {run: {"status": "failed", "wall_time": 0.0} for run in cases}, 0.0
+
+    monkeypatch.setattr(resolution, "_run", fake_run)
+    out = resolution.run_resolution(tmp_path / "o", params=params, results_dir=tmp_path,
+                                    name="res", progress=False,
+                                    solid_fluid_strengths={2.5e-5: 2.1e-7, 5e-5: 1e-7})
+    # the defaults (5e-5, 2.5e-5) are matched; a value equal to the scaled one (1e-7 at
+    # dx0) is the scaled run: no new name, not marked as given
+    assert ran == {"dx5e-05": pytest.approx(1e-7), "dx2.5e-05_ssf2.1e-07": 2.1e-7}
+    rows = {r["lattice_spacing"]: r for r in json.loads((tmp_path / "res.json").read_text())["rows"]}
+    assert rows[2.5e-5]["solid_fluid_strength"] == 2.1e-7 and rows[2.5e-5]["solid_fluid_strength_given"]
+    assert rows[5e-5]["solid_fluid_strength"] == pytest.approx(1e-7)
+    assert not rows[5e-5]["solid_fluid_strength_given"]
+    assert len(out["rows"]) == 2
 
 
 def test_resolution_rows_at_another_solid_fluid_strength_are_kept_beside(tmp_path):

@@ -105,8 +105,8 @@ def add_cli(sub) -> None:
             q.add_argument("--solid-fluid-strength", action="append", default=None,
                            metavar="DX=S_SF",
                            help="s_sf (N) at lattice spacing DX (m) in place of the calibration's "
-                                "scaled with dx, e.g. 2.5e-5=4.75e-7 (restores theta0 at dx/2); "
-                                "may be repeated")
+                                "scaled with dx, e.g. 2.5e-5=4.75e-7 (restores theta0 at dx/2 "
+                                "with table1_calibrated_sff); one per DX, may be repeated")
         _common(q)
 
     tn = ssub.add_parser("tanner", help="Fig. 4: Tanner spreading after raising s_sf")
@@ -453,6 +453,10 @@ def _rough(args) -> int:
                 except ValueError:
                     print(f"pfsph: error: --solid-fluid-strength {item}: expected DX=S_SF, e.g. "
                           "2.5e-5=4.75e-7 (m and N)", file=sys.stderr)
+                    return 2
+                if dx in given:
+                    print(f"pfsph: error: --solid-fluid-strength given twice at DX = {dx:g} m",
+                          file=sys.stderr)
                     return 2
                 given[dx] = value
         result = resolution.run_resolution(args.out, **common, **kw)

@@ -55,12 +55,12 @@ def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, 
     dx0 = params["lattice_spacing"]
     c0 = Material().sound_speed
     speed = sound_speeds(spacings, dx0, sound_speed_scaling, sound_speed)
-    given = _given_strengths(solid_fluid_strengths, spacings)
+    given = _given_strengths(solid_fluid_strengths, spacings, params)
     strength = {dx: given.get(dx, scaled_solid_fluid_strength(params, dx)) for dx in spacings}
 
     def run_name(dx):        # the paper's c keeps the name (and the stored run) of old calls
         base = f"dx{dx:g}" if math.isclose(speed[dx], c0) else f"dx{dx:g}_c{speed[dx]:.4g}"
-        return f"{base}_ssf{strength[dx]:.4g}" if dx in given else base
+        return f"{base}_ssf{strength[dx]:.6g}" if dx in given else base
 
     cases = {run_name(dx): rough_case("dual_rectangular_fine", strength[dx], lattice_spacing=dx,
                                       fluid_fluid_strength=params["fluid_fluid_strength"] * dx / dx0,
@@ -86,19 +86,23 @@ def scaled_solid_fluid_strength(params, lattice_spacing) -> float:
     return params["hydrophobic"]["solid_fluid_strength"] * lattice_spacing / params["lattice_spacing"]
 
 
-def _given_strengths(solid_fluid_strengths, spacings) -> dict:
-    """Check ``{dx: s_sf}``: every dx among ``spacings``, every s_sf finite and >= 0."""
+def _given_strengths(solid_fluid_strengths, spacings, params) -> dict:
+    """Check ``{dx: s_sf}``: every dx among ``spacings`` and given once, every s_sf finite
+    and >= 0.  A value equal to the scaled one is dropped (the run is the scaled run)."""
     given = {}
-    for dx, value in (solid_fluid_strengths or {}).items():
+    for dx, value in dict(solid_fluid_strengths or {}).items():
         match = [s for s in spacings if math.isclose(s, dx, rel_tol=1e-9)]
         if not match:
-            raise CaseError(f"solid_fluid_strengths: dx = {dx!r} is not among the spacings "
-                            f"{', '.join(f'{s:g}' for s in spacings)}")
+            raise CaseError(f"solid-fluid strength given at dx = {dx:g} m: that dx is not among "
+                            f"the spacings {', '.join(f'{s:g}' for s in spacings)}")
         if not (math.isfinite(value) and value >= 0):
-            raise CaseError(f"solid_fluid_strengths: {value!r} at dx = {dx:g}: must be a "
+            raise CaseError(f"solid-fluid strength {value!r} at dx = {dx:g} m: must be a "
                             "finite strength >= 0 in N")
+        if match[0] in given:
+            raise CaseError(f"solid-fluid strength given twice at dx = {dx:g} m")
         given[match[0]] = float(value)
-    return given
+    return {dx: v for dx, v in given.items()
+            if not math.isclose(v, scaled_solid_fluid_strength(params, dx), rel_tol=1e-9)}
 
 
 def scaling_summary(rows) -> str:
