@@ -483,6 +483,7 @@ def test_resolution_table_prints_ours_beside_the_paper_and_the_wall_time():
     from pfsph.studies import resolution
     rows = [{"lattice_spacing": 5e-5, "sound_speed": 4.5, "bulk_compression_estimate": 0.26,
              "theta_x": 146.04, "theta_z": 143.31, "state": "Cassie", "status": "finished",
+             "wet_fraction": 0.13, "floor_fraction": 0.0,
              "paper": resolution.PAPER_RESOLUTION[5e-5], "wall_time": 420.0},
             {"lattice_spacing": 2.5e-5, "sound_speed": 6.36, "bulk_compression_estimate": 0.63,
              "sound_speed_scaling": "compression",
@@ -492,6 +493,7 @@ def test_resolution_table_prints_ours_beside_the_paper_and_the_wall_time():
     (coarse,) = [ln for ln in text.splitlines() if ln.strip().startswith("5e-05")]
     px, pz = resolution.PAPER_RESOLUTION[5e-5]
     assert "146.04" in coarse and "143.31" in coarse and f"{px:.2f} / {pz:.2f}" in coarse
+    assert "Cassie (0.13, floor 0.00)" in coarse
     (fine,) = [ln for ln in text.splitlines() if ln.strip().startswith("2.5e-05")]
     assert fine.rstrip().endswith("run failed")
     # each row says how its c was chosen; a row without the field takes the study's

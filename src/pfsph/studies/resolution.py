@@ -9,7 +9,7 @@ from ..case import CaseError, Material
 from ..info import cohesion_estimate
 from .common import SOUND_SPEED_SCALINGS, load_result, solid_density_of, store_result
 from .rough import _row, _run, calibrated_parameters, rough_case
-from .rough_tables import wall_time_line
+from .rough_tables import _wet, wall_time_line
 
 #: Fig. 14: lattice spacing (m) -> (theta_x, theta_z) in degrees
 PAPER_RESOLUTION = {5e-5: (151.52, 150.84), 2.5e-5: (149.36, 150.28)}
@@ -146,10 +146,10 @@ def _merge_stored_resolution(name, results_dir, rows, params, solid_density):
 
 
 def format_resolution(result) -> str:
-    lines = ["Fig. 14: fine dual-rectangular hydrophobic droplet at two resolutions "
+    lines = ["Fig. 14: fine dual-rectangular hydrophobic droplet by lattice spacing "
              f"(sound speed {result.get('sound_speed_scaling', 'fixed')})",
              "  dx [m]    c [m/s]  c scaling    s_sf [N]     bulk comp.  theta_x  theta_z  "
-             "state    paper theta_x / theta_z"]
+             "state (wet fraction)              paper theta_x / theta_z"]
     params = result.get("parameters")
     for r in result["rows"]:
         paper = r["paper"] or (float("nan"), float("nan"))
@@ -165,7 +165,7 @@ def format_resolution(result) -> str:
             lines.append(f"{head}  run {r['status']}")
             continue
         lines.append(f"{head}  {r['theta_x']:7.2f}  {r['theta_z']:7.2f}  "
-                     f"{r['state']:8s} {paper[0]:.2f} / {paper[1]:.2f}")
+                     f"{r['state'] + ' ' + _wet(r):32s} {paper[0]:.2f} / {paper[1]:.2f}")
     if any(r.get("solid_fluid_strength_given") for r in result["rows"]):
         lines.append("  * s_sf given (--solid-fluid-strength), not the calibration's scaled with dx")
     lines.append(wall_time_line(result))
