@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from pfsph.case import load_case
 from pfsph.cli import main
 from pfsph.measure.snapshot import HISTORY_COLUMNS, measure_history, measure_snapshot
 from pfsph.run import list_snapshots, run_case
@@ -39,7 +40,6 @@ def test_history_rows_are_the_snapshot_measurements_in_time_order(rough_run):
 
 
 def test_snapshot_measures_how_near_the_liquid_came_to_the_solid_end(rough_run):
-    from pfsph.case import load_case
     from pfsph.measure import droplet_members, edge_clearance
     from pfsph.run import load_snapshot
     from pfsph.measure.snapshot import format_measurement
@@ -66,6 +66,14 @@ def test_history_cli_writes_csv_and_json_that_agree(rough_run, tmp_path, capsys)
     assert np.array_equal(data["step"], [r["step"] for r in rows])
     assert np.allclose(data["theta_x"], [r.get("theta_x", np.nan) for r in rows], equal_nan=True)
     assert np.allclose(data["centre_y"], [r["centre"][1] for r in rows])
+    for col in ("contact_area", "wet_fraction_ring1", "wet_fraction_ring4"):
+        assert np.allclose(data[col], [np.nan if r.get(col) is None else r[col] for r in rows],
+                           equal_nan=True)
+    case = load_case(rough_run / "case.toml")
+    dx = case.resolution.lattice_spacing
+    touched = [r for r in rows if r.get("contact_columns")]
+    assert touched and all(r["contact_area"] == pytest.approx(r["contact_columns"] * dx * dx)
+                           for r in touched)
     # the droplet's centre (mean of its member particles) is the centre of mass of the
     # fluid in each snapshot file (no strays here)
     from pfsph.io.vtk import read_snapshot

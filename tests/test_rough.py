@@ -297,3 +297,22 @@ def test_classifier_without_contact():
     liquid, solid = _synthetic(0.0)
     ws = classify_wetting(liquid + [0.0, 1e-3, 0.0], solid, DX)
     assert ws.state == NO_CONTACT
+
+
+def test_ring_wet_fractions_say_where_under_the_droplet_the_pits_are_wet():
+    """Pits filled only within 0.3 mm of the centre of a 1.2 mm square slab (contact
+    area equivalent radius about 0.66 mm, rings 0.17 mm wide): the pits of the inner
+    two rings are full, those of the outer two dry; uniformly filled or dry pits give the same phi in every ring."""
+    liquid, solid = _synthetic(1.0)
+    s = RoughSurface("dual_rectangular", 2e-4, width=1.5e-4, gap=2e-4)
+    in_pit = liquid[:, 1] < s.top + 0.5 * DX
+    far = np.hypot(liquid[:, 0], liquid[:, 2]) >= 3e-4
+    ws = classify_wetting(liquid[~(in_pit & far)], solid, DX)
+    r1, r2, r3, r4 = ws.ring_wet_fraction
+    assert r1 > 0.85 and r2 > 0.5 and r3 < 0.05 and r4 < 0.05
+    for fill in (0.0, 1.0):
+        ws = classify_wetting(*_synthetic(fill), DX)
+        assert np.allclose(ws.ring_wet_fraction, ws.wet_fraction, atol=0.1)
+    assert classify_wetting(*_synthetic(1.0), DX, rings=0).ring_wet_fraction == ()
+    with pytest.raises(ValueError, match="rings"):
+        classify_wetting(*_synthetic(1.0), DX, rings=-1)

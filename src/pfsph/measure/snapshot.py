@@ -60,7 +60,10 @@ def measure_state(case, positions, velocities, density, kind) -> dict:
             ws = classify_wetting(dpos, spos, dx)
             out.update(wetting_state=ws.state, wet_fraction=ws.wet_fraction,
                        depression_sites=ws.depression_sites, contact_columns=ws.contact_columns,
-                       wet_reach=ws.reach, floor_fraction=ws.floor_fraction)
+                       contact_area=ws.contact_columns * dx * dx,
+                       wet_reach=ws.reach, floor_fraction=ws.floor_fraction,
+                       **{f"wet_fraction_ring{i + 1}": None if v != v else v
+                          for i, v in enumerate(ws.ring_wet_fraction)})
             spheres = [b for b in case.bodies if b.kind == "fluid_sphere"]
             if len(spheres) == 1:
                 out["roughness_ratio"] = rough[0].rough_surface().roughness_ratio(spheres[0].radius)
@@ -93,7 +96,8 @@ def measure_snapshot(out_dir, step: int | None = None) -> dict:
 #: the columns of :func:`measure_history`'s table and CSV (SI units, angles in degrees)
 HISTORY_COLUMNS = ("step", "time", "theta_x", "theta_z", "height", "equivalent_radius",
                    "centre_y", "rms_speed", "mean_density", "wet_fraction", "wet_reach",
-                   "floor_fraction", "n_stray", "n_in_solid")
+                   "floor_fraction", "n_stray", "n_in_solid", "contact_area") + tuple(
+                       f"wet_fraction_ring{i}" for i in range(1, 5))
 
 
 def measure_history(out_dir, every: int = 1) -> list[dict]:
@@ -123,11 +127,18 @@ def format_history(rows: list[dict]) -> str:
         ang = (f"{m['theta_x']:7.2f}  {m['theta_z']:7.2f}  {m['height'] * 1e3:10.4f}"
                if "theta_x" in m else f"{'-':>7s}  {'-':>7s}  {m['height'] * 1e3:10.4f}")
         state = (f"{m['wetting_state']} ({m['wet_fraction']:.2f}; reach {m['wet_reach']:.2f}, "
-                 f"floor {m['floor_fraction']:.2f})" if "wetting_state" in m else "")
+                 f"floor {m['floor_fraction']:.2f}; rings {_rings(m)})"
+                 if "wetting_state" in m else "")
         lines.append(f"  {m['step']:6d}  {m['time'] * 1e3:7.3f}  {ang}  "
                      f"{m['equivalent_radius'] * 1e3:8.4f}  {m['centre_y'] * 1e3:7.4f}  "
                      f"{m['rms_speed']:10.4g}  {state}")
     return "\n".join(lines)
+
+
+def _rings(m: dict) -> str:
+    """'a/b/c/d': phi by ring, centre first ('-' for a ring without depression sites)."""
+    values = [m.get(f"wet_fraction_ring{i}") for i in range(1, 5)]
+    return "/".join("-" if v is None else f"{v:.2f}" for v in values)
 
 
 def history_csv(rows: list[dict]) -> str:
@@ -168,6 +179,9 @@ def format_measurement(m: dict) -> str:
                             f"floor wet in {m['floor_fraction']:.0%} of the columns"
                             if "wet_reach" in m else "")
                          + (f"; lambda = {m['roughness_ratio']:.4f}" if "roughness_ratio" in m else ""))
+            if "wet_fraction_ring1" in m:
+                lines.append(f"  wet by ring      {_rings(m)} (phi in 4 rings from the centre out to "
+                             f"the contact area's equivalent radius)")
     else:
         lines += [f"  virial pressure  P_T = {m['virial_pressure']:.2f} Pa over r_v = "
                   f"{m['virial_radius'] * mm:.4f} mm ({m['virial_particles']} particles; kinetic "

@@ -25,6 +25,11 @@ the particles alone (works on pfsph and LAMMPS output and on any roughness):
    fraction of the column's depth that is wet from the mouth down to its deepest wet
    site (0: dry, 1 / n: the mouth layer only, 1: down to the floor), ``floor_fraction``
    the fraction of those columns whose lowest site, on the floor, is wet.
+7. Where under the droplet the liquid is: ``ring_wet_fraction`` is phi in ``rings``
+   rings of equal width around the droplet's centre (x, z), out to the equivalent
+   radius of the contact area, sqrt(columns dx^2 / pi); columns beyond it (a contact
+   area that is not round) count in the outer ring.  Ring 1 is the centre; NaN for a
+   ring with no depression site.
 """
 from __future__ import annotations
 
@@ -47,6 +52,7 @@ class WettingState:
     roughness_top: float         # y of the highest solid particle layer (m)
     reach: float = 0.0           # median wet depth fraction, mouth down (module doc, 6)
     floor_fraction: float = 0.0  # depression columns wet on their floor
+    ring_wet_fraction: tuple = ()  # phi in rings around the centre, centre first (doc, 7)
 
 
 def solid_columns(solid_positions: np.ndarray, lattice_spacing: float):
@@ -62,10 +68,13 @@ def solid_columns(solid_positions: np.ndarray, lattice_spacing: float):
 
 def classify_wetting(droplet_positions: np.ndarray, solid_positions: np.ndarray,
                      lattice_spacing: float, *, wet_distance: float | None = None,
-                     cassie_below: float = 0.25, wenzel_above: float = 0.75) -> WettingState:
+                     cassie_below: float = 0.25, wenzel_above: float = 0.75,
+                     rings: int = 4) -> WettingState:
     """State of a droplet (its particles' positions) on a rough solid (see module doc)."""
     if not 0 <= cassie_below <= wenzel_above <= 1:
         raise ValueError("need 0 <= cassie_below <= wenzel_above <= 1")
+    if rings < 0:
+        raise ValueError(f"rings = {rings}: must be >= 0")
     dx = lattice_spacing
     wet_distance = 0.8 * dx if wet_distance is None else wet_distance
     keys, tops = solid_columns(solid_positions, dx)
@@ -102,5 +111,14 @@ def classify_wetting(droplet_positions: np.ndarray, solid_positions: np.ndarray,
     deep = n_sites > 0
     reached = np.where(lowest <= n_sites, n_sites - lowest + 1, 0)[deep] / n_sites[deep]
     floor = lowest[deep] == 1
+    # phi by ring around the droplet's centre, out to the contact area's equivalent radius
+    area_radius = dx * np.sqrt(len(cols) / np.pi)
+    r = np.hypot(cols[:, 0] * dx - drop[:, 0].mean(), cols[:, 1] * dx - drop[:, 2].mean())
+    ring = np.minimum((r / area_radius * rings).astype(np.int64), rings - 1)[col_index]
+    ring_sites = np.bincount(ring, minlength=rings) if rings else np.zeros(0)
+    ring_wet = np.bincount(ring[is_wet], minlength=rings) if rings else np.zeros(0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ring_phi = np.where(ring_sites > 0, ring_wet / ring_sites, np.nan)
     return WettingState(state, phi, total, wet, int(in_area.sum()), top,
-                        float(np.median(reached)), float(np.mean(floor)))
+                        float(np.median(reached)), float(np.mean(floor)),
+                        tuple(float(v) for v in ring_phi))
