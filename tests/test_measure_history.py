@@ -66,6 +66,7 @@ def test_history_cli_writes_csv_and_json_that_agree(rough_run, tmp_path, capsys)
     assert np.array_equal(data["step"], [r["step"] for r in rows])
     assert np.allclose(data["theta_x"], [r.get("theta_x", np.nan) for r in rows], equal_nan=True)
     assert np.allclose(data["centre_y"], [r["centre"][1] for r in rows])
+    assert np.isfinite(data["wet_fraction_ring4"]).any()      # the droplet touched the pits
     for col in ("contact_area", "wet_fraction_ring1", "wet_fraction_ring4"):
         assert np.allclose(data[col], [np.nan if r.get(col) is None else r[col] for r in rows],
                            equal_nan=True)

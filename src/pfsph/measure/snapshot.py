@@ -19,6 +19,7 @@ from ..particles import ParticleSet
 from .droplet import (droplet_members, edge_clearance, equivalent_radius, inside_solid_lattice,
                       plate_reference_plane, contact_angle, sph_volume)
 from .virial import virial_pressure
+from .wetting import RINGS
 
 
 def measure_state(case, positions, velocities, density, kind) -> dict:
@@ -97,7 +98,7 @@ def measure_snapshot(out_dir, step: int | None = None) -> dict:
 HISTORY_COLUMNS = ("step", "time", "theta_x", "theta_z", "height", "equivalent_radius",
                    "centre_y", "rms_speed", "mean_density", "wet_fraction", "wet_reach",
                    "floor_fraction", "n_stray", "n_in_solid", "contact_area") + tuple(
-                       f"wet_fraction_ring{i}" for i in range(1, 5))
+                       f"wet_fraction_ring{i}" for i in range(1, RINGS + 1))
 
 
 def measure_history(out_dir, every: int = 1) -> list[dict]:
@@ -126,9 +127,9 @@ def format_history(rows: list[dict]) -> str:
     for m in rows:
         ang = (f"{m['theta_x']:7.2f}  {m['theta_z']:7.2f}  {m['height'] * 1e3:10.4f}"
                if "theta_x" in m else f"{'-':>7s}  {'-':>7s}  {m['height'] * 1e3:10.4f}")
+        rings = f"; rings {_rings(m)}" if "wet_fraction_ring1" in m else ""
         state = (f"{m['wetting_state']} ({m['wet_fraction']:.2f}; reach {m['wet_reach']:.2f}, "
-                 f"floor {m['floor_fraction']:.2f}; rings {_rings(m)})"
-                 if "wetting_state" in m else "")
+                 f"floor {m['floor_fraction']:.2f}{rings})" if "wetting_state" in m else "")
         lines.append(f"  {m['step']:6d}  {m['time'] * 1e3:7.3f}  {ang}  "
                      f"{m['equivalent_radius'] * 1e3:8.4f}  {m['centre_y'] * 1e3:7.4f}  "
                      f"{m['rms_speed']:10.4g}  {state}")
@@ -137,7 +138,7 @@ def format_history(rows: list[dict]) -> str:
 
 def _rings(m: dict) -> str:
     """'a/b/c/d': phi by ring, centre first ('-' for a ring without depression sites)."""
-    values = [m.get(f"wet_fraction_ring{i}") for i in range(1, 5)]
+    values = [m.get(f"wet_fraction_ring{i}") for i in range(1, RINGS + 1)]
     return "/".join("-" if v is None else f"{v:.2f}" for v in values)
 
 
@@ -180,7 +181,7 @@ def format_measurement(m: dict) -> str:
                             if "wet_reach" in m else "")
                          + (f"; lambda = {m['roughness_ratio']:.4f}" if "roughness_ratio" in m else ""))
             if "wet_fraction_ring1" in m:
-                lines.append(f"  wet by ring      {_rings(m)} (phi in 4 rings from the centre out to "
+                lines.append(f"  wet by ring      {_rings(m)} (phi in {RINGS} rings from the centre out to "
                              f"the contact area's equivalent radius)")
     else:
         lines += [f"  virial pressure  P_T = {m['virial_pressure']:.2f} Pa over r_v = "

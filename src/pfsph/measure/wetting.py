@@ -29,7 +29,7 @@ the particles alone (works on pfsph and LAMMPS output and on any roughness):
    rings of equal width around the droplet's centre (x, z), out to the equivalent
    radius of the contact area, sqrt(columns dx^2 / pi); columns beyond it (a contact
    area that is not round) count in the outer ring.  Ring 1 is the centre; NaN for a
-   ring with no depression site.
+   ring with no depression site; empty without contact or without depressions.
 """
 from __future__ import annotations
 
@@ -37,6 +37,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import Delaunay, cKDTree
+
+#: rings of :attr:`WettingState.ring_wet_fraction` by default (module doc, 7)
+RINGS = 4
 
 CASSIE, WENZEL, CASSIE_WENZEL, NO_DEPRESSION, NO_CONTACT = (
     "Cassie", "Wenzel", "Cassie-Wenzel", "no depression under the droplet", "no contact")
@@ -69,7 +72,7 @@ def solid_columns(solid_positions: np.ndarray, lattice_spacing: float):
 def classify_wetting(droplet_positions: np.ndarray, solid_positions: np.ndarray,
                      lattice_spacing: float, *, wet_distance: float | None = None,
                      cassie_below: float = 0.25, wenzel_above: float = 0.75,
-                     rings: int = 4) -> WettingState:
+                     rings: int = RINGS) -> WettingState:
     """State of a droplet (its particles' positions) on a rough solid (see module doc)."""
     if not 0 <= cassie_below <= wenzel_above <= 1:
         raise ValueError("need 0 <= cassie_below <= wenzel_above <= 1")
@@ -111,14 +114,15 @@ def classify_wetting(droplet_positions: np.ndarray, solid_positions: np.ndarray,
     deep = n_sites > 0
     reached = np.where(lowest <= n_sites, n_sites - lowest + 1, 0)[deep] / n_sites[deep]
     floor = lowest[deep] == 1
-    # phi by ring around the droplet's centre, out to the contact area's equivalent radius
-    area_radius = dx * np.sqrt(len(cols) / np.pi)
-    r = np.hypot(cols[:, 0] * dx - drop[:, 0].mean(), cols[:, 1] * dx - drop[:, 2].mean())
-    ring = np.minimum((r / area_radius * rings).astype(np.int64), rings - 1)[col_index]
-    ring_sites = np.bincount(ring, minlength=rings) if rings else np.zeros(0)
-    ring_wet = np.bincount(ring[is_wet], minlength=rings) if rings else np.zeros(0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ring_phi = np.where(ring_sites > 0, ring_wet / ring_sites, np.nan)
+    ring_phi = ()
+    if rings:
+        # phi by ring around the droplet's centre, out to the contact area's equivalent radius
+        area_radius = dx * np.sqrt(len(cols) / np.pi)
+        r = np.hypot(cols[:, 0] * dx - drop[:, 0].mean(), cols[:, 1] * dx - drop[:, 2].mean())
+        ring = np.minimum((r / area_radius * rings).astype(np.int64), rings - 1)[col_index]
+        ring_sites = np.bincount(ring, minlength=rings)
+        ring_wet = np.bincount(ring[is_wet], minlength=rings)
+        ring_phi = tuple(float(v) for v in
+                         np.where(ring_sites > 0, ring_wet / np.maximum(ring_sites, 1), np.nan))
     return WettingState(state, phi, total, wet, int(in_area.sum()), top,
-                        float(np.median(reached)), float(np.mean(floor)),
-                        tuple(float(v) for v in ring_phi))
+                        float(np.median(reached)), float(np.mean(floor)), ring_phi)

@@ -9,7 +9,7 @@ from ..case import CaseError, Material
 from ..info import cohesion_estimate
 from .common import SOUND_SPEED_SCALINGS, load_result, solid_density_of, store_result
 from .rough import _row, _run, calibrated_parameters, rough_case
-from .rough_tables import _wet, wall_time_line
+from .rough_tables import wall_time_line, wet_text
 
 #: Fig. 14: lattice spacing (m) -> (theta_x, theta_z) in degrees
 PAPER_RESOLUTION = {5e-5: (151.52, 150.84), 2.5e-5: (149.36, 150.28)}
@@ -113,7 +113,7 @@ def scaling_summary(rows) -> str:
 
 def _merge_stored_resolution(name, results_dir, rows, params, solid_density):
     """This call's rows plus those of an earlier call under the same name whose
-    (dx, c) this call did not redo, if both used the same strengths at dx0 and the
+    (dx, c, s_sf) this call did not redo, if both used the same strengths at dx0 and the
     same solid density: the study run in parts (e.g. ``--spacings 2.5e-5`` alone).
     A kept row without its own ``sound_speed_scaling`` (stored before rows carried
     one) takes the stored file's, i.e. that of the call that stored it last, or
@@ -165,7 +165,7 @@ def format_resolution(result) -> str:
             lines.append(f"{head}  run {r['status']}")
             continue
         lines.append(f"{head}  {r['theta_x']:7.2f}  {r['theta_z']:7.2f}  "
-                     f"{r['state'] + ' ' + _wet(r):32s} {paper[0]:.2f} / {paper[1]:.2f}")
+                     f"{r['state'] + ' ' + wet_text(r):32s} {paper[0]:.2f} / {paper[1]:.2f}")
     if any(r.get("solid_fluid_strength_given") for r in result["rows"]):
         lines.append("  * s_sf given (--solid-fluid-strength), not the calibration's scaled with dx")
     lines.append(wall_time_line(result))

@@ -23,7 +23,7 @@ def _placement_label(result) -> str:
     return "undamped contact"
 
 
-def _wet(row) -> str:
+def wet_text(row) -> str:
     """'(phi, floor f)': the wet fraction of the depression sites and the fraction of
     the depression columns wet on their floor (rows stored before the floor fraction
     was measured give phi alone)."""
@@ -143,7 +143,7 @@ def format_table2(result) -> str:
         lines.append(head +
                      f"{r['theta_x']:7.1f} {r['paper_theta_x']:6.1f}  {r['theta_z']:7.1f} "
                      f"{r['paper_theta_z']:6.1f}  {_epsilon(r):4.1f} "
-                     f"{abs(r['paper_theta_x'] - r['paper_theta_z']):5.1f}   {r['state'] or '-':14s} {_wet(r)}"
+                     f"{abs(r['paper_theta_x'] - r['paper_theta_z']):5.1f}   {r['state'] or '-':14s} {wet_text(r)}"
                      f"   {r['paper_state']}{_edge(r)}")
     lines += _edge_note(result["rows"]) + _wick_note(result)
     s = result["summary"]
@@ -175,7 +175,7 @@ def format_table3(result) -> str:
                      f"({pr * 1e3 if pr else nan:4.2f})  {r['laplace_pressure']:6.1f} ({paper_dp:5.1f})  "
                      f"{r['critical_pressure']:6.1f} ({PAPER_TABLE3['p_c'].get(r['grade'], nan):5.1f})  "
                      f"{r['theta_x']:6.1f} {r['paper_theta_x'] or nan:6.1f}   {r['theta_z']:6.1f} "
-                     f"{r['paper_theta_z'] or nan:6.1f}   {r['state'] or '-':13s} {_wet(r):18s}  "
+                     f"{r['paper_theta_z'] or nan:6.1f}   {r['state'] or '-':13s} {wet_text(r):18s}  "
                      f"{paper_state or '-'}{_edge(r)}")
     lines += _edge_note(result["rows"])
     s = result["summary"]
@@ -199,7 +199,7 @@ def format_table4(result) -> str:
         nan = float("nan")
         lines.append(f"  {r['radius'] * 1e3:5.2f}   {r['placement']:9s}  {r['over']:5s}  {r['theta_x']:6.1f} "
                      f"{r['paper_theta_x'] or nan:6.1f}   {r['theta_z']:6.1f} {r['paper_theta_z'] or nan:6.1f}   "
-                     f"{r['state'] or '-':13s} {_wet(r):18s}  {r['paper_state'] or '-'}{_edge(r)}")
+                     f"{r['state'] or '-':13s} {wet_text(r):18s}  {r['paper_state'] or '-'}{_edge(r)}")
     lines += _edge_note(result["rows"])
     s = result["summary"]
     compared = s.get("compared", s["runs"])
