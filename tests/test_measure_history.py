@@ -9,7 +9,8 @@ import pytest
 
 from pfsph.case import load_case
 from pfsph.cli import main
-from pfsph.measure.snapshot import HISTORY_COLUMNS, measure_history, measure_snapshot
+from pfsph.measure.snapshot import (HISTORY_COLUMNS, PRESSURE_COLUMNS, measure_history,
+                                    measure_snapshot)
 from pfsph.run import list_snapshots, run_case
 from pfsph.studies.rough import rough_case
 
@@ -84,6 +85,22 @@ def test_history_cli_writes_csv_and_json_that_agree(rough_run, tmp_path, capsys)
         snap = read_snapshot(path)
         com_y.append(snap.positions[snap.fields["kind"] == 0, 1].mean())
     np.testing.assert_allclose(data["centre_y"], com_y, rtol=1e-9, atol=1e-12)
+
+
+def test_pressure_flag_adds_the_slab_pressure_and_changes_nothing_else(rough_run, tmp_path, capsys):
+    plain = measure_snapshot(rough_run)
+    with_p = measure_snapshot(rough_run, pressure=True)
+    assert set(with_p) - set(plain) == set(PRESSURE_COLUMNS)
+    assert all(with_p[k] == plain[k] for k in plain)
+    assert all(v is None or np.isfinite(v) for v in (with_p[c] for c in PRESSURE_COLUMNS))
+    csv = tmp_path / "p.csv"
+    assert main(["measure", str(rough_run), "--history", "--every", "3", "--pressure",
+                 "--csv", str(csv)]) == 0
+    assert "; P " in capsys.readouterr().out
+    assert np.genfromtxt(csv, delimiter=",", names=True).dtype.names == (
+        HISTORY_COLUMNS + PRESSURE_COLUMNS)
+    assert main(["measure", str(rough_run), "--pressure"]) == 0
+    assert "slab pressure" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -54,6 +54,10 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--every", type=int, default=1,
                    help="with --history: every N-th snapshot (the last always included)")
     m.add_argument("--csv", default=None, help="with --history: also write the table as CSV")
+    m.add_argument("--pressure", action="store_true",
+                   help="on a rough surface: also the liquid's virial pressure h .. 2h above "
+                        "the roughness tops, over the contact area and by ring (Pa; a few "
+                        "seconds a snapshot)")
 
     e = sub.add_parser("export", help="write a case as a deck for another engine")
     e.add_argument("engine", choices=("lammps",), help="target engine")
@@ -102,8 +106,9 @@ def _measure(args) -> int:
     if args.every < 1:
         return _error(f"--every {args.every}: must be a positive whole number", 2)
     try:
-        result = (ms.measure_history(args.out, args.every) if args.history
-                  else ms.measure_snapshot(args.out, args.step))
+        result = (ms.measure_history(args.out, args.every, pressure=args.pressure)
+                  if args.history else ms.measure_snapshot(args.out, args.step,
+                                                           pressure=args.pressure))
     except ValueError as exc:
         return _error(f"{args.out}: {exc}", 1)
     print(ms.format_history(result) if args.history else ms.format_measurement(result))

@@ -6,7 +6,11 @@ output alike: both hold ``case.toml`` and ``snapshots/``): ``pfsph measure OUT``
 * on a solid: contact angles theta_x, theta_z (Eq. 20), theta_0, epsilon (Eq. 22),
   fitted circle radii, contact radius, the spherical-cap cross-check;
 * without a solid (a free droplet): the virial pressure P_T over r_v = R_eq - h
-  (Eq. 19), and 2 sigma = P_T R_eq (Young-Laplace, Eq. 18) for a quick look.
+  (Eq. 19), and 2 sigma = P_T R_eq (Young-Laplace, Eq. 18) for a quick look;
+* on a rough surface, with ``pressure=True`` (``pfsph measure --pressure``): the
+  liquid's virial pressure in the slab h .. 2h above the tops of the roughness, over
+  the contact area and in the rings of the wet fractions (``slab_pressure``,
+  ``slab_pressure_ring1..4``; :func:`pfsph.measure.virial.slab_pressure`).
 """
 from __future__ import annotations
 
@@ -18,13 +22,15 @@ from ..case import load_case
 from ..particles import ParticleSet
 from .droplet import (droplet_members, edge_clearance, equivalent_radius, inside_solid_lattice,
                       plate_reference_plane, contact_angle, sph_volume)
-from .virial import virial_pressure
+from .virial import slab_pressure, virial_pressure
 from .wetting import RINGS
 
 
-def measure_state(case, positions, velocities, density, kind) -> dict:
+def measure_state(case, positions, velocities, density, kind, *, pressure=False) -> dict:
     """The measurements of one particle state (arrays over all particles; ``kind`` 0
-    fluid, 1 solid) as a flat dict of numbers (SI, angles in degrees)."""
+    fluid, 1 solid) as a flat dict of numbers (SI, angles in degrees); ``pressure``:
+    also the slab pressure over a rough surface (module doc; it rebuilds the
+    neighbour lists and densities, a few seconds for 10^5 particles)."""
     res = case.resolution
     dx, h, m = res.lattice_spacing, res.support_radius, res.particle_mass
     fluid = kind == 0
@@ -65,6 +71,8 @@ def measure_state(case, positions, velocities, density, kind) -> dict:
                        wet_reach=ws.reach, floor_fraction=ws.floor_fraction,
                        **{f"wet_fraction_ring{i + 1}": None if v != v else v
                           for i, v in enumerate(ws.ring_wet_fraction)})
+            if pressure:
+                out.update(_slab_pressures(case, fpos, fvel, spos, out["centre"], ws))
             spheres = [b for b in case.bodies if b.kind == "fluid_sphere"]
             if len(spheres) == 1:
                 out["roughness_ratio"] = rough[0].rough_surface().roughness_ratio(spheres[0].radius)
@@ -82,14 +90,31 @@ def measure_state(case, positions, velocities, density, kind) -> dict:
     return out
 
 
-def measure_snapshot(out_dir, step: int | None = None) -> dict:
+def _slab_pressures(case, fluid_pos, fluid_vel, solid_pos, centre, wetting) -> dict:
+    """slab_pressure and slab_pressure_ring1..RINGS (None where not measured): the
+    slab h .. 2h above the roughness tops, out to the contact area's equivalent radius."""
+    from ..simulation import Simulation
+    h, dx = case.resolution.support_radius, case.resolution.lattice_spacing
+    out = {"slab_pressure": None, **{f"slab_pressure_ring{i}": None for i in range(1, RINGS + 1)}}
+    radius = dx * np.sqrt(wetting.contact_columns / np.pi)
+    if radius > 0:
+        sim = Simulation(case, ParticleSet(fluid_pos, fluid_vel, solid_pos))
+        sp = slab_pressure(sim, (centre[0], centre[2]), wetting.roughness_top + h,
+                           wetting.roughness_top + 2 * h, radius, rings=RINGS)
+        out["slab_pressure"] = None if sp.pressure != sp.pressure else sp.pressure
+        out.update({f"slab_pressure_ring{i + 1}": None if v != v else v
+                    for i, v in enumerate(sp.ring_pressure)})
+    return out
+
+
+def measure_snapshot(out_dir, step: int | None = None, *, pressure=False) -> dict:
     """:func:`measure_state` of a run directory's snapshot (default: the last)."""
     from ..run import load_snapshot
     case = load_case(Path(out_dir) / "case.toml")
     snap, path = load_snapshot(out_dir, step)
     f = snap.fields
     result = measure_state(case, snap.positions, f["velocity"], f["density"],
-                           np.asarray(f["kind"]))
+                           np.asarray(f["kind"]), pressure=pressure)
     result.update(step=int(snap.step), time=float(snap.time), snapshot=str(path))
     return result
 
@@ -99,9 +124,11 @@ HISTORY_COLUMNS = ("step", "time", "theta_x", "theta_z", "height", "equivalent_r
                    "centre_y", "rms_speed", "mean_density", "wet_fraction", "wet_reach",
                    "floor_fraction", "n_stray", "n_in_solid", "contact_area") + tuple(
                        f"wet_fraction_ring{i}" for i in range(1, RINGS + 1))
+#: the columns added with ``pressure`` (Pa)
+PRESSURE_COLUMNS = ("slab_pressure",) + tuple(f"slab_pressure_ring{i}" for i in range(1, RINGS + 1))
 
 
-def measure_history(out_dir, every: int = 1) -> list[dict]:
+def measure_history(out_dir, every: int = 1, *, pressure=False) -> list[dict]:
     """:func:`measure_state` of every ``every``-th snapshot of a run directory (the
     first and the last always included), in time order: how the angles, the height
     and the wetting state of a droplet develop (e.g. when the pits fill)."""
@@ -115,7 +142,7 @@ def measure_history(out_dir, every: int = 1) -> list[dict]:
     rows = []
     for i in picked:
         step = int(snaps[i].stem.split("_")[1])
-        m = measure_snapshot(out_dir, step)
+        m = measure_snapshot(out_dir, step, pressure=pressure)
         m["centre_y"] = m["centre"][1]
         rows.append(m)
     return rows
@@ -128,6 +155,8 @@ def format_history(rows: list[dict]) -> str:
         ang = (f"{m['theta_x']:7.2f}  {m['theta_z']:7.2f}  {m['height'] * 1e3:10.4f}"
                if "theta_x" in m else f"{'-':>7s}  {'-':>7s}  {m['height'] * 1e3:10.4f}")
         rings = f"; rings {_rings(m)}" if "wet_fraction_ring1" in m else ""
+        if "slab_pressure" in m:
+            rings += f"; P {_rings(m, 'slab_pressure_ring', '.0f')} Pa"
         state = (f"{m['wetting_state']} ({m['wet_fraction']:.2f}; reach {m['wet_reach']:.2f}, "
                  f"floor {m['floor_fraction']:.2f}{rings})" if "wetting_state" in m else "")
         lines.append(f"  {m['step']:6d}  {m['time'] * 1e3:7.3f}  {ang}  "
@@ -136,18 +165,21 @@ def format_history(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def _rings(m: dict) -> str:
-    """'a/b/c/d': phi by ring, centre first ('-' for a ring without depression sites)."""
-    values = [m.get(f"wet_fraction_ring{i}") for i in range(1, RINGS + 1)]
-    return "/".join("-" if v is None else f"{v:.2f}" for v in values)
+def _rings(m: dict, name: str = "wet_fraction_ring", spec: str = ".2f") -> str:
+    """'a/b/c/d': phi (or another ring quantity) by ring, centre first ('-' for a ring
+    without depression sites, or without enough liquid to measure)."""
+    values = [m.get(f"{name}{i}") for i in range(1, RINGS + 1)]
+    return "/".join("-" if v is None else format(v, spec) for v in values)
 
 
 def history_csv(rows: list[dict]) -> str:
     """The history as CSV (header line of :data:`HISTORY_COLUMNS`; empty where a
-    quantity does not apply, e.g. no wet fraction on a smooth plate)."""
-    out = [",".join(HISTORY_COLUMNS)]
+    quantity does not apply, e.g. no wet fraction on a smooth plate), followed by
+    :data:`PRESSURE_COLUMNS` when the rows were measured with ``pressure``."""
+    columns = HISTORY_COLUMNS + (PRESSURE_COLUMNS if any("slab_pressure" in m for m in rows) else ())
+    out = [",".join(columns)]
     for m in rows:
-        out.append(",".join("" if m.get(c) is None else f"{m[c]:.10g}" for c in HISTORY_COLUMNS))
+        out.append(",".join("" if m.get(c) is None else f"{m[c]:.10g}" for c in columns))
     return "\n".join(out) + "\n"
 
 
@@ -183,6 +215,11 @@ def format_measurement(m: dict) -> str:
             if "wet_fraction_ring1" in m:
                 lines.append(f"  wet by ring      {_rings(m)} (phi in {RINGS} rings from the centre out to "
                              f"the contact area's equivalent radius)")
+            if "slab_pressure" in m:
+                whole = "-" if m["slab_pressure"] is None else f"{m['slab_pressure']:.1f}"
+                lines.append(f"  slab pressure    P = {whole} Pa in the liquid h .. 2h above the tops, "
+                             f"by ring {_rings(m, 'slab_pressure_ring', '.1f')} Pa (local virial, "
+                             f"Eq. 19; set beside p_c of Eq. 30)")
     else:
         lines += [f"  virial pressure  P_T = {m['virial_pressure']:.2f} Pa over r_v = "
                   f"{m['virial_radius'] * mm:.4f} mm ({m['virial_particles']} particles; kinetic "

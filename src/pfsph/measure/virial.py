@@ -8,6 +8,10 @@ pair's virial is shared equally between its two particles.  For a uniform liquid
 rest without pair force this is the EOS pressure (the SPH estimate of
 sum_j (m/rho) r_ij . grad W_ij = -3; tested), and for a droplet it is the pressure
 jump of Young-Laplace, 2 sigma / R (Eq. 18).
+
+:func:`slab_pressure` applies the same sum to the liquid in a slab, in rings around a
+droplet's centre: the pressure over the pits of a rough surface while a droplet
+lands (to set beside Eq. 30's p_c).
 """
 from __future__ import annotations
 
@@ -114,3 +118,56 @@ def virial_pressure(sim, centre, radius, pairs="shared") -> VirialPressure:
     volume = 4.0 / 3.0 * math.pi * radius**3
     return VirialPressure((kinetic + float(w[inside].sum())) / (3.0 * volume),
                           kinetic / (3.0 * volume), radius, int(inside.sum()))
+
+
+@dataclass
+class SlabPressure:
+    pressure: float              # P over the whole slab within ``radius`` (Pa)
+    ring_pressure: tuple         # P in each ring, centre first (Pa; NaN: too few particles)
+    ring_particles: tuple        # fluid particles in each ring
+    bottom: float                # y range of the slab (m)
+    top: float
+    radius: float                # outer radius of the rings (m)
+
+
+def slab_pressure(sim, centre_xz, bottom, top, radius, rings=4, virial=None,
+                  min_particles=10) -> SlabPressure:
+    """Local virial pressure (Eq. 19 applied to a region) of the liquid in the slab
+    ``bottom <= y < top`` within ``radius`` of ``centre_xz`` = (x, z), over the whole
+    disc and in ``rings`` rings of equal width (the rings of
+    :attr:`pfsph.measure.wetting.WettingState.ring_wet_fraction`):
+
+        P = [ sum_i m |v_i - <v>|^2 + sum_i W_i ] / (3 sum_i m / rho_i),
+
+    W_i the shared pair virial of :func:`particle_virial`, <v> the region's mean
+    velocity (the bulk flow carries momentum but is not pressure), sum m / rho the
+    region's SPH volume.  In a uniform liquid this is its EOS pressure whatever its
+    flow; in a droplet at rest, the pressure that the Young-Laplace measurement
+    reads (2 sigma / R plus the intercept of the free-droplet fit, see
+    :mod:`pfsph.studies.surface_tension`).  A slab that begins one support radius
+    above the roughness tops holds no solid-fluid pair: it is the liquid's pressure
+    over the pit mouths, the one Eq. 30's p_c is to be compared with.  ``virial``:
+    W_i already computed (:func:`particle_virial` of ``sim``)."""
+    if not top > bottom:
+        raise ValueError(f"slab {bottom:g} .. {top:g} m: the top must lie above the bottom")
+    if not radius > 0:
+        raise ValueError(f"slab radius {radius:g} m must be positive")
+    if rings < 1:
+        raise ValueError(f"rings = {rings}: must be >= 1")
+    w = particle_virial(sim) if virial is None else virial
+    pos, vel = sim.fluid_pos, sim.fluid_vel
+    r = np.hypot(pos[:, 0] - centre_xz[0], pos[:, 2] - centre_xz[1])
+    in_slab = (pos[:, 1] >= bottom) & (pos[:, 1] < top) & (r < radius)
+    ring = np.minimum((r / radius * rings).astype(np.int64), rings - 1)
+
+    def pressure(sel):
+        if np.count_nonzero(sel) < min_particles:
+            return math.nan
+        v = vel[sel] - vel[sel].mean(axis=0)
+        volume = sim.mass * float(np.sum(sim.fluid_inv_rho[sel]))
+        return (sim.mass * float(np.einsum("ij,ij->", v, v)) + float(w[sel].sum())) / (3.0 * volume)
+
+    per_ring = [in_slab & (ring == k) for k in range(rings)]
+    return SlabPressure(pressure(in_slab), tuple(pressure(s) for s in per_ring),
+                        tuple(int(np.count_nonzero(s)) for s in per_ring), float(bottom),
+                        float(top), float(radius))

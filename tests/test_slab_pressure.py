@@ -1,0 +1,125 @@
+"""The liquid's local virial pressure in a slab over a rough surface (the pressure over
+the pit mouths, to set beside Eq. 30's p_c): a compressed liquid at rest reads its EOS
+pressure in every ring, whatever its bulk flow, and ``measure_state(pressure=True)``
+reports the same numbers."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pfsph.case import case_from_dict
+from pfsph.geometry import lattice_points
+from pfsph.measure import slab_pressure
+from pfsph.measure.snapshot import PRESSURE_COLUMNS, history_csv, measure_state
+from pfsph.particles import ParticleSet
+from pfsph.rough import RoughSurface, rough_surface_points
+from pfsph.simulation import Simulation
+
+DX = 5e-5
+SURFACE = dict(pattern="dual_rectangular", height=2e-4, width=1.5e-4, gap=2e-4)
+
+
+def _case(strength=0.0):
+    return case_from_dict({
+        "case": {"name": "slab"}, "resolution": {"lattice_spacing": DX},
+        "forces": {"fluid_fluid_strength": strength, "solid_fluid_strength": 0.0},
+        "bodies": [{"kind": "fluid_sphere", "centre": [0.0, 6e-4, 0.0], "radius": 4e-4},
+                   {"kind": "rough_surface", "x_range": [-1e-3, 1e-3], "z_range": [-1e-3, 1e-3],
+                    "top": 0.0, "thickness": 2e-4, **SURFACE}],
+        "domain": {"lower": [-1.2e-3, -6e-4, -1.2e-3], "upper": [1.2e-3, 1.6e-3, 1.2e-3]},
+        "time": {"time_step": 1e-6, "steps": 1}})
+
+
+def _liquid_on_tops(spacing=0.95 * DX, half_width=8e-4):
+    """A liquid compressed to (DX / spacing)^3 of the lattice density resting on the
+    block tops (pits dry), |x|, |z| <= half_width, up to 1.1 mm."""
+    return lattice_points((-half_width, 0.5 * spacing, -half_width),
+                          (half_width, 1.1e-3, half_width), spacing)
+
+
+def _solid():
+    s = RoughSurface(**SURFACE)
+    return rough_surface_points(s, (-1e-3, 1e-3), (-1e-3, 1e-3), 2e-4, DX)
+
+
+def test_compressed_liquid_over_the_pits_reads_its_eos_pressure_in_every_ring():
+    case = _case()
+    liquid, solid = _liquid_on_tops(), _solid()
+    sim = Simulation(case, ParticleSet(liquid, np.zeros_like(liquid), solid))
+    h = sim.h
+    sp = slab_pressure(sim, (0.0, 0.0), h, 2 * h, 5e-4)
+    y = sim.fluid_pos[:, 1]
+    r = np.hypot(sim.fluid_pos[:, 0], sim.fluid_pos[:, 2])
+    inside = (y >= h) & (y < 2 * h) & (r < 5e-4)
+    p_eos = float(sim.fluid_pres[inside].mean())
+    assert p_eos > 2e3                               # compressed: a few kPa
+    # no solid within h of the slab: uniform density there
+    assert np.ptp(sim.fluid_pres[inside]) < 1e-6 * p_eos
+    # the virial of the SPH pressure forces is the EOS pressure to the lattice's SPH
+    # estimate of sum_j (m / rho) r_ij . grad W_ij = -3 (0.8 % here, 3 % in test_measure)
+    assert sp.pressure == pytest.approx(p_eos, rel=0.02)
+    assert np.allclose(sp.ring_pressure, sp.pressure, rtol=1e-3)
+    assert sum(sp.ring_particles) == int(inside.sum())
+    # a bulk flow is not pressure: the same liquid moving at 0.2 m/s reads the same
+    moving = Simulation(case, ParticleSet(liquid, np.tile([0.2, -0.1, 0.05], (len(liquid), 1)), solid))
+    assert slab_pressure(moving, (0.0, 0.0), h, 2 * h, 5e-4).pressure == pytest.approx(
+        sp.pressure, rel=1e-9)
+    # a slab over empty space has too few particles: NaN, not a number from nothing
+    empty = slab_pressure(sim, (0.0, 0.0), 2e-3, 2.2e-3, 5e-4)
+    assert np.isnan(empty.pressure) and all(n == 0 for n in empty.ring_particles)
+
+
+def test_the_cohesive_pair_force_lowers_the_slab_pressure_as_in_the_bulk():
+    """With s_ff on, the pair force's virial (negative: cohesion) enters as in the
+    free-droplet virial pressure of test_measure: the slab reads the EOS pressure plus
+    a cohesive part of SPEC.md §4's order (kPa)."""
+    liquid, solid = _liquid_on_tops(), _solid()
+    off = Simulation(_case(0.0), ParticleSet(liquid, np.zeros_like(liquid), solid))
+    on = Simulation(_case(3.5e-6), ParticleSet(liquid, np.zeros_like(liquid), solid))
+    p_off = slab_pressure(off, (0.0, 0.0), off.h, 2 * off.h, 5e-4).pressure
+    p_on = slab_pressure(on, (0.0, 0.0), on.h, 2 * on.h, 5e-4).pressure
+    assert -6e3 < p_on - p_off < -1.5e3
+
+
+def test_bad_slabs_are_refused():
+    liquid, solid = _liquid_on_tops(), _solid()
+    sim = Simulation(_case(), ParticleSet(liquid, np.zeros_like(liquid), solid))
+    with pytest.raises(ValueError, match="top must lie above"):
+        slab_pressure(sim, (0.0, 0.0), 2e-4, 1e-4, 5e-4)
+    with pytest.raises(ValueError, match="radius"):
+        slab_pressure(sim, (0.0, 0.0), 1e-4, 2e-4, 0.0)
+    with pytest.raises(ValueError, match="rings"):
+        slab_pressure(sim, (0.0, 0.0), 1e-4, 2e-4, 5e-4, rings=0)
+
+
+def test_measure_state_reports_the_slab_pressure_by_ring():
+    """A round compressed liquid column on the tops: measure_state's slab pressure is
+    slab_pressure over the contact area, in the rings of the wet fractions; the inner
+    rings read the EOS pressure, the outer one, within h of the liquid's free side,
+    less (the local virial there includes the free surface's tension)."""
+    case = _case()
+    liquid = _liquid_on_tops()
+    liquid = liquid[np.hypot(liquid[:, 0], liquid[:, 2]) < 7e-4]
+    solid = _solid()
+    pos = np.vstack([liquid, solid])
+    kind = np.r_[np.zeros(len(liquid), np.int64), np.ones(len(solid), np.int64)]
+    sim = Simulation(case, ParticleSet(liquid, np.zeros_like(liquid), solid))
+    density = np.r_[sim.fluid_rho[np.argsort(sim.fluid_id)], np.full(len(solid), 1000.0)]
+    m = measure_state(case, pos, np.zeros_like(pos), density, kind, pressure=True)
+    assert m["wetting_state"] == "Cassie"
+    radius = DX * np.sqrt(m["contact_columns"] / np.pi)
+    assert radius == pytest.approx(7e-4, rel=0.05)
+    sp = slab_pressure(sim, (m["centre"][0], m["centre"][2]), sim.h, 2 * sim.h, radius)
+    assert m["slab_pressure"] == pytest.approx(sp.pressure, rel=1e-12)
+    rings = [m[f"slab_pressure_ring{i}"] for i in range(1, 5)]
+    assert rings == pytest.approx(list(sp.ring_pressure), rel=1e-12)
+    p_eos = float(sim.fluid_pres.max())
+    assert rings[0] == pytest.approx(p_eos, rel=0.04) and rings[1] == pytest.approx(p_eos, rel=0.04)
+    assert rings[3] < 0.9 * rings[0]
+    # without the flag nothing is computed; the CSV gains the columns only with it
+    plain = measure_state(case, pos, np.zeros_like(pos), density, kind)
+    assert "slab_pressure" not in plain
+    m.update(step=0, time=0.0, centre_y=m["centre"][1])
+    plain.update(step=0, time=0.0, centre_y=plain["centre"][1])
+    assert history_csv([m]).splitlines()[0].endswith(",".join(PRESSURE_COLUMNS))
+    assert "slab_pressure" not in history_csv([plain]).splitlines()[0]
