@@ -9,6 +9,7 @@ import pytest
 
 from pfsph.case import load_case
 from pfsph.cli import main
+from pfsph.history_plot import plot_history
 from pfsph.measure.snapshot import (HISTORY_COLUMNS, PRESSURE_COLUMNS, measure_history,
                                     measure_snapshot)
 from pfsph.run import list_snapshots, run_case
@@ -93,12 +94,19 @@ def test_pressure_flag_adds_the_slab_pressure_and_changes_nothing_else(rough_run
     assert set(with_p) - set(plain) == set(PRESSURE_COLUMNS)
     assert all(with_p[k] == plain[k] for k in plain)
     assert all(v is None or np.isfinite(v) for v in (with_p[c] for c in PRESSURE_COLUMNS))
-    csv = tmp_path / "p.csv"
+    csv, png = tmp_path / "p.csv", tmp_path / "p.png"
     assert main(["measure", str(rough_run), "--history", "--every", "3", "--pressure",
-                 "--csv", str(csv)]) == 0
+                 "--csv", str(csv), "--png", str(png), "--critical-pressure", "250"]) == 0
     assert "; P " in capsys.readouterr().out
     assert np.genfromtxt(csv, delimiter=",", names=True).dtype.names == (
         HISTORY_COLUMNS + PRESSURE_COLUMNS)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    rows = measure_history(rough_run, every=3, pressure=True)
+    assert plot_history(rows, tmp_path / "q.png") == ["angles", "wet fraction", "slab pressure"]
+    assert plot_history(measure_history(rough_run, every=3), tmp_path / "r.png") == [
+        "angles", "wet fraction"]
+    with pytest.raises(ValueError, match="no rows"):
+        plot_history([], tmp_path / "s.png")
     assert main(["measure", str(rough_run), "--pressure"]) == 0
     assert "slab pressure" in capsys.readouterr().out
 
@@ -106,7 +114,9 @@ def test_pressure_flag_adds_the_slab_pressure_and_changes_nothing_else(rough_run
 @pytest.mark.parametrize("argv, message", [
     (["--history", "--every", "0"], "--every 0"),
     (["--history", "--step", "0"], "exclude each other"),
-    (["--csv", "x.csv"], "go with --history")])
+    (["--csv", "x.csv"], "go with --history"),
+    (["--png", "x.csv"], "go with --history"),
+    (["--history", "--critical-pressure", "250"], "go with --png")])
 def test_history_bad_options_give_one_line(rough_run, argv, message, capsys, tmp_path):
     assert main(["measure", str(rough_run), *argv]) == 2
     err = capsys.readouterr().err.strip()

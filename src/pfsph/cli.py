@@ -58,6 +58,15 @@ def _parser() -> argparse.ArgumentParser:
                    help="on a rough surface: also the liquid's virial pressure h .. 2h above "
                         "the roughness tops, over the contact area and by ring (Pa; a few "
                         "seconds a snapshot)")
+    m.add_argument("--png", default=None,
+                   help="with --history: also draw angles, wet fractions by ring and (with "
+                        "--pressure) slab pressures against time to this PNG")
+    m.add_argument("--critical-pressure", type=float, default=None, metavar="PA",
+                   help="with --png: draw Eq. 30's p_c (Pa) on the pressure panel")
+    m.add_argument("--pressure-offset", type=float, default=0.0, metavar="PA",
+                   help="with --critical-pressure: draw p_c shifted by this (Pa), e.g. the "
+                        "intercept of the free-droplet virial fit (pfsph calibrate "
+                        "surface-tension)")
 
     e = sub.add_parser("export", help="write a case as a deck for another engine")
     e.add_argument("engine", choices=("lammps",), help="target engine")
@@ -99,8 +108,10 @@ def _measure(args) -> int:
     import json
     from .io.atomic import atomic_write_text
     from .measure import snapshot as ms
-    if not args.history and (args.csv or args.every != 1):
-        return _error("--csv and --every go with --history", 2)
+    if not args.history and (args.csv or args.png or args.every != 1):
+        return _error("--csv, --png and --every go with --history", 2)
+    if args.png is None and (args.critical_pressure is not None or args.pressure_offset):
+        return _error("--critical-pressure and --pressure-offset go with --png", 2)
     if args.history and args.step is not None:
         return _error("--step and --history exclude each other", 2)
     if args.every < 1:
@@ -114,6 +125,10 @@ def _measure(args) -> int:
     print(ms.format_history(result) if args.history else ms.format_measurement(result))
     if args.csv:
         atomic_write_text(args.csv, ms.history_csv(result))
+    if args.png:
+        from .history_plot import plot_history
+        plot_history(result, args.png, title=str(args.out), critical=args.critical_pressure,
+                     pressure_offset=args.pressure_offset)
     if args.json:
         atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
     return 0
