@@ -123,3 +123,24 @@ def test_measure_state_reports_the_slab_pressure_by_ring():
     plain.update(step=0, time=0.0, centre_y=plain["centre"][1])
     assert history_csv([m]).splitlines()[0].endswith(",".join(PRESSURE_COLUMNS))
     assert "slab_pressure" not in history_csv([plain]).splitlines()[0]
+
+
+def test_a_ring_without_pits_or_liquid_is_none_and_drawn_as_a_dash():
+    """A liquid column 0.4 mm square on the central block (0.15 mm wide) of the
+    dual-rectangular surface: the inner two rings (0.06 mm wide) lie over the block,
+    so they have no depression site: None, not a number, in measure_state and '-' in
+    the text."""
+    from pfsph.measure.snapshot import format_measurement
+    case = _case()
+    liquid = _liquid_on_tops()
+    liquid = liquid[(np.abs(liquid[:, 0]) < 2e-4) & (np.abs(liquid[:, 2]) < 2e-4)]
+    solid = _solid()
+    pos = np.vstack([liquid, solid])
+    kind = np.r_[np.zeros(len(liquid), np.int64), np.ones(len(solid), np.int64)]
+    m = measure_state(case, pos, np.zeros_like(pos), np.full(len(pos), 1000.0), kind,
+                      pressure=True)
+    assert m["wet_fraction_ring1"] is None and m["wet_fraction_ring2"] is None
+    assert m["wet_fraction_ring3"] is not None and m["wet_fraction_ring4"] is not None
+    m.update(step=0, time=0.0, snapshot="-")
+    line = next(s for s in format_measurement(m).splitlines() if "wet by ring" in s)
+    assert line.split()[3].startswith("-/-/")
