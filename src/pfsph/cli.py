@@ -56,8 +56,8 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--csv", default=None, help="with --history: also write the table as CSV")
     m.add_argument("--pressure", action="store_true",
                    help="on a rough surface: also the liquid's virial pressure h .. 2h above "
-                        "the roughness tops, over the contact area and by ring (Pa; a few "
-                        "seconds a snapshot)")
+                        "the roughness tops, over the contact area and by ring (Pa; about 0.6 s "
+                        "more a snapshot at 2e5 particles)")
     m.add_argument("--png", default=None,
                    help="with --history: also draw angles, wet fractions by ring and (with "
                         "--pressure) slab pressures against time to this PNG")

@@ -68,7 +68,7 @@ def plot_history(rows: list[dict], png_path, *, title: str = "", critical: float
             ax.axhline(critical + pressure_offset, color="k", ls=":",
                        label=r"$p_c$" + (f" + {pressure_offset:.0f} Pa" if pressure_offset else ""))
         ax.set_ylabel("slab pressure (Pa)")
-        ax.legend(loc="best", fontsize=8, ncol=3)
+        ax.legend(loc="lower right", fontsize=7, ncol=3)
     axes[-1].set_xlabel("t (ms)")
     if title:
         fig.suptitle(title, fontsize=10)

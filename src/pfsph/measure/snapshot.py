@@ -30,7 +30,7 @@ def measure_state(case, positions, velocities, density, kind, *, pressure=False)
     """The measurements of one particle state (arrays over all particles; ``kind`` 0
     fluid, 1 solid) as a flat dict of numbers (SI, angles in degrees); ``pressure``:
     also the slab pressure over a rough surface (module doc; it rebuilds the
-    neighbour lists and densities, a few seconds for 10^5 particles)."""
+    neighbour lists and densities: about 0.6 s for 2 x 10^5 particles on 2 cores)."""
     res = case.resolution
     dx, h, m = res.lattice_spacing, res.support_radius, res.particle_mass
     fluid = kind == 0
