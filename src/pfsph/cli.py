@@ -127,7 +127,10 @@ def _measure(args) -> int:
         atomic_write_text(args.csv, ms.history_csv(result))
     if args.png:
         from .history_plot import plot_history
-        plot_history(result, args.png, title=str(args.out), critical=args.critical_pressure,
+        from .case import load_case
+        name = load_case(Path(args.out) / "case.toml").name
+        plot_history(result, args.png, title=f"{name} ({Path(args.out).name})",
+                     critical=args.critical_pressure,
                      pressure_offset=args.pressure_offset)
     if args.json:
         atomic_write_text(args.json, json.dumps(result, indent=2) + "\n")
