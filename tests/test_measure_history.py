@@ -3,6 +3,7 @@ table, CSV and JSON, each row equal to the single-snapshot measurement."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -109,6 +110,15 @@ def test_pressure_flag_adds_the_slab_pressure_and_changes_nothing_else(rough_run
         plot_history([], tmp_path / "s.png")
     assert main(["measure", str(rough_run), "--pressure"]) == 0
     assert "slab pressure" in capsys.readouterr().out
+    # on a case without a rough surface it is refused in one line, before any measuring
+    flat = tmp_path / "flat"
+    flat.mkdir()
+    example = Path(__file__).parents[1] / "examples" / "flat_plate_R0.5mm.toml"
+    (flat / "case.toml").write_text(example.read_text())
+    assert not any(b.kind == "rough_surface" for b in load_case(flat / "case.toml").bodies)
+    assert main(["measure", str(flat), "--pressure"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "rough surface" in err
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -116,6 +116,11 @@ def _measure(args) -> int:
         return _error("--step and --history exclude each other", 2)
     if args.every < 1:
         return _error(f"--every {args.every}: must be a positive whole number", 2)
+    if args.pressure and (Path(args.out) / "case.toml").exists():
+        from .case import load_case
+        if not any(b.kind == "rough_surface" for b in load_case(Path(args.out) / "case.toml").bodies):
+            return _error(f"{args.out}: --pressure measures over the tops of a rough surface; "
+                          f"this case has none", 2)
     try:
         result = (ms.measure_history(args.out, args.every, pressure=args.pressure)
                   if args.history else ms.measure_snapshot(args.out, args.step,
