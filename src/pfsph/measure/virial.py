@@ -135,7 +135,9 @@ def slab_pressure(sim, centre_xz, bottom, top, radius, rings=4, virial=None,
     """Local virial pressure (Eq. 19 applied to a region) of the liquid in the slab
     ``bottom <= y < top`` within ``radius`` of ``centre_xz`` = (x, z), over the whole
     disc and in ``rings`` rings of equal width (the rings of
-    :attr:`pfsph.measure.wetting.WettingState.ring_wet_fraction`):
+    :attr:`pfsph.measure.wetting.WettingState.ring_wet_fraction`, except that liquid
+    beyond ``radius`` is left out, where the wet fractions count such pits in the
+    outer ring):
 
         P = [ sum_i m |v_i - <v>|^2 + sum_i W_i ] / (3 sum_i m / rho_i),
 
