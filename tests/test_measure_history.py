@@ -95,10 +95,12 @@ def test_pressure_flag_adds_the_slab_pressure_and_changes_nothing_else(rough_run
     assert set(with_p) - set(plain) == set(PRESSURE_COLUMNS)
     assert all(with_p[k] == plain[k] for k in plain)
     assert all(v is None or np.isfinite(v) for v in (with_p[c] for c in PRESSURE_COLUMNS))
+    assert with_p["slab_pressure"] is not None and with_p["slab_pressure_ring1"] is not None
     csv, png = tmp_path / "p.csv", tmp_path / "p.png"
     assert main(["measure", str(rough_run), "--history", "--every", "3", "--pressure",
                  "--csv", str(csv), "--png", str(png), "--critical-pressure", "250"]) == 0
-    assert "; P " in capsys.readouterr().out
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert f"; P {with_p['slab_pressure']:.0f} (" in last
     assert np.genfromtxt(csv, delimiter=",", names=True).dtype.names == (
         HISTORY_COLUMNS + PRESSURE_COLUMNS)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -125,10 +127,13 @@ def test_pressure_flag_adds_the_slab_pressure_and_changes_nothing_else(rough_run
     (["--history", "--every", "0"], "--every 0"),
     (["--history", "--step", "0"], "exclude each other"),
     (["--csv", "x.csv"], "go with --history"),
-    (["--png", "x.csv"], "go with --history"),
+    (["--png", "x.png"], "go with --history"),
+    (["--history", "--png", "x.png", "--critical-pressure", "250"], "add --pressure"),
+    (["--history", "--pressure", "--png", "x.png", "--pressure-offset", "44"],
+     "add --critical-pressure"),
     (["--history", "--critical-pressure", "250"], "go with --png")])
 def test_history_bad_options_give_one_line(rough_run, argv, message, capsys, tmp_path):
     assert main(["measure", str(rough_run), *argv]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and message in err
-    assert not (tmp_path / "x.csv").exists()
+    assert not (tmp_path / "x.csv").exists() and not (tmp_path / "x.png").exists()

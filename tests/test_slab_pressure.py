@@ -60,10 +60,23 @@ def test_compressed_liquid_over_the_pits_reads_its_eos_pressure_in_every_ring():
     assert sp.pressure == pytest.approx(p_eos, rel=0.02)
     assert np.allclose(sp.ring_pressure, sp.pressure, rtol=1e-3)
     assert sum(sp.ring_particles) == int(inside.sum())
+    assert sp.kinetic == 0.0 and sp.ring_kinetic == (0.0,) * 4      # at rest
     # a bulk flow is not pressure: the same liquid moving at 0.2 m/s reads the same
     moving = Simulation(case, ParticleSet(liquid, np.tile([0.2, -0.1, 0.05], (len(liquid), 1)), solid))
-    assert slab_pressure(moving, (0.0, 0.0), h, 2 * h, 5e-4).pressure == pytest.approx(
-        sp.pressure, rel=1e-9)
+    flowing = slab_pressure(moving, (0.0, 0.0), h, 2 * h, 5e-4)
+    assert flowing.pressure == pytest.approx(sp.pressure, rel=1e-9)
+    assert abs(flowing.kinetic) < 1e-9
+    # velocity fluctuations are: their kinetic part is m sum |dv - <dv>|^2 / (3 V)
+    rng = np.random.default_rng(0)
+    jitter = rng.normal(0.0, 0.05, liquid.shape)
+    noisy = Simulation(case, ParticleSet(liquid, jitter, solid))
+    jn = slab_pressure(noisy, (0.0, 0.0), h, 2 * h, 5e-4)
+    sel = ((noisy.fluid_pos[:, 1] >= h) & (noisy.fluid_pos[:, 1] < 2 * h)
+           & (np.hypot(noisy.fluid_pos[:, 0], noisy.fluid_pos[:, 2]) < 5e-4))
+    dv = noisy.fluid_vel[sel] - noisy.fluid_vel[sel].mean(axis=0)
+    expect = noisy.mass * np.sum(dv * dv) / (3 * noisy.mass * np.sum(noisy.fluid_inv_rho[sel]))
+    assert jn.kinetic == pytest.approx(expect, rel=1e-12)
+    assert jn.kinetic == pytest.approx(1000 * (DX / (0.95 * DX)) ** 3 * 0.05**2, rel=0.1)
     # a slab over empty space has too few particles: NaN, not a number from nothing
     empty = slab_pressure(sim, (0.0, 0.0), 2e-3, 2.2e-3, 5e-4)
     assert np.isnan(empty.pressure) and all(n == 0 for n in empty.ring_particles)
@@ -90,6 +103,8 @@ def test_bad_slabs_are_refused():
         slab_pressure(sim, (0.0, 0.0), 1e-4, 2e-4, 0.0)
     with pytest.raises(ValueError, match="rings"):
         slab_pressure(sim, (0.0, 0.0), 1e-4, 2e-4, 5e-4, rings=0)
+    with pytest.raises(ValueError, match="one value per fluid particle"):
+        slab_pressure(sim, (0.0, 0.0), 1e-4, 2e-4, 5e-4, virial=np.zeros(3))
 
 
 def test_measure_state_reports_the_slab_pressure_by_ring():
@@ -144,3 +159,14 @@ def test_a_ring_without_pits_or_liquid_is_none_and_drawn_as_a_dash():
     m.update(step=0, time=0.0, snapshot="-")
     line = next(s for s in format_measurement(m).splitlines() if "wet by ring" in s)
     assert line.split()[3].startswith("-/-/")
+    # a narrower column (0.24 mm square): its central ring holds fewer than 10
+    # particles of the slab, so no pressure there either
+    narrow = liquid[(np.abs(liquid[:, 0]) < 1.2e-4) & (np.abs(liquid[:, 2]) < 1.2e-4)]
+    pos = np.vstack([narrow, solid])
+    kind = np.r_[np.zeros(len(narrow), np.int64), np.ones(len(solid), np.int64)]
+    m = measure_state(case, pos, np.zeros_like(pos), np.full(len(pos), 1000.0), kind,
+                      pressure=True)
+    assert m["slab_pressure_ring1"] is None and m["slab_pressure"] is not None
+    m.update(step=0, time=0.0, snapshot="-")
+    line = next(s for s in format_measurement(m).splitlines() if "slab pressure" in s)
+    assert "by ring -/" in line

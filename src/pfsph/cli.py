@@ -112,6 +112,10 @@ def _measure(args) -> int:
         return _error("--csv, --png and --every go with --history", 2)
     if args.png is None and (args.critical_pressure is not None or args.pressure_offset):
         return _error("--critical-pressure and --pressure-offset go with --png", 2)
+    if args.critical_pressure is not None and not args.pressure:
+        return _error("--critical-pressure is drawn on the pressure panel: add --pressure", 2)
+    if args.pressure_offset and args.critical_pressure is None:
+        return _error("--pressure-offset shifts the p_c line: add --critical-pressure", 2)
     if args.history and args.step is not None:
         return _error("--step and --history exclude each other", 2)
     if args.every < 1:

@@ -156,7 +156,8 @@ def format_history(rows: list[dict]) -> str:
                if "theta_x" in m else f"{'-':>7s}  {'-':>7s}  {m['height'] * 1e3:10.4f}")
         rings = f"; rings {_rings(m)}" if "wet_fraction_ring1" in m else ""
         if "slab_pressure" in m:
-            rings += f"; P {_rings(m, 'slab_pressure_ring', '.0f')} Pa"
+            whole = "-" if m["slab_pressure"] is None else f"{m['slab_pressure']:.0f}"
+            rings += f"; P {whole} ({_rings(m, 'slab_pressure_ring', '.0f')}) Pa"
         state = (f"{m['wetting_state']} ({m['wet_fraction']:.2f}; reach {m['wet_reach']:.2f}, "
                  f"floor {m['floor_fraction']:.2f}{rings})" if "wetting_state" in m else "")
         lines.append(f"  {m['step']:6d}  {m['time'] * 1e3:7.3f}  {ang}  "
@@ -219,7 +220,7 @@ def format_measurement(m: dict) -> str:
                 whole = "-" if m["slab_pressure"] is None else f"{m['slab_pressure']:.1f}"
                 lines.append(f"  slab pressure    P = {whole} Pa in the liquid h .. 2h above the tops, "
                              f"by ring {_rings(m, 'slab_pressure_ring', '.1f')} Pa (local virial, "
-                             f"Eq. 19; set beside p_c of Eq. 30)")
+                             f"Eq. 19; set beside p_c of Eq. 30; '-': under 10 particles)")
     else:
         lines += [f"  virial pressure  P_T = {m['virial_pressure']:.2f} Pa over r_v = "
                   f"{m['virial_radius'] * mm:.4f} mm ({m['virial_particles']} particles; kinetic "

@@ -128,6 +128,8 @@ class SlabPressure:
     bottom: float                # y range of the slab (m)
     top: float
     radius: float                # outer radius of the rings (m)
+    kinetic: float = math.nan    # the kinetic part of ``pressure`` (Pa)
+    ring_kinetic: tuple = ()     # the kinetic part of each ring's (Pa)
 
 
 def slab_pressure(sim, centre_xz, bottom, top, radius, rings=4, virial=None,
@@ -142,21 +144,31 @@ def slab_pressure(sim, centre_xz, bottom, top, radius, rings=4, virial=None,
         P = [ sum_i m |v_i - <v>|^2 + sum_i W_i ] / (3 sum_i m / rho_i),
 
     W_i the shared pair virial of :func:`particle_virial`, <v> the region's mean
-    velocity (the bulk flow carries momentum but is not pressure), sum m / rho the
-    region's SPH volume.  In a uniform liquid this is its EOS pressure whatever its
-    flow; in a droplet at rest, the pressure that the Young-Laplace measurement
-    reads (2 sigma / R plus the intercept of the free-droplet fit, see
+    velocity (a uniform flow carries momentum but is not pressure), sum m / rho the
+    region's SPH volume.  Each region subtracts its own mean velocity, so the whole
+    disc's P is not quite the volume-weighted mean of the rings'.  A flow that varies
+    across a region (a spreading droplet) leaves its variance in the kinetic part;
+    during the collapse of a 0.8–1.4 mm droplet on the fine dual-rectangular surface
+    the kinetic part is 3–9 Pa a ring, and subtracting instead the mean velocity of
+    each particle's neighbours within h changes it by less than 1.5 Pa (README, Rough
+    surfaces).  In a uniform liquid P is its EOS pressure whatever its uniform flow;
+    in a droplet at rest, the pressure that the Young-Laplace measurement reads
+    (2 sigma / R plus the intercept of the free-droplet fit, see
     :mod:`pfsph.studies.surface_tension`).  A slab that begins one support radius
     above the roughness tops holds no solid-fluid pair: it is the liquid's pressure
     over the pit mouths, the one Eq. 30's p_c is to be compared with.  ``virial``:
-    W_i already computed (:func:`particle_virial` of ``sim``)."""
+    W_i already computed (:func:`particle_virial` of ``sim``, in its order); a ring
+    with fewer than ``min_particles`` gives NaN."""
     if not top > bottom:
         raise ValueError(f"slab {bottom:g} .. {top:g} m: the top must lie above the bottom")
     if not radius > 0:
         raise ValueError(f"slab radius {radius:g} m must be positive")
     if rings < 1:
         raise ValueError(f"rings = {rings}: must be >= 1")
-    w = particle_virial(sim) if virial is None else virial
+    w = particle_virial(sim) if virial is None else np.asarray(virial, dtype=float)
+    if w.shape != (sim.n_fluid,):
+        raise ValueError(f"virial has shape {w.shape}: one value per fluid particle "
+                         f"({sim.n_fluid}) expected")
     pos, vel = sim.fluid_pos, sim.fluid_vel
     r = np.hypot(pos[:, 0] - centre_xz[0], pos[:, 2] - centre_xz[1])
     in_slab = (pos[:, 1] >= bottom) & (pos[:, 1] < top) & (r < radius)
@@ -164,12 +176,15 @@ def slab_pressure(sim, centre_xz, bottom, top, radius, rings=4, virial=None,
 
     def pressure(sel):
         if np.count_nonzero(sel) < min_particles:
-            return math.nan
+            return math.nan, math.nan
         v = vel[sel] - vel[sel].mean(axis=0)
-        volume = sim.mass * float(np.sum(sim.fluid_inv_rho[sel]))
-        return (sim.mass * float(np.einsum("ij,ij->", v, v)) + float(w[sel].sum())) / (3.0 * volume)
+        volume3 = 3.0 * sim.mass * float(np.sum(sim.fluid_inv_rho[sel]))
+        kinetic = sim.mass * float(np.einsum("ij,ij->", v, v)) / volume3
+        return kinetic + float(w[sel].sum()) / volume3, kinetic
 
+    whole = pressure(in_slab)
     per_ring = [in_slab & (ring == k) for k in range(rings)]
-    return SlabPressure(pressure(in_slab), tuple(pressure(s) for s in per_ring),
+    values = [pressure(s) for s in per_ring]
+    return SlabPressure(whole[0], tuple(v[0] for v in values),
                         tuple(int(np.count_nonzero(s)) for s in per_ring), float(bottom),
-                        float(top), float(radius))
+                        float(top), float(radius), whole[1], tuple(v[1] for v in values))
