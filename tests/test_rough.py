@@ -310,6 +310,7 @@ def test_ring_wet_fractions_say_where_under_the_droplet_the_pits_are_wet():
     ws = classify_wetting(liquid[~(in_pit & far)], solid, DX)
     r1, r2, r3, r4 = ws.ring_wet_fraction
     assert r1 > 0.85 and r2 > 0.5 and r3 < 0.05 and r4 < 0.05
+    assert ws.contact_radius == pytest.approx(DX * math.sqrt(ws.contact_columns / math.pi))
     for fill in (0.0, 1.0):
         ws = classify_wetting(*_synthetic(fill), DX)
         assert np.allclose(ws.ring_wet_fraction, ws.wet_fraction, atol=0.1)

@@ -120,11 +120,13 @@ def _measure(args) -> int:
         return _error("--step and --history exclude each other", 2)
     if args.every < 1:
         return _error(f"--every {args.every}: must be a positive whole number", 2)
-    if args.pressure and (Path(args.out) / "case.toml").exists():
-        from .case import load_case
-        if not any(b.kind == "rough_surface" for b in load_case(Path(args.out) / "case.toml").bodies):
-            return _error(f"{args.out}: --pressure measures over the tops of a rough surface; "
-                          f"this case has none", 2)
+    from .case import load_case
+    case_path = Path(args.out) / "case.toml"
+    case = load_case(case_path) if case_path.exists() else None
+    if args.pressure and case is not None and not any(b.kind == "rough_surface"
+                                                      for b in case.bodies):
+        return _error(f"{args.out}: --pressure measures over the tops of a rough surface; "
+                      f"this case has none", 2)
     try:
         result = (ms.measure_history(args.out, args.every, pressure=args.pressure)
                   if args.history else ms.measure_snapshot(args.out, args.step,
@@ -136,9 +138,7 @@ def _measure(args) -> int:
         atomic_write_text(args.csv, ms.history_csv(result))
     if args.png:
         from .history_plot import plot_history
-        from .case import load_case
-        name = load_case(Path(args.out) / "case.toml").name
-        plot_history(result, args.png, title=f"{name} ({Path(args.out).name})",
+        plot_history(result, args.png, title=f"{case.name} ({Path(args.out).name})",
                      critical=args.critical_pressure,
                      pressure_offset=args.pressure_offset)
     if args.json:

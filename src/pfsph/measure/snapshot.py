@@ -94,9 +94,9 @@ def _slab_pressures(case, fluid_pos, fluid_vel, solid_pos, centre, wetting) -> d
     """slab_pressure and slab_pressure_ring1..RINGS (None where not measured): the
     slab h .. 2h above the roughness tops, out to the contact area's equivalent radius."""
     from ..simulation import Simulation
-    h, dx = case.resolution.support_radius, case.resolution.lattice_spacing
+    h = case.resolution.support_radius
     out = {"slab_pressure": None, **{f"slab_pressure_ring{i}": None for i in range(1, RINGS + 1)}}
-    radius = dx * np.sqrt(wetting.contact_columns / np.pi)
+    radius = wetting.contact_radius
     if radius > 0:
         sim = Simulation(case, ParticleSet(fluid_pos, fluid_vel, solid_pos))
         sp = slab_pressure(sim, (centre[0], centre[2]), wetting.roughness_top + h,

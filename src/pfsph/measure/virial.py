@@ -23,6 +23,7 @@ from numba import njit
 
 from ..kernels import gradient_factor
 from ..physics import _any_periodic, _pair_coefficients, _separation, table_rows
+from .wetting import ring_index
 
 
 @njit(cache=True)
@@ -172,7 +173,7 @@ def slab_pressure(sim, centre_xz, bottom, top, radius, rings=4, virial=None,
     pos, vel = sim.fluid_pos, sim.fluid_vel
     r = np.hypot(pos[:, 0] - centre_xz[0], pos[:, 2] - centre_xz[1])
     in_slab = (pos[:, 1] >= bottom) & (pos[:, 1] < top) & (r < radius)
-    ring = np.minimum((r / radius * rings).astype(np.int64), rings - 1)
+    ring = ring_index(r, radius, rings)
 
     def pressure(sel):
         if np.count_nonzero(sel) < min_particles:

@@ -56,6 +56,13 @@ class WettingState:
     reach: float = 0.0           # median wet depth fraction, mouth down (module doc, 6)
     floor_fraction: float = 0.0  # depression columns wet on their floor
     ring_wet_fraction: tuple = ()  # phi in rings around the centre, centre first (doc, 7)
+    contact_radius: float = 0.0  # equivalent radius of the contact area, sqrt(columns dx^2 / pi)
+
+
+def ring_index(r, radius, rings):
+    """Ring (0 = centre) of points at distance ``r`` from the centre in ``rings`` rings
+    of equal width out to ``radius``; points beyond it fall in the outer ring."""
+    return np.minimum((np.asarray(r) / radius * rings).astype(np.int64), rings - 1)
 
 
 def solid_columns(solid_positions: np.ndarray, lattice_spacing: float):
@@ -93,10 +100,12 @@ def classify_wetting(droplet_positions: np.ndarray, solid_positions: np.ndarray,
     except Exception:                 # degenerate (collinear) band: no area
         return WettingState(NO_CONTACT, 0.0, 0, 0, 0, top)
     cols, col_tops = keys[in_area], tops[in_area]
+    area_radius = dx * np.sqrt(len(cols) / np.pi)
     n_sites = np.rint((top - col_tops) / dx).astype(np.int64)
     total = int(n_sites.sum())
     if total == 0:
-        return WettingState(NO_DEPRESSION, 0.0, 0, 0, int(in_area.sum()), top)
+        return WettingState(NO_DEPRESSION, 0.0, 0, 0, int(in_area.sum()), top,
+                            contact_radius=float(area_radius))
     col_index = np.repeat(np.arange(len(cols)), n_sites)
     # layer k = 1..n above the column's top particle
     first = np.repeat(np.cumsum(n_sites) - n_sites, n_sites)
@@ -117,12 +126,12 @@ def classify_wetting(droplet_positions: np.ndarray, solid_positions: np.ndarray,
     ring_phi = ()
     if rings:
         # phi by ring around the droplet's centre, out to the contact area's equivalent radius
-        area_radius = dx * np.sqrt(len(cols) / np.pi)
         r = np.hypot(cols[:, 0] * dx - drop[:, 0].mean(), cols[:, 1] * dx - drop[:, 2].mean())
-        ring = np.minimum((r / area_radius * rings).astype(np.int64), rings - 1)[col_index]
+        ring = ring_index(r, area_radius, rings)[col_index]
         ring_sites = np.bincount(ring, minlength=rings)
         ring_wet = np.bincount(ring[is_wet], minlength=rings)
         ring_phi = tuple(float(v) for v in
                          np.where(ring_sites > 0, ring_wet / np.maximum(ring_sites, 1), np.nan))
     return WettingState(state, phi, total, wet, int(in_area.sum()), top,
-                        float(np.median(reached)), float(np.mean(floor)), ring_phi)
+                        float(np.median(reached)), float(np.mean(floor)), ring_phi,
+                        float(area_radius))
