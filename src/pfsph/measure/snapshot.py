@@ -69,8 +69,7 @@ def measure_state(case, positions, velocities, density, kind, *, pressure=False)
                        depression_sites=ws.depression_sites, contact_columns=ws.contact_columns,
                        contact_area=ws.contact_columns * dx * dx,
                        wet_reach=ws.reach, floor_fraction=ws.floor_fraction,
-                       **{f"wet_fraction_ring{i + 1}": None if v != v else v
-                          for i, v in enumerate(ws.ring_wet_fraction)})
+                       **_by_ring("wet_fraction_ring", ws.ring_wet_fraction))
             if pressure:
                 out.update(_slab_pressures(case, fpos, fvel, spos, out["centre"], ws))
             spheres = [b for b in case.bodies if b.kind == "fluid_sphere"]
@@ -101,9 +100,8 @@ def _slab_pressures(case, fluid_pos, fluid_vel, solid_pos, centre, wetting) -> d
         sim = Simulation(case, ParticleSet(fluid_pos, fluid_vel, solid_pos))
         sp = slab_pressure(sim, (centre[0], centre[2]), wetting.roughness_top + h,
                            wetting.roughness_top + 2 * h, radius, rings=RINGS)
-        out["slab_pressure"] = None if sp.pressure != sp.pressure else sp.pressure
-        out.update({f"slab_pressure_ring{i + 1}": None if v != v else v
-                    for i, v in enumerate(sp.ring_pressure)})
+        out["slab_pressure"] = _number(sp.pressure)
+        out.update(_by_ring("slab_pressure_ring", sp.ring_pressure))
     return out
 
 
@@ -156,8 +154,8 @@ def format_history(rows: list[dict]) -> str:
                if "theta_x" in m else f"{'-':>7s}  {'-':>7s}  {m['height'] * 1e3:10.4f}")
         rings = f"; rings {_rings(m)}" if "wet_fraction_ring1" in m else ""
         if "slab_pressure" in m:
-            whole = "-" if m["slab_pressure"] is None else f"{m['slab_pressure']:.0f}"
-            rings += f"; P {whole} ({_rings(m, 'slab_pressure_ring', '.0f')}) Pa"
+            rings += (f"; P {_text(m['slab_pressure'], '.0f')} "
+                      f"({_rings(m, 'slab_pressure_ring', '.0f')}) Pa")
         state = (f"{m['wetting_state']} ({m['wet_fraction']:.2f}; reach {m['wet_reach']:.2f}, "
                  f"floor {m['floor_fraction']:.2f}{rings})" if "wetting_state" in m else "")
         lines.append(f"  {m['step']:6d}  {m['time'] * 1e3:7.3f}  {ang}  "
@@ -169,8 +167,22 @@ def format_history(rows: list[dict]) -> str:
 def _rings(m: dict, name: str = "wet_fraction_ring", spec: str = ".2f") -> str:
     """'a/b/c/d': phi (or another ring quantity) by ring, centre first ('-' for a ring
     without depression sites, or without enough liquid to measure)."""
-    values = [m.get(f"{name}{i}") for i in range(1, RINGS + 1)]
-    return "/".join("-" if v is None else format(v, spec) for v in values)
+    return "/".join(_text(m.get(f"{name}{i}"), spec) for i in range(1, RINGS + 1))
+
+
+def _text(value, spec: str) -> str:
+    """A measured number as text, '-' where it was not measured (None)."""
+    return "-" if value is None else format(value, spec)
+
+
+def _number(value):
+    """A float for the results dict: None in place of NaN (JSON has no NaN)."""
+    return None if value != value else value
+
+
+def _by_ring(name: str, values) -> dict:
+    """{name1: v1, name2: v2, ...} for ring values, centre first, NaN as None."""
+    return {f"{name}{i + 1}": _number(v) for i, v in enumerate(values)}
 
 
 def history_csv(rows: list[dict]) -> str:
@@ -217,8 +229,8 @@ def format_measurement(m: dict) -> str:
                 lines.append(f"  wet by ring      {_rings(m)} (phi in {RINGS} rings from the centre out to "
                              f"the contact area's equivalent radius)")
             if "slab_pressure" in m:
-                whole = "-" if m["slab_pressure"] is None else f"{m['slab_pressure']:.1f}"
-                lines.append(f"  slab pressure    P = {whole} Pa in the liquid h .. 2h above the tops, "
+                lines.append(f"  slab pressure    P = {_text(m['slab_pressure'], '.1f')} Pa in the "
+                             f"liquid h .. 2h above the tops, "
                              f"by ring {_rings(m, 'slab_pressure_ring', '.1f')} Pa (local virial, "
                              f"Eq. 19; set beside p_c of Eq. 30; '-': under 10 particles)")
     else:

@@ -156,9 +156,10 @@ def slab_pressure(sim, centre_xz, bottom, top, radius, rings=4, virial=None,
     in a droplet at rest, the pressure that the Young-Laplace measurement reads
     (2 sigma / R, R the radius of curvature, plus the intercept of the free-droplet
     fit, see :mod:`pfsph.studies.surface_tension`) and the hydrostatic rho g H of the
-    liquid above the slab (within +13 .. +23 Pa on two droplets; README).  A slab that begins one support radius
-    above the roughness tops holds no solid-fluid pair: it is the liquid's pressure
-    over the pit mouths, the one Eq. 30's p_c is to be compared with.  ``virial``:
+    liquid above the slab (within +13 .. +23 Pa on two droplets; README).  A slab that
+    begins one support radius above the roughness tops holds no solid-fluid pair: it
+    is the liquid's pressure over the pit mouths, the one Eq. 30's p_c is to be
+    compared with.  ``virial``:
     W_i already computed (:func:`particle_virial` of ``sim``, in its order); a ring
     with fewer than ``min_particles`` gives NaN."""
     if not top > bottom:
