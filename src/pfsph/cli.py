@@ -1,4 +1,4 @@
-"""Command line: ``pfsph run | resume | info | show | measure | bench | export | parity |
+"""Command line: ``pfsph run | resume | branch | info | show | measure | bench | export | parity |
 sweep | calibrate | study | report``."""
 from __future__ import annotations
 
@@ -31,6 +31,37 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--threads", type=int, default=None,
                    help="Numba threads (default: as the run; needed for a bitwise identical result)")
     s.add_argument("--quiet", action="store_true")
+
+    br = sub.add_parser("branch", help="continue a run from one of its checkpoints in a new "
+                        "directory, with the flow changed there (stopped, its mean removed, "
+                        "or damped)")
+    br.add_argument("run", help="output directory of the run to branch")
+    br.add_argument("-o", "--out", required=True, help="output directory of the branch")
+    br.add_argument("--step", type=int, default=None,
+                    help="step of the checkpoint to branch at (default: the latest)")
+    br.add_argument("--end-time", type=float, default=None, help="new end time (s)")
+    change = br.add_mutually_exclusive_group()
+    change.add_argument("--zero-velocity", dest="velocity", action="store_const", const="zero",
+                        help="set every fluid velocity to 0 (the flow stopped)")
+    change.add_argument("--remove-mean-velocity", dest="velocity", action="store_const",
+                        const="remove-mean",
+                        help="subtract the fluid's mean velocity (the fall stopped; the flow "
+                        "relative to it kept)")
+    change.add_argument("--zero-velocity-below", type=float, default=None, metavar="HEIGHT",
+                        help="set to 0 the velocities of the fluid less than HEIGHT (m) above "
+                        "the highest solid particle")
+    br.add_argument("--damping-time", type=float, default=None, metavar="TAU",
+                    help="damp every fluid velocity by -v/TAU (s) from the branch point on")
+    br.add_argument("--snapshot-every", type=int, default=None, metavar="STEPS",
+                    help="new snapshot interval (default: the run's)")
+    br.add_argument("--checkpoint-every", type=int, default=None, metavar="STEPS",
+                    help="new checkpoint interval (default: the run's)")
+    br.add_argument("--threads", type=int, default=None,
+                    help="Numba threads (default: as the run; needed for a bitwise identical result)")
+    br.add_argument("--overwrite", action="store_true", help="replace an existing branch directory")
+    br.add_argument("--no-run", action="store_true",
+                    help="only write the branch (continue it with 'pfsph resume')")
+    br.add_argument("--quiet", action="store_true", help="no progress line")
 
     i = sub.add_parser("info", help="particle counts, neighbours, time-step limits, cost estimate")
     i.add_argument("case")
@@ -202,6 +233,25 @@ def _dispatch(args) -> int:
         return 0
     if args.command == "resume":
         from .run import resume_run
+        return _report(resume_run(args.out, threads=args.threads, progress=not args.quiet))
+    if args.command == "branch":
+        from .branch import branch_run
+        from .run import resume_run
+        velocity = "zero-below" if args.zero_velocity_below is not None else args.velocity
+        done = branch_run(args.run, args.out, step=args.step, end_time=args.end_time,
+                          velocity=velocity, below=args.zero_velocity_below,
+                          damping_time=args.damping_time, snapshot_every=args.snapshot_every,
+                          checkpoint_every=args.checkpoint_every, overwrite=args.overwrite)
+        changes = [f"velocity {velocity}" + (f" below {args.zero_velocity_below:g} m "
+                   f"({done['fluid_changed']} fluid particles)" if args.zero_velocity_below else "")
+                   ] if velocity else []
+        if args.damping_time is not None:
+            changes.append(f"damping time {args.damping_time:g} s")
+        print(f"{args.out}: branched from {args.run} at step {done['step']} "
+              f"(t = {done['time'] * 1e3:.4g} ms), {', '.join(changes) or 'unchanged'}, "
+              f"to t = {done['end_time'] * 1e3:.4g} ms")
+        if args.no_run:
+            return 0
         return _report(resume_run(args.out, threads=args.threads, progress=not args.quiet))
     if args.command == "info":
         from .info import case_info, format_info

@@ -1,0 +1,158 @@
+"""Branch a run: continue a stored run from one of its checkpoints in a new output
+directory, with the flow changed there.
+
+This is the restart-and-modify of a LAMMPS study (``read_restart``, then ``velocity
+... set`` or a ``fix viscous``) for controlled "what if" tests: does the liquid that
+has entered a pit go on to the floor when the flow that brought it is stopped?  It is
+not part of the paper's model.
+
+The branch starts from the checkpoint's state (positions, densities, time, step
+count, the diagnostics and equilibrium checks up to it); the trunk is not touched.
+Changes, applied at the checkpoint's time:
+
+* ``end_time``: a new end (s), after the checkpoint's time;
+* ``velocity``: ``"zero"`` sets every fluid velocity to 0 (the flow stopped);
+  ``"remove-mean"`` subtracts the fluid's mean velocity (the droplet's fall stopped,
+  its internal flow kept); ``"zero-below"`` sets to 0 the velocities of the fluid
+  particles less than ``below`` metres above the highest solid particle (the flow in
+  and over the depressions stopped);
+* ``damping_time``: the relaxation damping -v / tau (:class:`pfsph.case.Relaxation`)
+  with a constant tau from the checkpoint to the new end time.  The equilibrium rule
+  never stops a run during damping, so a damped branch runs to its end time;
+* ``snapshot_every`` / ``checkpoint_every``: new output intervals (steps), e.g. to
+  sample a window of the trunk more densely, or to have a checkpoint to branch at.
+
+With no change of the flow the branch continues bitwise as the trunk did (the
+checkpoint is restored as ``pfsph resume`` restores it).  With one, the densities,
+pressures and accelerations are recomputed from the changed velocities before the
+first step, and the branch's first snapshot, at the checkpoint's step, shows the
+changed state.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from .case import CaseError, Relaxation, case_from_dict, load_case
+from .simulation import Simulation
+
+VELOCITY_CHANGES = ("zero", "remove-mean", "zero-below")
+
+
+def _checkpoint(run_dir: Path, step: int | None) -> Path:
+    found = sorted(run_dir.glob("checkpoints/checkpoint_*.npz"))
+    if not found:
+        raise CaseError(f"{run_dir}: no checkpoint to branch from")
+    if step is None:
+        return found[-1]
+    path = run_dir / "checkpoints" / f"checkpoint_{step:08d}.npz"
+    if not path.exists():
+        steps = ", ".join(str(int(p.stem.split("_")[1])) for p in found)
+        raise CaseError(f"{run_dir}: no checkpoint at step {step} (there are: {steps})")
+    return path
+
+
+def _change_velocity(state: dict, velocity: str, below: float | None) -> int:
+    """Apply the velocity change to the checkpoint's arrays; the number of fluid
+    particles whose velocity changed."""
+    v = state["fluid_vel"]
+    if velocity == "zero":
+        changed = np.ones(len(v), bool)
+        v[:] = 0.0
+    elif velocity == "remove-mean":
+        changed = np.ones(len(v), bool)
+        if len(v):
+            v -= v.mean(axis=0)
+    else:
+        top = float(state["solid_pos"][:, 1].max()) if len(state["solid_pos"]) else -math.inf
+        changed = state["fluid_pos"][:, 1] < top + below
+        v[changed] = 0.0
+    state["fluid_vel_extrapolated"][:] = v
+    return int(changed.sum())
+
+
+def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | None = None,
+               velocity: str | None = None, below: float | None = None,
+               damping_time: float | None = None, snapshot_every: int | None = None,
+               checkpoint_every: int | None = None, overwrite: bool = False) -> dict:
+    """Write ``new_dir``: the run in ``run_dir`` branched at checkpoint ``step`` (default:
+    its latest) with the changes of the module doc.  Continue it with
+    :func:`pfsph.run.resume_run`.  Returns what was done (also stored in meta.json
+    under ``branched_from``)."""
+    from .run import _Writer       # the branch's directory is written as a run's
+
+    run_dir, new = Path(run_dir), Path(new_dir)
+    if not (run_dir / "case.toml").exists():
+        raise CaseError(f"{run_dir}: not a pfsph output directory (no case.toml)")
+    if new.resolve() == run_dir.resolve():
+        raise CaseError(f"{new}: the branch needs its own directory, not the run's")
+    if new.exists() and any(new.iterdir()) and not overwrite:
+        raise CaseError(f"{new}: output directory exists and is not empty (use --overwrite)")
+    if velocity is not None and velocity not in VELOCITY_CHANGES:
+        raise CaseError(f"velocity = {velocity!r}: one of {', '.join(VELOCITY_CHANGES)}")
+    if (velocity == "zero-below") != (below is not None):
+        raise CaseError("a height 'below' is given with velocity = 'zero-below', and only then")
+    if below is not None and not below > 0:
+        raise CaseError(f"below = {below:g} m: must be > 0")
+    if damping_time is not None and not damping_time > 0:
+        raise CaseError(f"damping time = {damping_time:g} s: must be > 0")
+    case = load_case(run_dir / "case.toml")
+    ckpt = _checkpoint(run_dir, step)
+    with np.load(ckpt) as data:
+        state = {k: np.copy(data[k]) for k in data.files}
+    t0 = float(state["time"])
+    tc = case.time
+    if end_time is not None:
+        if not end_time > t0:
+            raise CaseError(f"end time = {end_time:g} s: must be after the checkpoint's "
+                            f"time, {t0:g} s (step {int(state['step_count'])})")
+        if tc.time_step is None:
+            tc = replace(tc, end_time=end_time, n_steps=int(state["step_count"]) + int(
+                math.ceil((end_time - t0) / float(state["last_dt"]))))
+        else:
+            tc = replace(tc, end_time=end_time, n_steps=int(math.ceil(end_time / tc.time_step - 1e-9)))
+    final = tc.end_time if tc.end_time is not None else tc.n_steps * tc.time_step
+    relaxation = case.relaxation
+    if damping_time is not None:
+        relaxation = Relaxation(duration=final, damping_time=damping_time,
+                                final_damping_time=damping_time)
+    output = case.output
+    for key, every in (("snapshot_every", snapshot_every), ("checkpoint_every", checkpoint_every)):
+        if every is not None:
+            if not every >= 1:
+                raise CaseError(f"{key} = {every}: must be at least 1")
+            output = replace(output, **{key: int(every)})
+    branch = replace(case, time=tc, relaxation=relaxation, output=output)
+    case_from_dict(branch.to_dict())    # the branch's case.toml must load: checked first
+    changed = 0 if velocity is None else _change_velocity(state, velocity, below)
+    sim = Simulation.from_state(branch, state)
+    if velocity is not None or damping_time is not None:
+        sim.compute_rhs(sim.fluid_vel)     # accelerations of the changed state
+        sim.report = sim._check(sim.last_dt)
+    done = {"run": str(run_dir.resolve()), "step": int(state["step_count"]), "time": t0,
+            "velocity": velocity, "below": below, "fluid_changed": changed,
+            "damping_time": damping_time, "end_time": final}
+    new.mkdir(parents=True, exist_ok=True)
+    for stale in list(new.glob("checkpoints/*.npz")) + list(new.glob("snapshots/*.vtu")):
+        stale.unlink()
+    meta = json.loads((run_dir / "meta.json").read_text()) if (run_dir / "meta.json").exists() else {}
+    equilibrium = meta.get("equilibrium")
+    if equilibrium:                 # the checks up to the branch point; later ones are redone
+        equilibrium = {"reached": False, "checks": [c for c in equilibrium.get("checks", [])
+                                                     if c["step"] <= done["step"]]}
+    writer = _Writer(new, branch)
+    writer.prepare()
+    writer.meta(**{k: meta[k] for k in ("pfsph_version", "numba_version", "numpy_version",
+                                         "threads", "n_fluid", "n_solid", "case_source")
+                   if k in meta},
+                status="branched", branched_from=done, equilibrium=equilibrium)
+    writer.rows = json.loads(str(state["diagnostics_json"]))
+    before = float(state["run_wall_time_s"]) if "run_wall_time_s" in state else math.nan
+    writer.wall_before = None if math.isnan(before) else before
+    writer.snapshot(sim)            # the branch's first snapshot: the (changed) state
+    writer.checkpoint(sim)
+    return done

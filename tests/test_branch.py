@@ -1,0 +1,174 @@
+"""`pfsph branch`: a run continued from one of its checkpoints in a new directory, with
+the flow changed there.  Unchanged, it continues bitwise as the trunk did; each change
+does exactly what it says to the checkpoint's state; the trunk is never touched; bad
+requests are refused in one line."""
+from __future__ import annotations
+
+import hashlib
+import json
+
+import numpy as np
+import pytest
+
+from pfsph.branch import branch_run
+from pfsph.case import CaseError, case_from_dict, load_case
+from pfsph.io.vtk import read_snapshot
+from pfsph.run import resume_run, run_case
+from test_cli_run import assert_one_line_error, pfsph_cli, tiny_case, write_case
+
+DT = 2e-6
+
+
+def _case():
+    """The CLI tests' tiny droplet, damped for the first 20 of its 60 steps only."""
+    d = tiny_case()
+    d["relaxation"] = {"duration": 20 * DT, "damping_time": 1e-5}
+    return d
+
+
+def _digest(directory):
+    return {p.relative_to(directory): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(directory.rglob("*")) if p.is_file()}
+
+
+def _snapshot(out, step):
+    return read_snapshot(out / "snapshots" / f"step_{step:08d}.vtu")
+
+
+def _fluid(snap):
+    fluid = np.asarray(snap.fields["kind"]) == 0
+    return snap.positions[fluid], np.asarray(snap.fields["velocity"])[fluid]
+
+
+@pytest.fixture(scope="module")
+def trunk(tmp_path_factory):
+    work = tmp_path_factory.mktemp("trunk")
+    case = case_from_dict(_case())
+    result = run_case(case, work / "T", progress=False)
+    assert result.status == "finished" and result.steps == 60
+    return work / "T"
+
+
+def test_an_unchanged_branch_continues_bitwise_and_leaves_the_trunk_alone(trunk, tmp_path):
+    before = _digest(trunk)
+    done = branch_run(trunk, tmp_path / "B", step=20)
+    assert done["step"] == 20 and done["velocity"] is None and done["fluid_changed"] == 0
+    assert json.loads((tmp_path / "B" / "meta.json").read_text())["status"] == "branched"
+    result = resume_run(tmp_path / "B", progress=False)
+    assert result.status == "finished" and result.steps == 60
+    for step in (40, 60):
+        a, b = _snapshot(trunk, step), _snapshot(tmp_path / "B", step)
+        np.testing.assert_array_equal(b.positions, a.positions)
+        np.testing.assert_array_equal(b.fields["velocity"], a.fields["velocity"])
+    assert _digest(trunk) == before
+
+
+def test_a_branch_can_sample_a_window_more_densely(trunk, tmp_path):
+    branch_run(trunk, tmp_path / "B", step=20, snapshot_every=10, checkpoint_every=15)
+    resume_run(tmp_path / "B", progress=False)
+    steps = sorted(int(p.stem.split("_")[1]) for p in (tmp_path / "B" / "snapshots").glob("*.vtu"))
+    assert steps == [20, 30, 40, 50, 60]
+    ckpts = sorted(p.name for p in (tmp_path / "B" / "checkpoints").glob("*.npz"))
+    assert ckpts == ["checkpoint_00000030.npz", "checkpoint_00000045.npz"]   # keep 2
+    # the extra checkpoints rebuild the neighbour lists (a re-sort), so the trajectory
+    # after step 30 equals the trunk's to round-off only
+    np.testing.assert_allclose(_snapshot(tmp_path / "B", 60).positions,
+                               _snapshot(trunk, 60).positions, rtol=0, atol=1e-12)
+
+
+def test_zero_velocity_stops_the_flow_at_the_checkpoint(trunk, tmp_path):
+    done = branch_run(trunk, tmp_path / "B", step=40, velocity="zero")
+    pos0, vel0 = _fluid(_snapshot(tmp_path / "B", 40))
+    pos_t, vel_t = _fluid(_snapshot(trunk, 40))
+    np.testing.assert_array_equal(pos0, pos_t)           # same particles, same places
+    assert np.abs(vel_t).max() > 1e-3                     # the trunk's liquid was moving
+    assert np.all(vel0 == 0.0) and done["fluid_changed"] == len(vel0)
+    resume_run(tmp_path / "B", progress=False)
+    _, vel_end = _fluid(_snapshot(tmp_path / "B", 60))
+    _, vel_trunk_end = _fluid(_snapshot(trunk, 60))
+    # the liquid accelerates again from rest, but 40 us later it is slower than the trunk
+    assert 0 < np.sqrt((vel_end ** 2).sum(1).mean()) < np.sqrt((vel_trunk_end ** 2).sum(1).mean())
+
+
+def test_remove_mean_velocity_keeps_the_relative_flow(trunk, tmp_path):
+    branch_run(trunk, tmp_path / "B", step=40, velocity="remove-mean", end_time=50 * DT)
+    _, vel0 = _fluid(_snapshot(tmp_path / "B", 40))
+    _, vel_t = _fluid(_snapshot(trunk, 40))
+    assert np.linalg.norm(vel_t.mean(axis=0)) > 1e-3      # the trunk's droplet falls
+    np.testing.assert_allclose(vel0.mean(axis=0), 0.0, atol=1e-15)
+    np.testing.assert_allclose(vel0 - vel0[0], vel_t - vel_t[0], rtol=0, atol=1e-14)
+    assert resume_run(tmp_path / "B", progress=False).steps == 50      # the new end time
+
+
+def test_zero_velocity_below_a_height_stops_only_the_liquid_near_the_solid(trunk, tmp_path):
+    height = 4e-4
+    done = branch_run(trunk, tmp_path / "B", step=40, velocity="zero-below", below=height,
+                      end_time=50 * DT)
+    snap = _snapshot(tmp_path / "B", 40)
+    pos0, vel0 = _fluid(snap)
+    _, vel_t = _fluid(_snapshot(trunk, 40))
+    top = snap.positions[np.asarray(snap.fields["kind"]) != 0][:, 1].max()
+    near = pos0[:, 1] < top + height
+    assert 0 < near.sum() < len(near) and done["fluid_changed"] == near.sum()
+    assert np.all(vel0[near] == 0.0)
+    np.testing.assert_array_equal(vel0[~near], vel_t[~near])
+
+
+def test_damping_from_the_branch_point_slows_the_liquid(trunk, tmp_path):
+    branch_run(trunk, tmp_path / "free", step=40)
+    branch_run(trunk, tmp_path / "damped", step=40, damping_time=1e-5)
+    case = load_case(tmp_path / "damped" / "case.toml")
+    assert case.relaxation.duration == pytest.approx(60 * DT)
+    assert case.relaxation.tau(0.0) == case.relaxation.tau(50 * DT) == 1e-5
+    for name in ("free", "damped"):
+        resume_run(tmp_path / name, progress=False)
+    speed = {name: np.sqrt((_fluid(_snapshot(tmp_path / name, 60))[1] ** 2).sum(1).mean())
+             for name in ("free", "damped")}
+    # 40 us of -v/tau with tau = 10 us; the lattice start's forces keep driving the
+    # liquid, so its speed tends to |a| tau instead of falling as e^(-t/tau): 0.29x here
+    assert speed["damped"] < 0.5 * speed["free"], speed
+
+
+@pytest.mark.parametrize("kwargs, needle", [
+    ({"step": 30}, "no checkpoint at step 30 (there are: 20, 40)"),
+    ({"end_time": 30 * DT}, "must be after the checkpoint's time"),
+    ({"velocity": "stop"}, "one of zero, remove-mean, zero-below"),
+    ({"velocity": "zero-below"}, "'below'"),
+    ({"below": 1e-4}, "'below'"),
+    ({"velocity": "zero-below", "below": -1e-4}, "must be > 0"),
+    ({"damping_time": 0.0}, "must be > 0"),
+    ({"checkpoint_every": 0}, "checkpoint_every = 0: must be at least 1"),
+])
+def test_bad_branch_requests_are_refused(trunk, tmp_path, kwargs, needle):
+    with pytest.raises(CaseError, match=None) as err:
+        branch_run(trunk, tmp_path / "B", **kwargs)
+    assert needle in str(err.value)
+    assert not (tmp_path / "B").exists()
+
+
+def test_a_branch_never_overwrites(trunk, tmp_path):
+    with pytest.raises(CaseError, match="its own directory"):
+        branch_run(trunk, trunk)
+    (tmp_path / "B").mkdir()
+    (tmp_path / "B" / "keep").write_text("x")
+    with pytest.raises(CaseError, match="not empty"):
+        branch_run(trunk, tmp_path / "B")
+    assert (tmp_path / "B" / "keep").read_text() == "x"
+
+
+def test_cli_branch_runs_the_branch_and_refuses_in_one_line(tmp_path):
+    write_case(tmp_path, _case())
+    assert pfsph_cli("run", "case.toml", "-o", "T", "--quiet", cwd=tmp_path).returncode == 0
+    proc = pfsph_cli("branch", "T", "-o", "B", "--step", 40, "--zero-velocity",
+                     "--damping-time", 1e-5, "--quiet", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "at step 40" in proc.stdout and "velocity zero" in proc.stdout
+    assert "damping time 1e-05 s" in proc.stdout
+    meta = json.loads((tmp_path / "B" / "meta.json").read_text())
+    assert meta["status"] == "finished" and meta["steps"] == 60
+    assert meta["branched_from"]["velocity"] == "zero"
+    bad = pfsph_cli("branch", "T", "-o", "C", "--step", 7, cwd=tmp_path)
+    assert_one_line_error(bad, "no checkpoint at step 7")
+    both = pfsph_cli("branch", "T", "-o", "C", "--zero-velocity", "--remove-mean-velocity",
+                     cwd=tmp_path)
+    assert both.returncode == 2 and "not allowed with" in both.stderr
