@@ -76,6 +76,20 @@ def test_a_branch_can_sample_a_window_more_densely(trunk, tmp_path):
                                _snapshot(trunk, 60).positions, rtol=0, atol=1e-12)
 
 
+def test_run_to_end_switches_the_equilibrium_stop_off(trunk, tmp_path):
+    d = _case()
+    d["equilibrium"] = {"check_every": 1e-5, "max_rms_speed": 1e3, "max_angle_drift": 1e3}
+    result = run_case(case_from_dict(d), tmp_path / "T", progress=False)
+    assert result.steps < 60                    # the loose rule calls it static early
+    ckpt = max(int(p.stem.split("_")[1]) for p in (tmp_path / "T" / "checkpoints").glob("*.npz"))
+    again = branch_run(tmp_path / "T", tmp_path / "A", end_time=60 * DT)
+    assert again["step"] == ckpt
+    assert resume_run(tmp_path / "A", progress=False).steps < 60      # the rule still applies
+    branch_run(tmp_path / "T", tmp_path / "B", end_time=60 * DT, run_to_end=True)
+    assert load_case(tmp_path / "B" / "case.toml").equilibrium.check_every == 0
+    assert resume_run(tmp_path / "B", progress=False).steps == 60
+
+
 def test_zero_velocity_stops_the_flow_at_the_checkpoint(trunk, tmp_path):
     done = branch_run(trunk, tmp_path / "B", step=40, velocity="zero")
     pos0, vel0 = _fluid(_snapshot(tmp_path / "B", 40))

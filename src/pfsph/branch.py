@@ -19,6 +19,8 @@ Changes, applied at the checkpoint's time:
 * ``damping_time``: the relaxation damping -v / tau (:class:`pfsph.case.Relaxation`)
   with a constant tau from the checkpoint to the new end time.  The equilibrium rule
   never stops a run during damping, so a damped branch runs to its end time;
+* ``run_to_end``: switch the equilibrium stop off (``[equilibrium] check_every = 0``),
+  e.g. to check that a state the rule calls static stays so once the damping ends;
 * ``snapshot_every`` / ``checkpoint_every``: new output intervals (steps), e.g. to
   sample a window of the trunk more densely, or to have a checkpoint to branch at.
 
@@ -78,7 +80,8 @@ def _change_velocity(state: dict, velocity: str, below: float | None) -> int:
 def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | None = None,
                velocity: str | None = None, below: float | None = None,
                damping_time: float | None = None, snapshot_every: int | None = None,
-               checkpoint_every: int | None = None, overwrite: bool = False) -> dict:
+               checkpoint_every: int | None = None, run_to_end: bool = False,
+               overwrite: bool = False) -> dict:
     """Write ``new_dir``: the run in ``run_dir`` branched at checkpoint ``step`` (default:
     its latest) with the changes of the module doc.  Continue it with
     :func:`pfsph.run.resume_run`.  Returns what was done (also stored in meta.json
@@ -126,7 +129,8 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
             if not every >= 1:
                 raise CaseError(f"{key} = {every}: must be at least 1")
             output = replace(output, **{key: int(every)})
-    branch = replace(case, time=tc, relaxation=relaxation, output=output)
+    equilibrium = replace(case.equilibrium, check_every=0.0) if run_to_end else case.equilibrium
+    branch = replace(case, time=tc, relaxation=relaxation, output=output, equilibrium=equilibrium)
     case_from_dict(branch.to_dict())    # the branch's case.toml must load: checked first
     changed = 0 if velocity is None else _change_velocity(state, velocity, below)
     sim = Simulation.from_state(branch, state)
@@ -135,21 +139,21 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
         sim.report = sim._check(sim.last_dt)
     done = {"run": str(run_dir.resolve()), "step": int(state["step_count"]), "time": t0,
             "velocity": velocity, "below": below, "fluid_changed": changed,
-            "damping_time": damping_time, "end_time": final}
+            "damping_time": damping_time, "end_time": final, "run_to_end": run_to_end}
     new.mkdir(parents=True, exist_ok=True)
     for stale in list(new.glob("checkpoints/*.npz")) + list(new.glob("snapshots/*.vtu")):
         stale.unlink()
     meta = json.loads((run_dir / "meta.json").read_text()) if (run_dir / "meta.json").exists() else {}
-    equilibrium = meta.get("equilibrium")
-    if equilibrium:                 # the checks up to the branch point; later ones are redone
-        equilibrium = {"reached": False, "checks": [c for c in equilibrium.get("checks", [])
-                                                     if c["step"] <= done["step"]]}
+    checks = meta.get("equilibrium")
+    if checks:                      # the checks up to the branch point; later ones are redone
+        checks = {"reached": False, "checks": [c for c in checks.get("checks", [])
+                                               if c["step"] <= done["step"]]}
     writer = _Writer(new, branch)
     writer.prepare()
     writer.meta(**{k: meta[k] for k in ("pfsph_version", "numba_version", "numpy_version",
                                          "threads", "n_fluid", "n_solid", "case_source")
                    if k in meta},
-                status="branched", branched_from=done, equilibrium=equilibrium)
+                status="branched", branched_from=done, equilibrium=checks)
     writer.rows = json.loads(str(state["diagnostics_json"]))
     before = float(state["run_wall_time_s"]) if "run_wall_time_s" in state else math.nan
     writer.wall_before = None if math.isnan(before) else before

@@ -52,6 +52,8 @@ def _parser() -> argparse.ArgumentParser:
                         "the highest solid particle")
     br.add_argument("--damping-time", type=float, default=None, metavar="TAU",
                     help="damp every fluid velocity by -v/TAU (s) from the branch point on")
+    br.add_argument("--run-to-end", action="store_true",
+                    help="no equilibrium stop: run to the end time even once static")
     br.add_argument("--snapshot-every", type=int, default=None, metavar="STEPS",
                     help="new snapshot interval (default: the run's)")
     br.add_argument("--checkpoint-every", type=int, default=None, metavar="STEPS",
@@ -241,7 +243,8 @@ def _dispatch(args) -> int:
         done = branch_run(args.run, args.out, step=args.step, end_time=args.end_time,
                           velocity=velocity, below=args.zero_velocity_below,
                           damping_time=args.damping_time, snapshot_every=args.snapshot_every,
-                          checkpoint_every=args.checkpoint_every, overwrite=args.overwrite)
+                          checkpoint_every=args.checkpoint_every, run_to_end=args.run_to_end,
+                          overwrite=args.overwrite)
         changes = [f"velocity {velocity}" + (f" below {args.zero_velocity_below:g} m "
                    f"({done['fluid_changed']} fluid particles)" if args.zero_velocity_below else "")
                    ] if velocity else []
