@@ -160,6 +160,27 @@ def test_bad_branch_requests_are_refused(trunk, tmp_path, kwargs, needle):
     assert not (tmp_path / "B").exists()
 
 
+def test_zero_velocity_below_needs_a_solid(tmp_path):
+    d = _case()
+    d["bodies"] = d["bodies"][:1]
+    d["gravity"] = {"magnitude": 0.0}
+    run_case(case_from_dict(d), tmp_path / "T", progress=False)
+    with pytest.raises(CaseError, match="no solid"):
+        branch_run(tmp_path / "T", tmp_path / "B", velocity="zero-below", below=1e-4)
+    assert not (tmp_path / "B").exists()
+
+
+def test_overwrite_replaces_a_branch_entirely(trunk, tmp_path):
+    branch_run(trunk, tmp_path / "B", step=20, velocity="zero")
+    resume_run(tmp_path / "B", progress=False)
+    branch_run(trunk, tmp_path / "B", step=40, overwrite=True)
+    meta = json.loads((tmp_path / "B" / "meta.json").read_text())
+    assert meta["status"] == "branched" and "steps" not in meta       # nothing left over
+    assert meta["branched_from"]["step"] == 40 and meta["branched_from"]["velocity"] is None
+    assert sorted(p.name for p in (tmp_path / "B" / "snapshots").glob("*.vtu")) == [
+        "step_00000040.vtu"]
+
+
 def test_a_branch_never_overwrites(trunk, tmp_path):
     with pytest.raises(CaseError, match="its own directory"):
         branch_run(trunk, trunk)

@@ -70,7 +70,10 @@ def _change_velocity(state: dict, velocity: str, below: float | None) -> int:
         if len(v):
             v -= v.mean(axis=0)
     else:
-        top = float(state["solid_pos"][:, 1].max()) if len(state["solid_pos"]) else -math.inf
+        if not len(state["solid_pos"]):
+            raise CaseError("velocity = 'zero-below': the run has no solid to measure the "
+                            "height from")
+        top = float(state["solid_pos"][:, 1].max())
         changed = state["fluid_pos"][:, 1] < top + below
         v[changed] = 0.0
     state["fluid_vel_extrapolated"][:] = v
@@ -141,8 +144,9 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
             "velocity": velocity, "below": below, "fluid_changed": changed,
             "damping_time": damping_time, "end_time": final, "run_to_end": run_to_end}
     new.mkdir(parents=True, exist_ok=True)
-    for stale in list(new.glob("checkpoints/*.npz")) + list(new.glob("snapshots/*.vtu")):
-        stale.unlink()
+    for stale in (list(new.glob("checkpoints/*.npz")) + list(new.glob("snapshots/*.vtu"))
+                  + [new / f for f in ("meta.json", "diagnostics.npz", "particles.pvd")]):
+        stale.unlink(missing_ok=True)
     meta = json.loads((run_dir / "meta.json").read_text()) if (run_dir / "meta.json").exists() else {}
     checks = meta.get("equilibrium")
     if checks:                      # the checks up to the branch point; later ones are redone
