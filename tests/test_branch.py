@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 
 import numpy as np
 import pytest
@@ -78,12 +79,16 @@ def test_a_branch_can_sample_a_window_more_densely(trunk, tmp_path):
 
 def test_run_to_end_switches_the_equilibrium_stop_off(trunk, tmp_path):
     d = _case()
-    d["equilibrium"] = {"check_every": 1e-5, "max_rms_speed": 1e3, "max_angle_drift": 1e3}
+    d["equilibrium"] = {"check_every": 1e-5, "max_rms_speed": 1e3, "max_angle_drift": 1e3,
+                        "min_time": 30 * DT}
     result = run_case(case_from_dict(d), tmp_path / "T", progress=False)
-    assert result.steps < 60                    # the loose rule calls it static early
+    assert 30 <= result.steps < 40              # the loose rule calls it static early
     ckpt = max(int(p.stem.split("_")[1]) for p in (tmp_path / "T" / "checkpoints").glob("*.npz"))
     again = branch_run(tmp_path / "T", tmp_path / "A", end_time=60 * DT)
     assert again["step"] == ckpt
+    checks = json.loads((tmp_path / "A" / "meta.json").read_text())["equilibrium"]
+    assert not checks["reached"] and checks["checks"]                 # the trunk's, up to
+    assert max(c["step"] for c in checks["checks"]) <= ckpt            # the branch point
     assert resume_run(tmp_path / "A", progress=False).steps < 60      # the rule still applies
     branch_run(tmp_path / "T", tmp_path / "B", end_time=60 * DT, run_to_end=True)
     assert load_case(tmp_path / "B" / "case.toml").equilibrium.check_every == 0
@@ -97,6 +102,16 @@ def test_zero_velocity_stops_the_flow_at_the_checkpoint(trunk, tmp_path):
     np.testing.assert_array_equal(pos0, pos_t)           # same particles, same places
     assert np.abs(vel_t).max() > 1e-3                     # the trunk's liquid was moving
     assert np.all(vel0 == 0.0) and done["fluid_changed"] == len(vel0)
+    # the accelerations of the stopped state were recomputed (the viscous term is gone):
+    # the branch's checkpoint differs from the trunk's, and a run stepped from the stopped
+    # state by hand agrees with the branch
+    with np.load(trunk / "checkpoints" / "checkpoint_00000040.npz") as a, \
+            np.load(tmp_path / "B" / "checkpoints" / "checkpoint_00000040.npz") as b:
+        assert np.abs(b["fluid_acc"] - a["fluid_acc"]).max() > 1.0        # m/s^2
+        np.testing.assert_array_equal(b["fluid_pos"], a["fluid_pos"])
+    rows = np.load(tmp_path / "B" / "diagnostics.npz")
+    at = list(rows["step"]).index(40)
+    assert rows["kinetic_energy"][at] == 0.0          # the diagnostics row of the changed state
     resume_run(tmp_path / "B", progress=False)
     _, vel_end = _fluid(_snapshot(tmp_path / "B", 60))
     _, vel_trunk_end = _fluid(_snapshot(trunk, 60))
@@ -132,8 +147,7 @@ def test_damping_from_the_branch_point_slows_the_liquid(trunk, tmp_path):
     branch_run(trunk, tmp_path / "free", step=40)
     branch_run(trunk, tmp_path / "damped", step=40, damping_time=1e-5)
     case = load_case(tmp_path / "damped" / "case.toml")
-    assert case.relaxation.duration == pytest.approx(60 * DT)
-    assert case.relaxation.tau(0.0) == case.relaxation.tau(50 * DT) == 1e-5
+    assert case.relaxation.duration == pytest.approx(60 * DT)      # to the branch's end
     for name in ("free", "damped"):
         resume_run(tmp_path / name, progress=False)
     speed = {name: np.sqrt((_fluid(_snapshot(tmp_path / name, 60))[1] ** 2).sum(1).mean())
@@ -146,17 +160,16 @@ def test_damping_from_the_branch_point_slows_the_liquid(trunk, tmp_path):
 @pytest.mark.parametrize("kwargs, needle", [
     ({"step": 30}, "no checkpoint at step 30 (there are: 20, 40)"),
     ({"end_time": 30 * DT}, "must be after the checkpoint's time"),
-    ({"velocity": "stop"}, "one of zero, remove-mean, zero-below"),
-    ({"velocity": "zero-below"}, "'below'"),
-    ({"below": 1e-4}, "'below'"),
-    ({"velocity": "zero-below", "below": -1e-4}, "must be > 0"),
-    ({"damping_time": 0.0}, "must be > 0"),
-    ({"checkpoint_every": 0}, "checkpoint_every = 0: must be at least 1"),
+    ({"velocity": "stop"}, "must be one of zero, remove-mean, zero-below"),
+    ({"velocity": "zero-below"}, "needs a height 'below'"),
+    ({"below": 1e-4}, "needs a height 'below'"),
+    ({"velocity": "zero-below", "below": -1e-4}, "--zero-velocity-below -0.0001: the height"),
+    ({"damping_time": 0.0}, "--damping-time 0: must be > 0"),
+    ({"checkpoint_every": 0}, "--checkpoint-every 0: must be at least 1"),
 ])
 def test_bad_branch_requests_are_refused(trunk, tmp_path, kwargs, needle):
-    with pytest.raises(CaseError, match=None) as err:
+    with pytest.raises(CaseError, match=re.escape(needle)):
         branch_run(trunk, tmp_path / "B", **kwargs)
-    assert needle in str(err.value)
     assert not (tmp_path / "B").exists()
 
 
@@ -179,6 +192,26 @@ def test_overwrite_replaces_a_branch_entirely(trunk, tmp_path):
     assert meta["branched_from"]["step"] == 40 and meta["branched_from"]["velocity"] is None
     assert sorted(p.name for p in (tmp_path / "B" / "snapshots").glob("*.vtu")) == [
         "step_00000040.vtu"]
+
+
+def test_adaptive_time_step_runs_branch_from_any_checkpoint_also_step_0(tmp_path):
+    d = _case()
+    d["time"] = {"time_step": "auto", "end_time": 1.2e-4}
+    d["output"] = {"snapshot_every": 2, "checkpoint_every": 4, "keep_checkpoints": 20}
+    trunk = run_case(case_from_dict(d), tmp_path / "T", progress=False)
+    assert trunk.status == "finished" and trunk.steps > 8
+    last = max(int(p.stem.split("_")[1]) for p in (tmp_path / "T" / "snapshots").glob("*.vtu"))
+    # unchanged, from a mid-run checkpoint, to the trunk's end: bitwise the trunk's end
+    branch_run(tmp_path / "T", tmp_path / "B", step=4, end_time=1.2e-4)
+    assert resume_run(tmp_path / "B", progress=False).steps == trunk.steps
+    np.testing.assert_array_equal(_snapshot(tmp_path / "B", last).positions,
+                                  _snapshot(tmp_path / "T", last).positions)
+    # from the start (the step-0 checkpoint: no time step taken yet), to half the time
+    half = 0.5 * trunk.time
+    done = branch_run(tmp_path / "T", tmp_path / "C", step=0, end_time=half, velocity="zero")
+    assert done["time"] == 0.0
+    result = resume_run(tmp_path / "C", progress=False)
+    assert result.time == pytest.approx(half, rel=1e-9) and 0 < result.steps < trunk.steps
 
 
 def test_a_branch_never_overwrites(trunk, tmp_path):

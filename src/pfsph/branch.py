@@ -24,16 +24,19 @@ Changes, applied at the checkpoint's time:
 * ``snapshot_every`` / ``checkpoint_every``: new output intervals (steps), e.g. to
   sample a window of the trunk more densely, or to have a checkpoint to branch at.
 
-With no change of the flow the branch continues bitwise as the trunk did (the
-checkpoint is restored as ``pfsph resume`` restores it).  With one, the densities,
-pressures and accelerations are recomputed from the changed velocities before the
-first step, and the branch's first snapshot, at the checkpoint's step, shows the
-changed state.
+With no change of the flow and the trunk's checkpoint interval the branch continues
+bitwise as the trunk did (the checkpoint is restored as ``pfsph resume`` restores
+it; an extra checkpoint rebuilds the neighbour lists, after which the two agree to
+round-off only).  With a change, the accelerations (viscous term, damping) are
+recomputed from the changed velocities before the first step (densities and
+pressures depend on the positions only), the branch's first snapshot, at the
+checkpoint's step, shows the changed state, and its diagnostics get a row for it.
+The branch's ``run_wall_time_s`` includes the trunk's time up to the checkpoint;
+``wall_time_s`` is the branch's own.
 """
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -46,14 +49,16 @@ VELOCITY_CHANGES = ("zero", "remove-mean", "zero-below")
 
 
 def _checkpoint(run_dir: Path, step: int | None) -> Path:
-    found = sorted(run_dir.glob("checkpoints/checkpoint_*.npz"))
-    if not found:
+    from .run import latest_checkpoint
+    latest = latest_checkpoint(run_dir)
+    if latest is None:
         raise CaseError(f"{run_dir}: no checkpoint to branch from")
     if step is None:
-        return found[-1]
+        return latest
     path = run_dir / "checkpoints" / f"checkpoint_{step:08d}.npz"
     if not path.exists():
-        steps = ", ".join(str(int(p.stem.split("_")[1])) for p in found)
+        steps = ", ".join(str(int(p.stem.split("_")[1]))
+                          for p in sorted(run_dir.glob("checkpoints/checkpoint_*.npz")))
         raise CaseError(f"{run_dir}: no checkpoint at step {step} (there are: {steps})")
     return path
 
@@ -76,7 +81,6 @@ def _change_velocity(state: dict, velocity: str, below: float | None) -> int:
         top = float(state["solid_pos"][:, 1].max())
         changed = state["fluid_pos"][:, 1] < top + below
         v[changed] = 0.0
-    state["fluid_vel_extrapolated"][:] = v
     return int(changed.sum())
 
 
@@ -89,7 +93,7 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
     its latest) with the changes of the module doc.  Continue it with
     :func:`pfsph.run.resume_run`.  Returns what was done (also stored in meta.json
     under ``branched_from``)."""
-    from .run import _Writer       # the branch's directory is written as a run's
+    from .run import _Writer, clear_outputs   # the branch's directory is a run's
 
     run_dir, new = Path(run_dir), Path(new_dir)
     if not (run_dir / "case.toml").exists():
@@ -99,13 +103,14 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
     if new.exists() and any(new.iterdir()) and not overwrite:
         raise CaseError(f"{new}: output directory exists and is not empty (use --overwrite)")
     if velocity is not None and velocity not in VELOCITY_CHANGES:
-        raise CaseError(f"velocity = {velocity!r}: one of {', '.join(VELOCITY_CHANGES)}")
+        raise CaseError(f"velocity = {velocity!r}: must be one of {', '.join(VELOCITY_CHANGES)}")
     if (velocity == "zero-below") != (below is not None):
-        raise CaseError("a height 'below' is given with velocity = 'zero-below', and only then")
+        raise CaseError("velocity = 'zero-below' (--zero-velocity-below HEIGHT) needs a "
+                        "height 'below', and 'below' is allowed only with it")
     if below is not None and not below > 0:
-        raise CaseError(f"below = {below:g} m: must be > 0")
+        raise CaseError(f"--zero-velocity-below {below:g}: the height (m) must be > 0")
     if damping_time is not None and not damping_time > 0:
-        raise CaseError(f"damping time = {damping_time:g} s: must be > 0")
+        raise CaseError(f"--damping-time {damping_time:g}: must be > 0 (s)")
     case = load_case(run_dir / "case.toml")
     ckpt = _checkpoint(run_dir, step)
     with np.load(ckpt) as data:
@@ -116,11 +121,8 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
         if not end_time > t0:
             raise CaseError(f"end time = {end_time:g} s: must be after the checkpoint's "
                             f"time, {t0:g} s (step {int(state['step_count'])})")
-        if tc.time_step is None:
-            tc = replace(tc, end_time=end_time, n_steps=int(state["step_count"]) + int(
-                math.ceil((end_time - t0) / float(state["last_dt"]))))
-        else:
-            tc = replace(tc, end_time=end_time, n_steps=int(math.ceil(end_time / tc.time_step - 1e-9)))
+        # the step count follows from end_time when the case is read back (below)
+        tc = replace(tc, end_time=end_time)
     final = tc.end_time if tc.end_time is not None else tc.n_steps * tc.time_step
     relaxation = case.relaxation
     if damping_time is not None:
@@ -130,11 +132,12 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
     for key, every in (("snapshot_every", snapshot_every), ("checkpoint_every", checkpoint_every)):
         if every is not None:
             if not every >= 1:
-                raise CaseError(f"{key} = {every}: must be at least 1")
+                raise CaseError(f"--{key.replace('_', '-')} {every}: must be at least 1")
             output = replace(output, **{key: int(every)})
     equilibrium = replace(case.equilibrium, check_every=0.0) if run_to_end else case.equilibrium
-    branch = replace(case, time=tc, relaxation=relaxation, output=output, equilibrium=equilibrium)
-    case_from_dict(branch.to_dict())    # the branch's case.toml must load: checked first
+    # the case as `pfsph resume` will read it back from the branch's case.toml
+    branch = case_from_dict(replace(case, time=tc, relaxation=relaxation, output=output,
+                                    equilibrium=equilibrium).to_dict(), case.name)
     changed = 0 if velocity is None else _change_velocity(state, velocity, below)
     sim = Simulation.from_state(branch, state)
     if velocity is not None or damping_time is not None:
@@ -143,10 +146,7 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
     done = {"run": str(run_dir.resolve()), "step": int(state["step_count"]), "time": t0,
             "velocity": velocity, "below": below, "fluid_changed": changed,
             "damping_time": damping_time, "end_time": final, "run_to_end": run_to_end}
-    new.mkdir(parents=True, exist_ok=True)
-    for stale in (list(new.glob("checkpoints/*.npz")) + list(new.glob("snapshots/*.vtu"))
-                  + [new / f for f in ("meta.json", "diagnostics.npz", "particles.pvd")]):
-        stale.unlink(missing_ok=True)
+    clear_outputs(new)
     meta = json.loads((run_dir / "meta.json").read_text()) if (run_dir / "meta.json").exists() else {}
     checks = meta.get("equilibrium")
     if checks:                      # the checks up to the branch point; later ones are redone
@@ -158,9 +158,11 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
                                          "threads", "n_fluid", "n_solid", "case_source")
                    if k in meta},
                 status="branched", branched_from=done, equilibrium=checks)
-    writer.rows = json.loads(str(state["diagnostics_json"]))
-    before = float(state["run_wall_time_s"]) if "run_wall_time_s" in state else math.nan
-    writer.wall_before = None if math.isnan(before) else before
+    writer.restore(state)
+    writer.snapshots = []           # the trunk's snapshots are not in this directory
+    if velocity is not None or damping_time is not None:
+        writer.rows = [r for r in writer.rows if r["step"] < done["step"]]
+        writer.record(sim)          # the changed state
     writer.snapshot(sim)            # the branch's first snapshot: the (changed) state
     writer.checkpoint(sim)
     return done

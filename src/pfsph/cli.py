@@ -246,7 +246,7 @@ def _dispatch(args) -> int:
                           checkpoint_every=args.checkpoint_every, run_to_end=args.run_to_end,
                           overwrite=args.overwrite)
         changes = [f"velocity {velocity}" + (f" below {args.zero_velocity_below:g} m "
-                   f"({done['fluid_changed']} fluid particles)" if args.zero_velocity_below else "")
+                   f"({done['fluid_changed']} fluid particles)" if velocity == "zero-below" else "")
                    ] if velocity else []
         if args.damping_time is not None:
             changes.append(f"damping time {args.damping_time:g} s")

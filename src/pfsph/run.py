@@ -110,6 +110,13 @@ class _Writer:
         (self.out / "checkpoints").mkdir(exist_ok=True)
         atomic_write_text(self.out / "case.toml", tomli_w.dumps(self.case.to_dict()))
 
+    def restore(self, state: dict):
+        """Diagnostics, snapshot list and wall time up to the checkpoint ``state``."""
+        self.rows = json.loads(str(state["diagnostics_json"]))
+        self.snapshots = [tuple(s) for s in json.loads(str(state["snapshots_json"]))]
+        before = float(state["run_wall_time_s"]) if "run_wall_time_s" in state else np.nan
+        self.wall_before = None if np.isnan(before) else before
+
     def meta(self, **fields):
         path = self.out / "meta.json"
         meta = json.loads(path.read_text()) if path.exists() else {}
@@ -152,6 +159,15 @@ def _jsonable(value):
     if isinstance(value, np.generic):
         return value.item()
     raise TypeError(type(value))
+
+
+def clear_outputs(out: Path):
+    """Create ``out`` and remove what an earlier run left in it (checkpoints, snapshots,
+    meta.json, diagnostics, particles.pvd)."""
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in (list(out.glob("checkpoints/*.npz")) + list_snapshots(out)
+                  + [out / f for f in ("meta.json", "diagnostics.npz", "particles.pvd")]):
+        stale.unlink(missing_ok=True)
 
 
 def latest_checkpoint(out_dir) -> Path | None:
@@ -200,10 +216,7 @@ def run_case(case: Case | str | os.PathLike, out_dir, *, threads: int | None = N
     _set_threads(threads)
     sim = Simulation.from_case(case)          # CaseError here leaves nothing behind
     warn_cohesion(case)
-    out.mkdir(parents=True, exist_ok=True)
-    for stale in (list(out.glob("checkpoints/*.npz")) + list_snapshots(out)
-                  + [p for p in (out / "meta.json", out / "diagnostics.npz") if p.exists()]):
-        stale.unlink()
+    clear_outputs(out)
     writer = _Writer(out, case)
     writer.prepare()
     writer.meta(pfsph_version=__version__, numba_version=numba.__version__,
@@ -233,10 +246,7 @@ def resume_run(out_dir, *, threads: int | None = None, progress: bool = True) ->
         state = {k: data[k] for k in data.files}
     sim = Simulation.from_state(case, state)
     writer = _Writer(out, case)
-    writer.rows = json.loads(str(state["diagnostics_json"]))
-    writer.snapshots = [tuple(s) for s in json.loads(str(state["snapshots_json"]))]
-    before = float(state["run_wall_time_s"]) if "run_wall_time_s" in state else np.nan
-    writer.wall_before = None if np.isnan(before) else before
+    writer.restore(state)
     for snap in list_snapshots(out):            # written after the checkpoint: redo them
         if int(snap.stem.split("_")[1]) > sim.step_count:
             snap.unlink()
