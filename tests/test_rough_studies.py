@@ -162,7 +162,7 @@ def test_calibrated_parameters_interpolate_or_take_the_verified_runs(tmp_path):
     assert rough.calibrated_parameters(tmp_path, "t1ref")["solid_density"] == "reference"
 
 
-@pytest.mark.parametrize("study", ["tanner", "cox-voinov"])
+@pytest.mark.parametrize("study", ["tanner", "cox-voinov", "threshold"])
 def test_summation_only_studies_refuse_a_reference_calibration(study, tmp_path, capsys):
     from pfsph.cli import main
     _calibration(tmp_path, "t1ref", surface_tension=False, solid_density="reference")

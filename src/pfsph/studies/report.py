@@ -119,6 +119,14 @@ def _cox_voinov_section(r, fig_dir) -> list[str]:
                          f"{r['date']}", [("Fig. 5", png)], fig_dir)
 
 
+def _threshold_section(r, fig_dir) -> list[str]:
+    from . import threshold
+    png = threshold.plot_threshold(r, fig_dir / f"{r['study']}.png")
+    return _text_section(f"Static Cassie-Wenzel threshold, flow stopped (not in the paper) — `{r['study']}`",
+                         threshold.format_threshold(r) + f"\ncommit `{(r.get('git_commit') or 'unknown')[:10]}`, "
+                         f"{r['date']}", [("Delta P / p_c by outcome", png)], fig_dir)
+
+
 SECTIONS = (("surface_tension", _surface_tension_section),
             ("surface_tension_before_calibration", _surface_tension_section),
             ("table1", _table1_section),
@@ -126,7 +134,7 @@ SECTIONS = (("surface_tension", _surface_tension_section),
             ("table1_calibrated_sff", _table1_section))
 LATER = (("table2*", _rough_section), ("table3*", _rough_section), ("table4*", _rough_section),
          ("resolution*", _rough_section), ("tanner*", _tanner_section),
-         ("cox_voinov*", _cox_voinov_section))
+         ("cox_voinov*", _cox_voinov_section), ("static_threshold*", _threshold_section))
 
 
 def write_report(path="report/REPORT.md", results_dir=None) -> Path:
