@@ -128,7 +128,8 @@ def run_droplet(out_dir, grade, radius, params, *, protocol=PROTOCOL, lattice_sp
         return row
     if not (stopped / "case.toml").exists():
         branch_run(trunk, stopped, step=stop["step"], end_time=protocol["damped_until"],
-                   velocity="zero", damping_time=protocol["damping_time"], overwrite=True)
+                   velocity="zero", damping_time=protocol["damping_time"],
+                   snapshot_every=4 * SNAPSHOT_EVERY, overwrite=True)   # 1 GB less a droplet
     _check_branch(stopped, step=stop["step"], end_time=protocol["damped_until"],
                   damping_time=protocol["damping_time"])
     wall += _run_or_resume(None, stopped, threads, progress)
@@ -228,6 +229,11 @@ def _check_protocol(p):
                         "need 0 < trunk_until < damped_until < released_until")
 
 
+def _rings(s) -> str:
+    return "/".join("-" if v is None or math.isnan(v) else f"{v:.2f}"
+                    for v in (s.get("wet_fraction_ring1"), s.get("wet_fraction_ring2")))
+
+
 def _phi(s) -> str:
     if not s or s.get("wet_fraction") is None:
         return (s or {}).get("wetting_state") or "-"
@@ -239,7 +245,7 @@ def format_threshold(result) -> str:
     lines = [f"Static threshold (flow stopped when ring 1 or 2 is {p['stop_fill']:g} wet, no floor; "
              f"damped tau = {p['damping_time']:g} s to {p['damped_until'] * 1e3:g} ms, free to "
              f"{p['released_until'] * 1e3:g} ms)",
-             "  grade   R0 [mm]  dP [Pa]  dP/p_c  stop [ms]  at the stop                   "
+             "  grade   R0 [mm]  dP [Pa]  dP/p_c  stop [ms]  rings 1/2  at the stop                   "
              "damped end                    end                           outcome"]
     for r in result["rows"]:
         if r["stop"] is None:
@@ -249,6 +255,7 @@ def format_threshold(result) -> str:
             continue
         lines.append(f"  {r['grade']:7s} {r['radius'] * 1e3:<7.3g}  {r['laplace_pressure']:<7.1f}  "
                      f"{r['pressure_ratio']:<6.2f}  {r['stop']['time'] * 1e3:<9.2f}  "
+                     f"{_rings(r['stop']):9s}  "
                      f"{_phi(r['stop']):28s}  {_phi(r['damped_end']):28s}  {_phi(r['end']):28s}  "
                      f"{r['outcome']}")
     for g, b in result["brackets"].items():
