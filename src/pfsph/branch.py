@@ -22,7 +22,8 @@ Changes, applied at the checkpoint's time:
 * ``run_to_end``: switch the equilibrium stop off (``[equilibrium] check_every = 0``),
   e.g. to check that a state the rule calls static stays so once the damping ends;
 * ``snapshot_every`` / ``checkpoint_every``: new output intervals (steps), e.g. to
-  sample a window of the trunk more densely, or to have a checkpoint to branch at.
+  sample a window of the trunk more densely, or to have a checkpoint to branch at;
+  ``keep_checkpoints``: how many of the branch's latest checkpoints are kept.
 
 With no change of the flow and the trunk's checkpoint interval the branch continues
 bitwise as the trunk did (the checkpoint is restored as ``pfsph resume`` restores
@@ -87,8 +88,8 @@ def _change_velocity(state: dict, velocity: str, below: float | None) -> int:
 def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | None = None,
                velocity: str | None = None, below: float | None = None,
                damping_time: float | None = None, snapshot_every: int | None = None,
-               checkpoint_every: int | None = None, run_to_end: bool = False,
-               overwrite: bool = False) -> dict:
+               checkpoint_every: int | None = None, keep_checkpoints: int | None = None,
+               run_to_end: bool = False, overwrite: bool = False) -> dict:
     """Write ``new_dir``: the run in ``run_dir`` branched at checkpoint ``step`` (default:
     its latest) with the changes of the module doc.  Continue it with
     :func:`pfsph.run.resume_run`.  Returns what was done (also stored in meta.json
@@ -129,7 +130,8 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
         relaxation = Relaxation(duration=final, damping_time=damping_time,
                                 final_damping_time=damping_time)
     output = case.output
-    for key, every in (("snapshot_every", snapshot_every), ("checkpoint_every", checkpoint_every)):
+    for key, every in (("snapshot_every", snapshot_every), ("checkpoint_every", checkpoint_every),
+                       ("keep_checkpoints", keep_checkpoints)):
         if every is not None:
             if not every >= 1:
                 raise CaseError(f"--{key.replace('_', '-')} {every}: must be at least 1")

@@ -143,16 +143,19 @@ def add_cli(sub) -> None:
     th = ssub.add_parser("threshold", help="the model's static Cassie-Wenzel threshold: droplets "
                          "stopped when their central pits are half full, overdamped, released "
                          "(not a study of the paper; see pfsph.studies.threshold)")
+    from .threshold import PROTOCOL
     th.add_argument("-o", "--out", default="studies/threshold")
     th.add_argument("--name", default="static_threshold")
     th.add_argument("--calibration", default="table1_calibrated_sff")
     th.add_argument("--grades", nargs="+", default=["fine"], choices=("fine", "medium", "coarse"))
     th.add_argument("--radii", type=float, nargs="+", default=[0.5, 0.6, 0.7], help="R0 in mm")
-    th.add_argument("--stop-fill", type=float, default=0.45,
-                    help="stop at the first checkpoint with ring 1 or 2 this wet, floor dry")
-    th.add_argument("--damping-time", type=float, default=1e-4, help="tau of -v/tau (s)")
-    th.add_argument("--damped-until", type=float, default=0.040, help="end of the damping (s)")
-    th.add_argument("--released-until", type=float, default=0.055, help="end of the free run (s)")
+    for key, text in (("stop_fill", "stop at the first checkpoint with ring 1 or 2 this wet, "
+                                    "floor dry"),
+                      ("damping_time", "tau of -v/tau (s)"), ("damped_until", "end of the damping (s)"),
+                      ("released_until", "end of the free run (s)"),
+                      ("trunk_until", "end of the undamped trunk run (s)")):
+        th.add_argument("--" + key.replace("_", "-"), type=float, default=PROTOCOL[key],
+                        help=f"{text} (default {PROTOCOL[key]:g})")
     th.add_argument("--threads", type=int, default=None)
     th.add_argument("--results", default=None, help="results directory (default: results/)")
     th.add_argument("--quiet", action="store_true")
@@ -201,7 +204,8 @@ def main(args) -> int:
     if args.command == "calibrate" and args.what == "contact-angle":
         return _contact_angle(args)
     if args.command == "study" and args.which == "threshold":
-        return _threshold(args)
+        from .threshold import command
+        return command(args)
     if args.command == "study" and args.which == "cox-voinov":
         from . import cox_voinov
         from .common import DEFAULT_RESULTS_DIR
@@ -482,21 +486,3 @@ def _rough(args) -> int:
         print(resolution.format_resolution(result))
     return 0
 
-
-def _threshold(args) -> int:
-    from . import threshold
-    from .common import DEFAULT_RESULTS_DIR
-    params = _calibrated(args, summation_only=True)
-    if params is None:
-        return 2
-    protocol = {"stop_fill": args.stop_fill, "damping_time": args.damping_time,
-                "damped_until": args.damped_until, "released_until": args.released_until}
-    result = threshold.run_threshold(args.out, grades=tuple(args.grades), radii_mm=tuple(args.radii),
-                                     params=params, protocol=protocol, threads=args.threads,
-                                     progress=not args.quiet, results_dir=args.results,
-                                     name=args.name)
-    print(threshold.format_threshold(result))
-    png = threshold.plot_threshold(result, Path(args.results or DEFAULT_RESULTS_DIR) / "figures"
-                                   / f"{args.name}.png")
-    print(f"figure: {png}")
-    return 0
