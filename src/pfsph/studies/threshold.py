@@ -23,7 +23,6 @@ runs and resumes interrupted ones.
 """
 from __future__ import annotations
 
-import json
 import math
 import time
 from pathlib import Path
@@ -96,10 +95,8 @@ def _state(m) -> dict:
 
 
 def _meta(run_dir):
-    try:
-        return json.loads((run_dir / "meta.json").read_text())
-    except (OSError, ValueError):
-        return None
+    from ..sweep import _read_json       # None for a missing or half-written file
+    return _read_json(run_dir / "meta.json")
 
 
 def _run_or_resume(run_dir, threads, progress, case=None):
