@@ -689,3 +689,107 @@ def test_transition_figure_has_one_panel_per_grade_with_each_droplet_at_its_pres
         assert [float(y) for ln in paper if len(ln.get_xdata()) != 1
                 for y in set(ln.get_ydata())] == [rough.PAPER_TABLE3["p_c"][grade]]
         assert [t.get_text() for t in ax.texts] == ["0.84", "0.20", "0.30"]
+
+
+def _capture_cases(monkeypatch):
+    class Built(Exception):
+        pass
+
+    def capture(name, cases, *args, **kwargs):
+        raise Built(cases)
+
+    monkeypatch.setattr(rough, "_run", capture)
+    return Built
+
+
+def test_table3_pit_depth_makes_the_blocks_taller_and_nothing_else(monkeypatch, tmp_path):
+    # --pit-depth 4e-4: the paper's fine blocks (l, d, centres) 8 dx tall instead of 4;
+    # the extra solid is exactly the blocks' footprint times 4 more lattice layers
+    built = _capture_cases(monkeypatch)
+    params = {"fluid_fluid_strength": 5.3e-6, "surface_tension": 0.075,
+              "hydrophobic": {"solid_fluid_strength": 1e-7, "theta": 122.7, "verified": True}}
+    cases = {}
+    for depth in (None, 4e-4):
+        with pytest.raises(built) as b:
+            rough.run_table3("unused", grades=("fine",), radii_mm=(0.8,), params=params,
+                             pit_depth=depth, results_dir=tmp_path)
+        (cases[depth],) = b.value.args[0].values()
+    paper, deep = cases[None], cases[4e-4]
+    body = {d: [b for b in c.bodies if b.kind == "rough_surface"][0] for d, c in cases.items()}
+    assert body[None].height == 2e-4 and body[4e-4].height == 4e-4
+    assert "_H0.4mm_" in deep.name and "_H" not in paper.name
+    # the solid moves 4 dx down under the block tops, which stay at y = 0: a block
+    # column holds 4 more particles, a pit column the same 4 dx under a floor 4 dx lower
+    cols, floor = {}, {}
+    for d, c in cases.items():
+        s = build_particles(c).solid_positions
+        ij = np.round(s[:, [0, 2]] / DX).astype(int)
+        keys, inverse = np.unique(ij, axis=0, return_inverse=True)
+        counts = np.bincount(inverse.ravel())
+        tops = np.full(len(keys), -np.inf)
+        np.maximum.at(tops, inverse.ravel(), s[:, 1])
+        cols[d] = dict(zip(map(tuple, keys), zip(counts, tops)))
+        floor[d] = tops.min()
+    assert cols[None].keys() == cols[4e-4].keys()
+    for key, (n, top) in cols[None].items():
+        n_deep, top_deep = cols[4e-4][key]
+        if np.isclose(top, 0.0):
+            assert n_deep == n + 4 and np.isclose(top_deep, 0.0, atol=1e-12)
+        else:
+            assert n_deep == n == 5 and np.isclose(top_deep, top - 4 * DX, atol=1e-12)
+    assert np.isclose(floor[None], -2e-4, atol=1e-12) and np.isclose(floor[4e-4], -4e-4, atol=1e-12)
+    # the same droplet, start and time step
+    assert np.array_equal(build_particles(paper).fluid_positions, build_particles(deep).fluid_positions)
+    assert paper.time == deep.time
+
+
+@pytest.mark.parametrize("depth, needle", [
+    ("3.3e-4", "pit_depth = 0.00033 m: must be a whole number of lattice spacings (dx = 5e-05 m; 6.6 dx given)"),
+    ("0", "pit_depth = 0.0: must be a positive length in m"),
+    ("-2e-4", "pit_depth = -0.0002: must be a positive length in m"),
+])
+def test_table3_refuses_a_pit_depth_off_the_lattice_in_one_line(depth, needle, tmp_path, capsys):
+    from pfsph.cli import main
+    _calibration(tmp_path)
+    assert main(["study", "table3", "--results", str(tmp_path), "-o", str(tmp_path / "o"),
+                 "--calibration", "t1", f"--pit-depth={depth}", "--name", "deep"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and needle in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_table3_rows_of_another_pit_depth_are_refused_not_merged(tmp_path, monkeypatch, capsys):
+    # a stored Table III study (rows without pit_depth are the paper's 0.2 mm pits): a
+    # call with deeper pits under the same name is refused before any run, and one under
+    # its own name stores its depth and the mouth-only rule for 8-layer pits
+    from pfsph.cli import main
+    _calibration(tmp_path)
+    (tmp_path / "table3.json").write_text(json.dumps({"lattice_spacing": DX, "rows": [],
+                                                      "parameters": {}}))
+    assert main(["study", "table3", "--results", str(tmp_path), "-o", str(tmp_path / "o"),
+                 "--calibration", "t1", "--pit-depth", "4e-4"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert ("table3: the stored Table III rows have pits 0.2 mm deep, this call's are 0.4 mm: "
+            "store it under another name (--name)") in err
+    assert not (tmp_path / "o").exists()
+    stored = json.loads((tmp_path / "table3.json").read_text())
+    assert stored["rows"] == []
+
+    def finished(name, cases, *args, **kwargs):      # two droplets that wet 2 of 8 layers
+        m = {"theta_x": 130.0, "theta_z": 130.0, "epsilon": 0.5, "wetting_state": rough.CW,
+             "wet_fraction": 0.3, "wet_reach": 0.25, "floor_fraction": 0.0,
+             "equivalent_radius": 1.0e-3, "height": 1e-3, "time": 0.03,
+             "equilibrium_reached": True, "n_stray": 0}
+        return {k: {"status": "finished", "measure": m, "wall_time": 1.0} for k in cases}, 2.0
+
+    monkeypatch.setattr(rough, "_run", finished)
+    assert main(["study", "table3", "--results", str(tmp_path), "-o", str(tmp_path / "o"),
+                 "--calibration", "t1", "--pit-depth", "4e-4", "--name", "deep",
+                 "--grades", "fine", "--radii", "1.0"]) == 0
+    out = capsys.readouterr().out
+    deep = json.loads((tmp_path / "deep.json").read_text())
+    assert deep["pit_depth"] == 4e-4
+    assert "pits H = 0.4 mm = 8 dx deep (not the paper's 0.2 mm" in out
+    # reach 0.25 of 8 layers is 2 layers: below the band (Delta P 150 Pa) but not
+    # mouth-only in 8-layer pits
+    assert deep["summary"]["below_band"] == 1 and deep["summary"]["below_band_mouth_only"] == 0

@@ -87,6 +87,9 @@ def add_cli(sub) -> None:
         if which == "table3":
             q.add_argument("--grades", nargs="+", default=None, choices=("fine", "medium", "coarse"))
             q.add_argument("--radii", type=float, nargs="+", default=None, help="R0 in mm")
+            q.add_argument("--pit-depth", type=float, default=None, metavar="H",
+                           help="block height H in m, a whole number of dx (default the "
+                                "paper's 2e-4); not the paper's surfaces: needs its own --name")
         if which == "table4":
             q.add_argument("--radii", type=float, nargs="+", default=None, help="R0 in mm")
             q.add_argument("--placements", nargs="+", default=None,
@@ -449,6 +452,8 @@ def _rough(args) -> int:
             kw["radii_mm"] = tuple(args.radii)
         if args.placement != "contact":
             kw["placement"] = args.placement
+        if args.pit_depth is not None:
+            kw["pit_depth"] = args.pit_depth
         result = rough.run_table3(args.out, **common, **kw)
         print(rough_tables.format_table3(result))
         print(f"figure: {rough_figures.plot_transition(result, fig_dir / f'fig17_18_{args.name}.png')}")

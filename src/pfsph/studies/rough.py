@@ -30,6 +30,7 @@ s_ff = 3.5e-6, s_sf = 0 and 1.3e-6 (see results/ and report/REPORT.md).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 import time
@@ -44,6 +45,8 @@ GRADES = ("fine", "medium", "coarse")
 KINDS = ("rectangular", "dual_rectangular", "sinusoidal", "dual_sinusoidal")
 SURFACES = tuple(f"{k}_{g}" for k in KINDS for g in GRADES)
 C, W, CW = "Cassie", "Wenzel", "Cassie-Wenzel"
+#: H of the paper's rectangular and dual-rectangular surfaces (SPEC S3), m
+PAPER_PIT_DEPTH = PAPER_SURFACES["dual_rectangular_fine"]["height"]
 
 #: Table II: (theta_x, theta_z, state) hydrophobic, then hydrophilic.  States from the
 #: text of §V-VI; "droplets on the coarse sinusoidal and dual-sinusoidal surfaces are
@@ -342,21 +345,59 @@ def _transition_rows(results, keys, params, grade_of):
     return rows
 
 
+def _check_pit_depth(pit_depth, lattice_spacing):
+    """``pit_depth`` of :func:`run_table3`: None (the paper's H) or a positive length
+    that is a whole number of lattice spacings (the solid fills y < S on the lattice,
+    so any other depth would be rounded by the lattice)."""
+    if pit_depth is None:
+        return PAPER_PIT_DEPTH
+    if not (isinstance(pit_depth, numbers.Real) and not isinstance(pit_depth, bool)
+            and pit_depth > 0 and math.isfinite(pit_depth)):
+        raise CaseError(f"pit_depth = {pit_depth!r}: must be a positive length in m")
+    layers = pit_depth / lattice_spacing
+    if abs(layers - round(layers)) > 1e-6 * max(1.0, layers):
+        raise CaseError(f"pit_depth = {pit_depth:g} m: must be a whole number of lattice "
+                        f"spacings (dx = {lattice_spacing:g} m; {layers:.3g} dx given)")
+    return float(pit_depth)
+
+
+def _stored_pit_depth(result) -> float:
+    """The pit depth of a stored Table III study (rows stored before the option have the
+    paper's)."""
+    return result.get("pit_depth", PAPER_PIT_DEPTH)
+
+
 def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], params=None,
                lattice_spacing=5e-5, workers=1, scheduler=None, progress=True, results_dir=None,
-               name="table3", **case_options) -> dict:
-    """Table III / Fig. 17-18: hydrophobic dual-rectangular surfaces, R0 = 0.5-1.6 mm."""
+               name="table3", pit_depth=None, **case_options) -> dict:
+    """Table III / Fig. 17-18: hydrophobic dual-rectangular surfaces, R0 = 0.5-1.6 mm.
+    ``pit_depth``: the block height H in m (default the paper's 0.2 mm); not a study of
+    the paper: it tests whether the pits' depth in support radii, which Eq. 30's p_c does
+    not contain, decides the state.  Rows stored under ``name`` with another depth are
+    refused before anything runs."""
+    depth = _check_pit_depth(pit_depth, lattice_spacing)
+    old = load_result(name, results_dir)
+    if old is not None and not math.isclose(_stored_pit_depth(old), depth, rel_tol=1e-9):
+        raise CaseError(f"{name}: the stored Table III rows have pits "
+                        f"{_stored_pit_depth(old) * 1e3:g} mm deep, this call's are "
+                        f"{depth * 1e3:g} mm: store it under another name (--name)")
     params = params or calibrated_parameters(results_dir)
     _check_surface_tension(params, results_dir)
     s = params["hydrophobic"]["solid_fluid_strength"]
     cases, keys = {}, {}
     for g in grades:
+        paper_geo = RoughSurface(**PAPER_SURFACES[f"dual_rectangular_{g}"])
         for r in radii_mm:
             key = f"{g}_R{r:g}mm"
-            cases[key] = rough_case(f"dual_rectangular_{g}", s, radius=r * 1e-3,
+            if math.isclose(depth, paper_geo.height, rel_tol=1e-9):
+                surface, label = f"dual_rectangular_{g}", {}
+            else:      # the paper's blocks, made taller; the name says so
+                surface = dataclasses.replace(paper_geo, height=depth)
+                label = {"name": f"dual_rectangular_{g}_H{depth * 1e3:g}mm_ssf{s:.4g}_R{r:g}mm"}
+            cases[key] = rough_case(surface, s, radius=r * 1e-3,
                                     lattice_spacing=lattice_spacing,
                                     fluid_fluid_strength=params["fluid_fluid_strength"],
-                                    **case_options)
+                                    **label, **case_options)
             i = paper_table3_index(r)
             keys[key] = {"grade": g, "radius": r * 1e-3,
                          "paper_theta_x": None if i is None else PAPER_TABLE3["theta_x"][g][i],
@@ -371,9 +412,8 @@ def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], par
     rows.sort(key=lambda r: (GRADES.index(r["grade"]), r["radius"]))
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
                "study_wall_time_s": wall,
-               "summary": transition_summary(rows, pit_layers=round(
-                   PAPER_SURFACES["dual_rectangular_fine"]["height"] / lattice_spacing)),
-               "solid_density": solid_density, "placement": placement}
+               "summary": transition_summary(rows, pit_layers=round(depth / lattice_spacing)),
+               "solid_density": solid_density, "placement": placement, "pit_depth": depth}
     if placement == "slow":
         payload["slow_schedule"] = _slow_schedule()
     payload["stored_as"] = str(store_result(name, payload, results_dir))

@@ -6,10 +6,11 @@ and the notes on droplets whose liquid reached the end of the solid."""
 from __future__ import annotations
 
 import functools
+import math
 
 from ..rough import PAPER_SURFACES, RoughSurface, hemiwicking_angle
 from .common import solid_density_label, solid_density_of
-from .rough import PAPER_TABLE3, _slow_schedule, paper_table3_index
+from .rough import PAPER_PIT_DEPTH, PAPER_TABLE3, _slow_schedule, paper_table3_index
 
 
 def _placement_label(result) -> str:
@@ -154,12 +155,23 @@ def format_table2(result) -> str:
     return "\n".join(lines)
 
 
+def _pit_depth_clause(result) -> str:
+    """', pits H = ... deep (not the paper's 0.2 mm)' for a study run with another
+    block height (rough.run_table3's pit_depth); '' for the paper's."""
+    depth = result.get("pit_depth", PAPER_PIT_DEPTH)
+    if math.isclose(depth, PAPER_PIT_DEPTH, rel_tol=1e-9):
+        return ""
+    layers = depth / result["lattice_spacing"]
+    return (f", pits H = {depth * 1e3:g} mm = {layers:.0f} dx deep (not the paper's "
+            f"{PAPER_PIT_DEPTH * 1e3:g} mm; the wet fraction's mouth layer is 1/{layers:.0f})")
+
+
 def format_table3(result) -> str:
     p = result["parameters"]
     lines = [f"Table III: hydrophobic dual-rectangular surfaces{_solid_density_clause(result)}, "
              f"{_placement_label(result)}, s_sf = "
              f"{p['hydrophobic']['solid_fluid_strength']:.4g} N (theta_0 = {p['hydrophobic']['theta']:.1f} deg), "
-             f"sigma = {p['surface_tension'] * 1e3:.1f} mN/m",
+             f"sigma = {p['surface_tension'] * 1e3:.1f} mN/m{_pit_depth_clause(result)}",
              "  grade   R0[mm] R_eq[mm] (paper)  dP[Pa] (paper)  p_c[Pa] (paper)  theta_x paper  "
              "theta_z paper  state (wet, floor)          paper"]
     for r in result["rows"]:
