@@ -731,6 +731,8 @@ def test_table3_pit_depth_makes_the_blocks_taller_and_nothing_else(monkeypatch, 
         cols[d] = dict(zip(map(tuple, keys), zip(counts, tops)))
         floor[d] = tops.min()
     assert cols[None].keys() == cols[4e-4].keys()
+    block_tops = [np.isclose(top, 0.0) for n, top in cols[None].values()]
+    assert any(block_tops) and not all(block_tops)        # both kinds of column checked
     for key, (n, top) in cols[None].items():
         n_deep, top_deep = cols[4e-4][key]
         if np.isclose(top, 0.0):
@@ -793,3 +795,17 @@ def test_table3_rows_of_another_pit_depth_are_refused_not_merged(tmp_path, monke
     # reach 0.25 of 8 layers is 2 layers: below the band (Delta P 150 Pa) but not
     # mouth-only in 8-layer pits
     assert deep["summary"]["below_band"] == 1 and deep["summary"]["below_band_mouth_only"] == 0
+    # the paper's depth under that name is refused the other way round
+    assert main(["study", "table3", "--results", str(tmp_path), "-o", str(tmp_path / "o2"),
+                 "--calibration", "t1", "--name", "deep", "--grades", "fine", "--radii", "1.0"]) == 2
+    assert "deep: the stored Table III rows have pits 0.4 mm deep, this call's are 0.2 mm" in (
+        capsys.readouterr().err)
+    # a default call on the study stored without pit_depth (the paper's pits) merges
+    # with it, stores the paper's depth, prints no depth clause and counts the same row
+    # (reach 0.25 of 4 layers: the mouth layer) as mouth-only
+    assert main(["study", "table3", "--results", str(tmp_path), "-o", str(tmp_path / "o3"),
+                 "--calibration", "t1", "--grades", "fine", "--radii", "1.0"]) == 0
+    out = capsys.readouterr().out
+    paper = json.loads((tmp_path / "table3.json").read_text())
+    assert paper["pit_depth"] == 2e-4 and "pits H =" not in out and len(paper["rows"]) == 1
+    assert paper["summary"]["below_band_mouth_only"] == 1

@@ -89,7 +89,8 @@ def add_cli(sub) -> None:
             q.add_argument("--radii", type=float, nargs="+", default=None, help="R0 in mm")
             q.add_argument("--pit-depth", type=float, default=None, metavar="H",
                            help="block height H in m, a whole number of dx (default the "
-                                "paper's 2e-4); not the paper's surfaces: needs its own --name")
+                                "paper's 2e-4); not the paper's surfaces: needs its own --name "
+                                "and -o")
         if which == "table4":
             q.add_argument("--radii", type=float, nargs="+", default=None, help="R0 in mm")
             q.add_argument("--placements", nargs="+", default=None,
