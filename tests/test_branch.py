@@ -157,6 +157,60 @@ def test_damping_from_the_branch_point_slows_the_liquid(trunk, tmp_path):
     assert speed["damped"] < 0.5 * speed["free"], speed
 
 
+def _acc_at(directory, step):
+    with np.load(directory / "checkpoints" / f"checkpoint_{step:08d}.npz") as c:
+        return c["fluid_pos"].copy(), c["fluid_acc"].copy(), c["solid_pos"].copy()
+
+
+@pytest.fixture(scope="module")
+def touching(tmp_path_factory):
+    """The tiny droplet lowered so that its lower part is within h of the plate."""
+    d = _case()
+    d["bodies"][0]["centre"] = [0.0, 5e-4, 0.0]
+    work = tmp_path_factory.mktemp("touching")
+    assert run_case(case_from_dict(d), work / "T", progress=False).steps == 60
+    return work / "T"
+
+
+def test_switching_the_solid_fluid_strength_changes_only_the_liquid_near_the_solid(touching,
+                                                                                    tmp_path):
+    trunk = touching
+    s0 = load_case(trunk / "case.toml").forces.solid_fluid_strength
+    for name, s_sf in (("one", s0 + 1e-6), ("two", s0 + 2e-6)):
+        done = branch_run(trunk, tmp_path / name, step=40, solid_fluid_strength=s_sf)
+        assert done["solid_fluid_strength"] == s_sf and done["trunk_solid_fluid_strength"] == s0
+        assert load_case(tmp_path / name / "case.toml").forces.solid_fluid_strength == s_sf
+    pos, acc0, solid = _acc_at(trunk, 40)
+    _, acc1, _ = _acc_at(tmp_path / "one", 40)
+    _, acc2, _ = _acc_at(tmp_path / "two", 40)
+    np.testing.assert_array_equal(_acc_at(tmp_path / "one", 40)[0], pos)   # same state
+    # Eq. 11's solid-fluid force acts within the support radius h only, and nothing else
+    # (densities, pressures, viscosity) depends on s_sf: the liquid farther than h from
+    # every solid particle keeps its acceleration (to round-off: the checkpoint's was
+    # summed before the re-sort that precedes a checkpoint), that within reach changes
+    h = load_case(trunk / "case.toml").resolution.support_radius
+    nearest = np.sqrt(((pos[:, None, :] - solid[None, :, :]) ** 2).sum(-1)).min(1)
+    far, near = nearest > h * (1 + 1e-9), nearest < 0.9 * h
+    assert far.sum() > 10 and near.sum() > 10
+    np.testing.assert_allclose(acc1[far], acc0[far], rtol=1e-12, atol=1e-12 * np.abs(acc0).max())
+    assert np.abs(acc1[near] - acc0[near]).max() > 1.0                  # m/s^2
+    # and the force is linear in s_sf: twice the change of strength, twice the change
+    np.testing.assert_allclose(acc2 - acc0, 2.0 * (acc1 - acc0), rtol=1e-9,
+                               atol=1e-9 * np.abs(acc2 - acc0).max())
+    # the branch runs on with the new strength, which resume reads back from its case
+    assert resume_run(tmp_path / "one", progress=False).steps == 60
+    assert not np.array_equal(_snapshot(tmp_path / "one", 60).positions,
+                              _snapshot(trunk, 60).positions)
+
+
+def test_the_same_solid_fluid_strength_is_an_unchanged_branch(trunk, tmp_path):
+    s0 = load_case(trunk / "case.toml").forces.solid_fluid_strength
+    branch_run(trunk, tmp_path / "B", step=20, solid_fluid_strength=s0)
+    resume_run(tmp_path / "B", progress=False)
+    np.testing.assert_array_equal(_snapshot(tmp_path / "B", 60).positions,
+                                  _snapshot(trunk, 60).positions)
+
+
 @pytest.mark.parametrize("kwargs, needle", [
     ({"step": 30}, "no checkpoint at step 30 (there are: 20, 40)"),
     ({"end_time": 30 * DT}, "must be after the checkpoint's time"),
@@ -166,6 +220,8 @@ def test_damping_from_the_branch_point_slows_the_liquid(trunk, tmp_path):
     ({"velocity": "zero-below", "below": -1e-4}, "--zero-velocity-below -0.0001: the height"),
     ({"damping_time": 0.0}, "--damping-time 0: must be > 0"),
     ({"checkpoint_every": 0}, "--checkpoint-every 0: must be at least 1"),
+    ({"solid_fluid_strength": -1e-7}, "--solid-fluid-strength -1e-07: must be a finite"),
+    ({"solid_fluid_strength": float("nan")}, "--solid-fluid-strength nan: must be a finite"),
 ])
 def test_bad_branch_requests_are_refused(trunk, tmp_path, kwargs, needle):
     with pytest.raises(CaseError, match=re.escape(needle)):
@@ -180,6 +236,8 @@ def test_zero_velocity_below_needs_a_solid(tmp_path):
     run_case(case_from_dict(d), tmp_path / "T", progress=False)
     with pytest.raises(CaseError, match="no solid"):
         branch_run(tmp_path / "T", tmp_path / "B", velocity="zero-below", below=1e-4)
+    with pytest.raises(CaseError, match="no solid particles"):
+        branch_run(tmp_path / "T", tmp_path / "B", solid_fluid_strength=1e-6)
     assert not (tmp_path / "B").exists()
 
 

@@ -19,6 +19,11 @@ Changes, applied at the checkpoint's time:
 * ``damping_time``: the relaxation damping -v / tau (:class:`pfsph.case.Relaxation`)
   with a constant tau from the checkpoint to the new end time.  The equilibrium rule
   never stops a run during damping, so a damped branch runs to its end time;
+* ``solid_fluid_strength``: a new s_sf (N) of Eq. 11 from the checkpoint on (the
+  wettability switched, as electrowetting or a coating would): a droplet spread at a
+  larger s_sf then recedes towards the new, larger angle, which measures the static
+  receding angle, hence the contact-angle hysteresis of the model (the advancing angle
+  is what a droplet released as a sphere comes to);
 * ``run_to_end``: switch the equilibrium stop off (``[equilibrium] check_every = 0``),
   e.g. to check that a state the rule calls static stays so once the damping ends;
 * ``snapshot_every`` / ``checkpoint_every``: new output intervals (steps), e.g. to
@@ -28,8 +33,8 @@ Changes, applied at the checkpoint's time:
 With no change of the flow and the trunk's checkpoint interval the branch continues
 bitwise as the trunk did (the checkpoint is restored as ``pfsph resume`` restores
 it; an extra checkpoint rebuilds the neighbour lists, after which the two agree to
-round-off only).  With a change, the accelerations (viscous term, damping) are
-recomputed from the changed velocities before the first step (densities and
+round-off only).  With a change, the accelerations (viscous term, damping, solid-fluid force) are
+recomputed from the changed state before the first step (densities and
 pressures depend on the positions only), the branch's first snapshot, at the
 checkpoint's step, shows the changed state, and its diagnostics get a row for it.
 The branch's ``run_wall_time_s`` includes the trunk's time up to the checkpoint;
@@ -38,6 +43,7 @@ The branch's ``run_wall_time_s`` includes the trunk's time up to the checkpoint;
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -89,6 +95,7 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
                velocity: str | None = None, below: float | None = None,
                damping_time: float | None = None, snapshot_every: int | None = None,
                checkpoint_every: int | None = None, keep_checkpoints: int | None = None,
+               solid_fluid_strength: float | None = None,
                run_to_end: bool = False, overwrite: bool = False) -> dict:
     """Write ``new_dir``: the run in ``run_dir`` branched at checkpoint ``step`` (default:
     its latest) with the changes of the module doc.  Continue it with
@@ -112,10 +119,19 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
         raise CaseError(f"--zero-velocity-below {below:g}: the height (m) must be > 0")
     if damping_time is not None and not damping_time > 0:
         raise CaseError(f"--damping-time {damping_time:g}: must be > 0 (s)")
+    if solid_fluid_strength is not None and not (math.isfinite(solid_fluid_strength)
+                                                 and solid_fluid_strength >= 0):
+        raise CaseError(f"--solid-fluid-strength {solid_fluid_strength:g}: must be a finite "
+                        "s_sf >= 0 (N)")
     case = load_case(run_dir / "case.toml")
     ckpt = _checkpoint(run_dir, step)
     with np.load(ckpt) as data:
         state = {k: np.copy(data[k]) for k in data.files}
+    forces = case.forces
+    if solid_fluid_strength is not None:
+        if not len(state["solid_pos"]):
+            raise CaseError("--solid-fluid-strength: the run has no solid particles")
+        forces = replace(forces, solid_fluid_strength=float(solid_fluid_strength))
     t0 = float(state["time"])
     tc = case.time
     if end_time is not None:
@@ -139,15 +155,24 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
     equilibrium = replace(case.equilibrium, check_every=0.0) if run_to_end else case.equilibrium
     # the case as `pfsph resume` will read it back from the branch's case.toml
     branch = case_from_dict(replace(case, time=tc, relaxation=relaxation, output=output,
-                                    equilibrium=equilibrium).to_dict(), case.name)
+                                    equilibrium=equilibrium, forces=forces).to_dict(), case.name)
+    switched = (solid_fluid_strength is not None
+                and forces.solid_fluid_strength != case.forces.solid_fluid_strength)
     changed = 0 if velocity is None else _change_velocity(state, velocity, below)
     sim = Simulation.from_state(branch, state)
     if velocity is not None or damping_time is not None:
         sim.compute_rhs(sim.fluid_vel)     # accelerations of the changed state
         sim.report = sim._check(sim.last_dt)
+    elif switched:
+        # the viscous term from the velocities the trunk's step used for it, so that
+        # only the solid-fluid force differs from the checkpoint's accelerations
+        sim.compute_rhs(sim.fluid_vel_extrapolated)
+        sim.report = sim._check(sim.last_dt)
     done = {"run": str(run_dir.resolve()), "step": int(state["step_count"]), "time": t0,
             "velocity": velocity, "below": below, "fluid_changed": changed,
-            "damping_time": damping_time, "end_time": final, "run_to_end": run_to_end}
+            "damping_time": damping_time, "end_time": final, "run_to_end": run_to_end,
+            "solid_fluid_strength": forces.solid_fluid_strength,
+            "trunk_solid_fluid_strength": case.forces.solid_fluid_strength}
     clear_outputs(new)
     meta = json.loads((run_dir / "meta.json").read_text()) if (run_dir / "meta.json").exists() else {}
     checks = meta.get("equilibrium")
@@ -162,7 +187,7 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
                 status="branched", branched_from=done, equilibrium=checks)
     writer.restore(state)
     writer.snapshots = []           # the trunk's snapshots are not in this directory
-    if velocity is not None or damping_time is not None:
+    if velocity is not None or damping_time is not None or switched:
         writer.rows = [r for r in writer.rows if r["step"] < done["step"]]
         writer.record(sim)          # the changed state
     writer.snapshot(sim)            # the branch's first snapshot: the (changed) state

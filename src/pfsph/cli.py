@@ -34,7 +34,7 @@ def _parser() -> argparse.ArgumentParser:
 
     br = sub.add_parser("branch", help="continue a run from one of its checkpoints in a new "
                         "directory, with the flow changed there (stopped, its mean removed, "
-                        "or damped)")
+                        "or damped) or the wettability switched")
     br.add_argument("run", help="output directory of the run to branch")
     br.add_argument("-o", "--out", required=True, help="output directory of the branch")
     br.add_argument("--step", type=int, default=None,
@@ -52,6 +52,10 @@ def _parser() -> argparse.ArgumentParser:
                         "the highest solid particle")
     br.add_argument("--damping-time", type=float, default=None, metavar="TAU",
                     help="damp every fluid velocity by -v/TAU (s) from the branch point on")
+    br.add_argument("--solid-fluid-strength", type=float, default=None, metavar="S_SF",
+                    help="a new solid-fluid strength s_sf (N, Eq. 11) from the branch point on: "
+                    "the wettability switched (e.g. a spread droplet made to recede, to "
+                    "measure the receding angle)")
     br.add_argument("--run-to-end", action="store_true",
                     help="no equilibrium stop: run to the end time even once static")
     br.add_argument("--snapshot-every", type=int, default=None, metavar="STEPS",
@@ -244,12 +248,16 @@ def _dispatch(args) -> int:
                           velocity=velocity, below=args.zero_velocity_below,
                           damping_time=args.damping_time, snapshot_every=args.snapshot_every,
                           checkpoint_every=args.checkpoint_every, run_to_end=args.run_to_end,
+                          solid_fluid_strength=args.solid_fluid_strength,
                           overwrite=args.overwrite)
         changes = [f"velocity {velocity}" + (f" below {args.zero_velocity_below:g} m "
                    f"({done['fluid_changed']} fluid particles)" if velocity == "zero-below" else "")
                    ] if velocity else []
         if args.damping_time is not None:
             changes.append(f"damping time {args.damping_time:g} s")
+        if args.solid_fluid_strength is not None:
+            changes.append(f"s_sf {done['trunk_solid_fluid_strength']:g} -> "
+                           f"{done['solid_fluid_strength']:g} N")
         print(f"{args.out}: branched from {args.run} at step {done['step']} "
               f"(t = {done['time'] * 1e3:.4g} ms), {', '.join(changes) or 'unchanged'}, "
               f"to t = {done['end_time'] * 1e3:.4g} ms")
