@@ -164,6 +164,9 @@ def add_cli(sub) -> None:
     th.add_argument("--results", default=None, help="results directory (default: results/)")
     th.add_argument("--quiet", action="store_true")
 
+    from .hysteresis import add_parser as add_hysteresis
+    add_hysteresis(ssub)
+
     r = sub.add_parser("report", help="Markdown page of every stored study beside the paper")
     r.add_argument("-o", "--out", default="report/REPORT.md")
     r.add_argument("--results", default=None, help="results directory (default: results/)")
@@ -209,6 +212,9 @@ def main(args) -> int:
         return _contact_angle(args)
     if args.command == "study" and args.which == "threshold":
         from .threshold import command
+        return command(args)
+    if args.command == "study" and args.which == "hysteresis":
+        from .hysteresis import command
         return command(args)
     if args.command == "study" and args.which == "cox-voinov":
         from . import cox_voinov

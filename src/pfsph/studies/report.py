@@ -127,6 +127,14 @@ def _threshold_section(r, fig_dir) -> list[str]:
                          f"{r['date']}", [("Delta P / p_c by outcome", png)], fig_dir)
 
 
+def _hysteresis_section(r, fig_dir) -> list[str]:
+    from . import hysteresis
+    png = hysteresis.plot_study(r, fig_dir / f"{r['study']}.png")
+    return _text_section(f"Contact-angle hysteresis on the smooth plate (not in the paper) — `{r['study']}`",
+                         hysteresis.format_study(r) + f"\ncommit `{(r.get('git_commit') or 'unknown')[:10]}`, "
+                         f"{r['date']}", [("static angle by path", png)], fig_dir)
+
+
 SECTIONS = (("surface_tension", _surface_tension_section),
             ("surface_tension_before_calibration", _surface_tension_section),
             ("table1", _table1_section),
@@ -134,7 +142,8 @@ SECTIONS = (("surface_tension", _surface_tension_section),
             ("table1_calibrated_sff", _table1_section))
 LATER = (("table2*", _rough_section), ("table3*", _rough_section), ("table4*", _rough_section),
          ("resolution*", _rough_section), ("tanner*", _tanner_section),
-         ("cox_voinov*", _cox_voinov_section), ("static_threshold*", _threshold_section))
+         ("cox_voinov*", _cox_voinov_section), ("static_threshold*", _threshold_section),
+         ("hysteresis*", _hysteresis_section))
 
 
 def write_report(path="report/REPORT.md", results_dir=None) -> Path:
