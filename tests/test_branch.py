@@ -203,6 +203,26 @@ def test_switching_the_solid_fluid_strength_changes_only_the_liquid_near_the_sol
                               _snapshot(trunk, 60).positions)
 
 
+def test_a_switched_branch_starts_the_equilibrium_rule_afresh(tmp_path):
+    d = _case()
+    d["equilibrium"] = {"check_every": 1e-5, "max_rms_speed": 1e3, "max_angle_drift": 1e3,
+                        "min_time": 30 * DT}
+    result = run_case(case_from_dict(d), tmp_path / "T", progress=False)
+    assert 30 <= result.steps < 40              # the loose rule calls it static early
+    done = branch_run(tmp_path / "T", tmp_path / "B", end_time=100 * DT,
+                      solid_fluid_strength=1e-6)
+    assert done["step"] == 20
+    # the trunk's checks are dropped and its settling allowance counts from the switch:
+    # unswitched, the branch would stop at its first check after 30 DT
+    assert json.loads((tmp_path / "B" / "meta.json").read_text())["equilibrium"]["checks"] == []
+    case = load_case(tmp_path / "B" / "case.toml")
+    assert case.equilibrium.min_time == pytest.approx(done["time"] + 30 * DT)
+    steps = resume_run(tmp_path / "B", progress=False).steps
+    assert 20 + 30 <= steps < 100
+    assert branch_run(tmp_path / "T", tmp_path / "C", end_time=100 * DT)["step"] == 20
+    assert resume_run(tmp_path / "C", progress=False).steps < 20 + 30
+
+
 def test_the_same_solid_fluid_strength_is_an_unchanged_branch(trunk, tmp_path):
     s0 = load_case(trunk / "case.toml").forces.solid_fluid_strength
     branch_run(trunk, tmp_path / "B", step=20, solid_fluid_strength=s0)

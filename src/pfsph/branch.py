@@ -21,9 +21,11 @@ Changes, applied at the checkpoint's time:
   never stops a run during damping, so a damped branch runs to its end time;
 * ``solid_fluid_strength``: a new s_sf (N) of Eq. 11 from the checkpoint on (the
   wettability switched, as electrowetting or a coating would): a droplet spread at a
-  larger s_sf then recedes towards the new, larger angle, which measures the static
-  receding angle, hence the contact-angle hysteresis of the model (the advancing angle
-  is what a droplet released as a sphere comes to);
+  larger s_sf then recedes and stops at an angle no smaller than the receding angle
+  at the new s_sf (one raised to a larger s_sf advances and stops at no more than the
+  advancing angle), which bounds the contact-angle hysteresis of the model
+  (:mod:`pfsph.studies.hysteresis`).  The equilibrium rule starts afresh at the
+  switch: no checks inherited, ``min_time`` = the switch + the trunk's ``min_time``;
 * ``run_to_end``: switch the equilibrium stop off (``[equilibrium] check_every = 0``),
   e.g. to check that a state the rule calls static stays so once the damping ends;
 * ``snapshot_every`` / ``checkpoint_every``: new output intervals (steps), e.g. to
@@ -153,11 +155,15 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
                 raise CaseError(f"--{key.replace('_', '-')} {every}: must be at least 1")
             output = replace(output, **{key: int(every)})
     equilibrium = replace(case.equilibrium, check_every=0.0) if run_to_end else case.equilibrium
+    switched = (solid_fluid_strength is not None
+                and forces.solid_fluid_strength != case.forces.solid_fluid_strength)
+    if switched:
+        # a new wettability: the droplet settles again from the switch, so the
+        # equilibrium rule starts afresh there, with the trunk's settling allowance
+        equilibrium = replace(equilibrium, min_time=t0 + case.equilibrium.min_time)
     # the case as `pfsph resume` will read it back from the branch's case.toml
     branch = case_from_dict(replace(case, time=tc, relaxation=relaxation, output=output,
                                     equilibrium=equilibrium, forces=forces).to_dict(), case.name)
-    switched = (solid_fluid_strength is not None
-                and forces.solid_fluid_strength != case.forces.solid_fluid_strength)
     changed = 0 if velocity is None else _change_velocity(state, velocity, below)
     sim = Simulation.from_state(branch, state)
     if velocity is not None or damping_time is not None:
@@ -165,7 +171,8 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
         sim.report = sim._check(sim.last_dt)
     elif switched:
         # the viscous term from the velocities the trunk's step used for it, so that
-        # only the solid-fluid force differs from the checkpoint's accelerations
+        # only the solid-fluid force differs from the checkpoint's accelerations (and,
+        # during a damped start, the damping's tau, here taken at the checkpoint's time)
         sim.compute_rhs(sim.fluid_vel_extrapolated)
         sim.report = sim._check(sim.last_dt)
     done = {"run": str(run_dir.resolve()), "step": int(state["step_count"]), "time": t0,
@@ -178,7 +185,7 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
     checks = meta.get("equilibrium")
     if checks:                      # the checks up to the branch point; later ones are redone
         checks = {"reached": False, "checks": [c for c in checks.get("checks", [])
-                                               if c["step"] <= done["step"]]}
+                                               if c["step"] <= done["step"] and not switched]}
     writer = _Writer(new, branch)
     writer.prepare()
     writer.meta(**{k: meta[k] for k in ("pfsph_version", "numba_version", "numpy_version",

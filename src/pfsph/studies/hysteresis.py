@@ -14,24 +14,28 @@ hydrophilic s_sf of the rough-surface studies):
 1. *Trunks*: the Table I droplet (:func:`pfsph.studies.table1.sessile_case`, R0 =
    0.8 mm released 2 dx above the plate) at s_low and at s_high, each run until static
    (the equilibrium rule) or 40 ms.  The droplet comes to its angle from 180 deg, by
-   spreading (with the small overshoot and recoil of the impact).
+   spreading (with a small overshoot and recoil after the impact).
 2. *Switches* (:func:`pfsph.branch.branch_run` with ``solid_fluid_strength``): from
    the s_high trunk's latest checkpoint (the trunks write one with every snapshot, so
-   it is at most 0.5 ms before their end) with s_sf set to s_low (the spread droplet now
+   it is at most 0.5 ms before their end; the equilibrium rule starts afresh there) with s_sf set to s_low (the spread droplet now
    too flat: it *recedes*), and from the s_low trunk's with s_sf set to s_high (the
    droplet now too round: it *advances*), each run until static again or
    ``switch_duration`` after the switch.
 
 The angles (:func:`pfsph.studies.table1.measure_sessile_run`: the mean over the last
-millisecond) then bound the hysteresis at each strength from below: at s_low the
-receding droplet stops at theta_recede, which is at most the receding angle, while the
-trunk is static at its theta; at s_high likewise with the advancing droplet.  Each
-width is |theta(trunk) - theta(switched)|, a lower bound of theta_a - theta_r there.
+millisecond) then bound the hysteresis at each strength from below: any two static
+angles at one s_sf lie within [theta_r, theta_a], so each width |theta(trunk) -
+theta(switched)| is a lower bound of theta_a - theta_r there.  A receding contact line
+moves while theta < theta_r and stops once theta >= theta_r, so theta_recede >= theta_r
+(an advancing one: theta_advance <= theta_a).  The released sphere is not the
+advancing end: its impact can spread it past where a slow advance stops.
 
-``holding_ratio`` = cos(theta_recede) / cos(theta_trunk at s_low) (both above 90 deg):
-by Eq. 30 with the receding angle in place of theta_0, liquid that has entered pits
-whose walls have s_low stays there for Delta P above this fraction of p_c, if the
-walls pin as the plate does.  An estimate, not a measurement on the pits.
+``holding_ratio`` = cos(theta_recede) / cos(theta_0) at s_low (both above 90 deg;
+theta_0 the calibration's, which the rough studies' p_c uses, else the trunk's): by
+Eq. 30 with the receding angle in place of theta_0, liquid that has entered pits whose
+walls have s_low stays there for Delta P above (cos theta_r / cos theta_0) p_c, which
+is at most ``holding_ratio`` p_c since theta_recede >= theta_r; so an upper bound, and
+only if the walls pin as the plate does.  An estimate, not a measurement on the pits.
 """
 from __future__ import annotations
 
@@ -51,17 +55,6 @@ SWITCH_DURATION = 0.05
 PATHS = {"recede": "the s_high trunk switched to s_low", "advance": "the s_low trunk switched to s_high"}
 
 
-def _finished(run_dir: Path, trunk: Path, strength: float) -> bool:
-    """A switched run already done from this trunk with this strength (rerun-safe)."""
-    meta_path = run_dir / "meta.json"
-    if not meta_path.exists():
-        return False
-    meta = json.loads(meta_path.read_text())
-    done = meta.get("branched_from") or {}
-    return (meta.get("status") == "finished" and done.get("run") == str(trunk.resolve())
-            and done.get("solid_fluid_strength") == strength)
-
-
 def run_study(out_dir, *, params=None, strengths=None, switch_duration=SWITCH_DURATION,
               gap_spacings=2, progress=True, results_dir=None, name="hysteresis",
               **case_options) -> dict:
@@ -69,9 +62,10 @@ def run_study(out_dir, *, params=None, strengths=None, switch_duration=SWITCH_DU
     ``strengths`` = (s_low, s_high) in N; ``case_options`` go to ``sessile_case``
     (e.g. ``radius``, ``lattice_spacing``, ``end_time``, ``min_time`` for small tests)."""
     from ..branch import branch_run
-    from ..run import resume_run
+    from ..run import latest_checkpoint
     from ..sweep import run_sweep, sweep_from_cases
     from .table1 import measure_sessile_run, sessile_case
+    from .threshold import _ensure_branch, _run_or_resume
     if strengths is None:
         if params is None:
             from .rough import calibrated_parameters
@@ -91,6 +85,9 @@ def run_study(out_dir, *, params=None, strengths=None, switch_duration=SWITCH_DU
     out = Path(out_dir)
     t0 = time.perf_counter()
     labels = {low: f"ssf{low:g}", high: f"ssf{high:g}"}
+    if len(set(labels.values())) < 2:
+        raise ValueError(f"strengths = ({low!r}, {high!r}) N: too close (the same to 6 "
+                         "significant figures)")
     cases = {}
     for s in (low, high):
         case = sessile_case(s, gap_spacings, **case_options)
@@ -107,16 +104,19 @@ def run_study(out_dir, *, params=None, strengths=None, switch_duration=SWITCH_DU
     for path, trunk_s, new_s in (("recede", high, low), ("advance", low, high)):
         trunk = out / "trunks" / "runs" / labels[trunk_s]
         run = out / "switched" / path
-        if not _finished(run, trunk, new_s):
-            from ..run import latest_checkpoint
-            with np.load(latest_checkpoint(trunk)) as c:
-                t_switch = float(c["time"])
-            branch_run(trunk, run, solid_fluid_strength=new_s, overwrite=True,
+        ckpt = latest_checkpoint(trunk)
+        with np.load(ckpt) as c:
+            t_switch, step = float(c["time"]), int(c["step_count"])
+        # made once; resumed if interrupted; one made with another strength, trunk or
+        # duration is refused (use another -o)
+        _ensure_branch(run, lambda: branch_run(trunk, run, step=step, solid_fluid_strength=new_s,
+                                               end_time=t_switch + switch_duration, overwrite=True),
+                       run=str(trunk.resolve()), step=step, solid_fluid_strength=new_s,
                        end_time=t_switch + switch_duration)
-            resume_run(run, progress=progress)
+        _run_or_resume(run, None, progress)          # raises unless it finished
         meta = json.loads((run / "meta.json").read_text())
-        switched[path] = {"measure": measure_sessile_run(run), "status": meta["status"],
-                          "switch_time": meta["branched_from"]["time"],
+        switched[path] = {"measure": measure_sessile_run(run), "run": str(run),
+                          "switched_at": meta["branched_from"]["time"],
                           "wall_time": meta.get("wall_time_s")}
     rows = []
     for s, path, approach in ((low, "recede", "receding"), (high, "advance", "advancing")):
@@ -124,27 +124,33 @@ def run_study(out_dir, *, params=None, strengths=None, switch_duration=SWITCH_DU
         sw = switched[path]
         th_trunk, th_switch = t["measure"]["theta"], sw["measure"]["theta"]
         rows.append({"solid_fluid_strength": s, "theta_trunk": th_trunk,
+                     "trunk_run": str(out / "trunks" / "runs" / labels[s]),
+                     "switched_run": sw["run"],
                      "trunk_static": t["measure"]["equilibrium_reached"],
                      "trunk_time": t["measure"]["time"], "trunk_wall_time": t["wall_time"],
                      "switched_from": high if s == low else low, "approach": approach,
                      "theta_switched": th_switch,
                      "switched_static": sw["measure"]["equilibrium_reached"],
-                     "switch_time": sw["switch_time"], "switched_end_time": sw["measure"]["time"],
+                     # the switched run: branched at (the other trunk's checkpoint), ended at
+                     "switched_at": sw["switched_at"], "switched_end_time": sw["measure"]["time"],
                      "switched_wall_time": sw["wall_time"],
                      "epsilon_trunk": t["measure"]["epsilon"],
                      "epsilon_switched": sw["measure"]["epsilon"],
                      "width": abs(th_trunk - th_switch)})
     phobic = rows[0]
+    theta0 = phobic["theta_trunk"]
+    if params is not None and math.isclose(low, params["hydrophobic"]["solid_fluid_strength"]):
+        theta0 = params["hydrophobic"]["theta"]          # that of the rough studies' p_c
     ratio = None
-    if phobic["theta_trunk"] > 90 and phobic["theta_switched"] > 90:
-        ratio = (math.cos(math.radians(phobic["theta_switched"]))
-                 / math.cos(math.radians(phobic["theta_trunk"])))
+    if theta0 > 90 and phobic["theta_switched"] > 90:
+        ratio = math.cos(math.radians(phobic["theta_switched"])) / math.cos(math.radians(theta0))
     case = cases[labels[low]]
     payload = {"lattice_spacing": case.resolution.lattice_spacing,
                "fluid_fluid_strength": case.forces.fluid_fluid_strength,
                "solid_density": case.model.solid_density, "radius": case.bodies[0].radius,
                "gap_spacings": gap_spacings, "switch_duration": switch_duration,
                "parameters": params, "rows": rows, "holding_ratio": ratio,
+               "holding_ratio_theta_0": theta0,
                "study_wall_time_s": time.perf_counter() - t0}
     payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
@@ -154,16 +160,19 @@ def format_study(result) -> str:
     lines = [f"Contact-angle hysteresis on the smooth plate (not in the paper): dx = "
              f"{result['lattice_spacing']:g} m, s_ff = {result['fluid_fluid_strength']:.4g} N, "
              f"R0 = {result['radius'] * 1e3:g} mm, solid density {result['solid_density']}",
-             "  s_sf [N]    released as a sphere   switched from s_sf      path        "
-             "theta after   width >="]
+             f"  {'s_sf [N]':10s}  {'released as a sphere':22s}  {'switched from':13s}  "
+             f"{'path':10s}  {'theta after':22s}  width at least"]
     for r in result["rows"]:
-        flag = lambda ok: "" if ok else " (not static)"
-        lines.append(f"  {r['solid_fluid_strength']:<10.4g}  {r['theta_trunk']:7.2f}{flag(r['trunk_static']):13s}"
-                     f"  {r['switched_from']:<10.4g}            {r['approach']:10s}  "
-                     f"{r['theta_switched']:7.2f}{flag(r['switched_static'])}   {r['width']:5.1f} deg")
+        def angle(theta, ok):
+            return f"{theta:7.2f}" + ("" if ok else " (not static)")
+        lines.append(f"  {r['solid_fluid_strength']:<10.4g}  {angle(r['theta_trunk'], r['trunk_static']):22s}"
+                     f"  {r['switched_from']:<13.4g}  {r['approach']:10s}  "
+                     f"{angle(r['theta_switched'], r['switched_static']):22s}  {r['width']:5.1f} deg")
     if result.get("holding_ratio") is not None:
-        lines.append(f"  Eq. 30 with the receding angle: liquid in pits with these walls stays in "
-                     f"for Delta P > {result['holding_ratio']:.2f} p_c (estimate)")
+        lines.append(f"  Eq. 30 with the receding angle (theta_0 = "
+                     f"{result.get('holding_ratio_theta_0', float('nan')):.1f} deg): liquid that has "
+                     f"entered pits with these walls stays for Delta P > at most "
+                     f"{result['holding_ratio']:.2f} p_c (an estimate)")
     total = sum((r["trunk_wall_time"] or 0) + (r["switched_wall_time"] or 0) for r in result["rows"])
     lines.append(f"  wall time of the runs {total:.0f} s (this call: {result['study_wall_time_s']:.0f} s)")
     return "\n".join(lines)
@@ -215,7 +224,7 @@ def command(args) -> int:
         result = run_study(args.out, params=params, strengths=args.strengths,
                            switch_duration=args.switch_duration, progress=not args.quiet,
                            results_dir=args.results, name=args.name)
-    except ValueError as exc:
+    except (ValueError, RuntimeError) as exc:     # CaseError is a ValueError
         print(f"pfsph: error: {exc}", file=sys.stderr)
         return 2
     print(format_study(result))
