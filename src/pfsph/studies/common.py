@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from ..case import CaseError
 from ..io.atomic import atomic_write_text
 from ..run import _jsonable
 from ..sweep import git_commit
@@ -113,3 +114,45 @@ def model_label(result: dict) -> str:
         return ""
     return (f", kernel {kernel}" + (f" (density sum: {density})" if density != kernel else "")
             + f", gamma = {gamma:g}")
+
+
+# ------------------------------------------------ staged studies (trunk, then branches)
+def run_meta(run_dir):
+    """A run directory's meta.json, or None when missing or half-written."""
+    from ..sweep import _read_json
+    return _read_json(run_dir / "meta.json")
+
+
+def run_or_resume(run_dir, threads, progress, case=None):
+    """Run ``case`` into ``run_dir`` (None: the directory holds a branch), or resume the
+    run there, unless it finished."""
+    from ..run import latest_checkpoint, resume_run, run_case
+    meta = run_meta(run_dir)
+    if meta is not None and meta.get("status") == "finished":
+        return
+    if case is not None and (meta is None or latest_checkpoint(run_dir) is None):
+        result = run_case(case, run_dir, threads=threads, progress=progress, overwrite=True)
+    else:
+        result = resume_run(run_dir, threads=threads, progress=progress)
+    if result.status != "finished":
+        raise RuntimeError(f"{run_dir}: run {result.status}: {result.message}")
+
+
+def ensure_branch(run_dir, make, **expected) -> bool:
+    """Make the branch in ``run_dir`` unless a usable one is there (True: made).  One
+    killed while being made (no meta.json or no checkpoint) is made again; one made
+    from another run or with another protocol is refused."""
+    from ..run import latest_checkpoint
+    meta = run_meta(run_dir)
+    if meta is None or latest_checkpoint(run_dir) is None:
+        make()
+        return True
+    done = meta.get("branched_from") or {}
+    for key, value in expected.items():
+        have = done.get(key)
+        same = (have == value if isinstance(value, (str, bool)) or value is None
+                else have is not None and math.isclose(have, value, rel_tol=1e-9))
+        if not same:
+            raise CaseError(f"{run_dir}: a branch with {key} = {have!r}, not {value!r} (made "
+                            "by a call with another case or protocol): use another output directory")
+    return False

@@ -39,7 +39,6 @@ only if the walls pin as the plate does.  An estimate, not a measurement on the 
 """
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import replace
@@ -47,7 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import new_figure, save_figure, store_result
+from .common import ensure_branch, new_figure, run_meta, run_or_resume, save_figure, store_result
 
 #: simulated time after the switch at most (s); the equilibrium rule stops earlier
 SWITCH_DURATION = 0.05
@@ -65,7 +64,6 @@ def run_study(out_dir, *, params=None, strengths=None, switch_duration=SWITCH_DU
     from ..run import latest_checkpoint
     from ..sweep import run_sweep, sweep_from_cases
     from .table1 import measure_sessile_run, sessile_case
-    from .threshold import _ensure_branch, _run_or_resume
     if strengths is None:
         if params is None:
             from .rough import calibrated_parameters
@@ -109,12 +107,12 @@ def run_study(out_dir, *, params=None, strengths=None, switch_duration=SWITCH_DU
             t_switch, step = float(c["time"]), int(c["step_count"])
         # made once; resumed if interrupted; one made with another strength, trunk or
         # duration is refused (use another -o)
-        _ensure_branch(run, lambda: branch_run(trunk, run, step=step, solid_fluid_strength=new_s,
+        ensure_branch(run, lambda: branch_run(trunk, run, step=step, solid_fluid_strength=new_s,
                                                end_time=t_switch + switch_duration, overwrite=True),
                        run=str(trunk.resolve()), step=step, solid_fluid_strength=new_s,
                        end_time=t_switch + switch_duration)
-        _run_or_resume(run, None, progress)          # raises unless it finished
-        meta = json.loads((run / "meta.json").read_text())
+        run_or_resume(run, None, progress)          # raises unless it finished
+        meta = run_meta(run)
         switched[path] = {"measure": measure_sessile_run(run), "run": str(run),
                           "switched_at": meta["branched_from"]["time"],
                           "wall_time": meta.get("wall_time_s")}

@@ -32,7 +32,8 @@ import numpy as np
 from ..case import CaseError, case_from_dict
 from ..measure.wetting import NO_CONTACT, NO_DEPRESSION, RINGS
 from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, laplace_pressure
-from .common import load_result, new_figure, save_figure, store_result
+from .common import (ensure_branch, load_result, new_figure, run_meta, run_or_resume, save_figure,
+                     store_result)
 from .rough import GRADES, _check_surface_tension, calibrated_parameters, rough_case
 
 CHECKPOINT_EVERY = 80      # steps (about 0.2 ms)
@@ -94,50 +95,10 @@ def _state(m) -> dict:
     return {k: m.get(k) for k in keys}
 
 
-def _meta(run_dir):
-    from ..sweep import _read_json       # None for a missing or half-written file
-    return _read_json(run_dir / "meta.json")
-
-
-def _run_or_resume(run_dir, threads, progress, case=None):
-    """Run ``case`` into ``run_dir`` (None: the directory holds a branch), or resume the
-    run there, unless it finished."""
-    from ..run import latest_checkpoint, resume_run, run_case
-    meta = _meta(run_dir)
-    if meta is not None and meta.get("status") == "finished":
-        return
-    if case is not None and (meta is None or latest_checkpoint(run_dir) is None):
-        result = run_case(case, run_dir, threads=threads, progress=progress, overwrite=True)
-    else:
-        result = resume_run(run_dir, threads=threads, progress=progress)
-    if result.status != "finished":
-        raise RuntimeError(f"{run_dir}: run {result.status}: {result.message}")
-
-
-def _ensure_branch(run_dir, make, **expected) -> bool:
-    """Make the branch in ``run_dir`` unless a usable one is there (True: made).  One
-    killed while being made (no meta.json or no checkpoint) is made again; one made
-    from another run or with another protocol is refused."""
-    from ..run import latest_checkpoint
-    meta = _meta(run_dir)
-    if meta is None or latest_checkpoint(run_dir) is None:
-        make()
-        return True
-    done = meta.get("branched_from") or {}
-    for key, value in expected.items():
-        have = done.get(key)
-        same = (have == value if isinstance(value, (str, bool)) or value is None
-                else have is not None and math.isclose(have, value, rel_tol=1e-9))
-        if not same:
-            raise CaseError(f"{run_dir}: a branch with {key} = {have!r}, not {value!r} (made "
-                            "by a call with another case or protocol): use another output directory")
-    return False
-
-
 def _own_wall_time(run_dir, parent_checkpoint=None):
     """The wall time (s) of a run's own steps: its run_wall_time_s less that of the
     checkpoint it was branched from (None where not recorded)."""
-    total = (_meta(run_dir) or {}).get("run_wall_time_s")
+    total = (run_meta(run_dir) or {}).get("run_wall_time_s")
     before = 0.0
     if parent_checkpoint is not None:
         with np.load(parent_checkpoint) as data:
@@ -170,7 +131,7 @@ def run_droplet(out_dir, grade, radius, params, *, protocol=PROTOCOL, lattice_sp
     if _comparable(_run_dir_case(trunk)) not in (None, _comparable(_jsonify(case.to_dict()))):
         raise CaseError(f"{trunk}: made with another case (calibration, dx, trunk_until or "
                         "plate): use another output directory")
-    _run_or_resume(trunk, threads, progress, case)
+    run_or_resume(trunk, threads, progress, case)
     geo = RoughSurface(**PAPER_SURFACES[f"dual_rectangular_{grade}"])
     row = {"grade": grade, "radius": radius,
            "critical_pressure": critical_pressure(params["surface_tension"],
@@ -187,20 +148,20 @@ def run_droplet(out_dir, grade, radius, params, *, protocol=PROTOCOL, lattice_sp
                                                        end["equivalent_radius"])
             row["pressure_ratio"] = row["laplace_pressure"] / row["critical_pressure"]
         return row
-    if _ensure_branch(stopped, lambda: branch_run(
+    if ensure_branch(stopped, lambda: branch_run(
             trunk, stopped, step=stop["step"], end_time=protocol["damped_until"], velocity="zero",
             damping_time=protocol["damping_time"], snapshot_every=4 * SNAPSHOT_EVERY,
             keep_checkpoints=BRANCH_KEEP_CHECKPOINTS, overwrite=True),
             run=str(trunk.resolve()), step=stop["step"], velocity="zero",
             end_time=protocol["damped_until"], damping_time=protocol["damping_time"]):
         shutil.rmtree(released, ignore_errors=True)        # it continued the old one
-    _run_or_resume(stopped, threads, progress)
-    _ensure_branch(released, lambda: branch_run(
+    run_or_resume(stopped, threads, progress)
+    ensure_branch(released, lambda: branch_run(
         stopped, released, end_time=protocol["released_until"], run_to_end=True,
         keep_checkpoints=BRANCH_KEEP_CHECKPOINTS, overwrite=True),
         run=str(stopped.resolve()), step=int(latest_checkpoint(stopped).stem.split("_")[1]),
         end_time=protocol["released_until"], run_to_end=True)
-    _run_or_resume(released, threads, progress)
+    run_or_resume(released, threads, progress)
     walls = row["wall_time_runs"]
     walls["stopped"] = _own_wall_time(
         stopped, trunk / "checkpoints" / f"checkpoint_{stop['step']:08d}.npz")
