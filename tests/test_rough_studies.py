@@ -809,3 +809,47 @@ def test_table3_rows_of_another_pit_depth_are_refused_not_merged(tmp_path, monke
     paper = json.loads((tmp_path / "table3.json").read_text())
     assert paper["pit_depth"] == 2e-4 and "pits H =" not in out and len(paper["rows"]) == 1
     assert paper["summary"]["below_band_mouth_only"] == 1
+
+
+def test_table2_over_a_pit_centres_every_droplet_there_and_keeps_its_rows_apart(
+        tmp_path, monkeypatch, capsys):
+    # the paper does not say where its Table II droplets sat; --over pit centres each
+    # one over a pit / trough, runs it under its own run name (a block-centred run in
+    # the same -o is not taken for it) and stores the position, so a block-centred
+    # call under the same name does not merge the pit rows as its own
+    from pfsph.cli import main
+    _calibration(tmp_path)
+    built = {}
+
+    def finished(name, cases, *args, **kwargs):
+        built.update(cases)
+        m = {"theta_x": 140.0, "theta_z": 125.0, "epsilon": 15.0, "wetting_state": rough.C,
+             "wet_fraction": 0.1, "wet_reach": 0.25, "floor_fraction": 0.0,
+             "equivalent_radius": 7.4e-4, "height": 1.2e-3, "time": 0.06,
+             "equilibrium_reached": True, "n_stray": 0, "pinned_x": 2, "pinned_z": 0,
+             "contact_line_x_minus": -4.25e-4, "contact_line_x_plus": 4.25e-4}
+        return {k: {"status": "finished", "measure": m, "wall_time": 1.0} for k in cases}, 2.0
+
+    monkeypatch.setattr(rough, "_run", finished)
+    surfaces = ["rectangular_fine", "dual_sinusoidal_coarse"]
+    assert main(["study", "table2", "--results", str(tmp_path), "-o", str(tmp_path / "o"),
+                 "--calibration", "t1", "--over", "pit", "--surfaces", *surfaces,
+                 "--wettability", "hydrophobic", "--name", "t2"]) == 0
+    assert "centred over a pit / trough" in capsys.readouterr().out
+    assert sorted(built) == sorted(f"hydrophobic_{s}_over_pit" for s in surfaces)
+    for key, case in built.items():
+        geo = case.bodies[1].rough_surface()
+        x, _, z = case.bodies[0].centre
+        assert (x, z) == pytest.approx(geo.pit_centre_offset())
+        assert geo.surface(x, z) == pytest.approx(-geo.depth)       # the lowest point
+    stored = json.loads((tmp_path / "t2.json").read_text())
+    assert stored["over"] == "pit" and len(stored["rows"]) == 2
+    assert stored["rows"][0]["pinned_x"] == 2 and stored["rows"][0]["contact_line_x_plus"] == 4.25e-4
+    built.clear()
+    assert main(["study", "table2", "--results", str(tmp_path), "-o", str(tmp_path / "o"),
+                 "--calibration", "t1", "--surfaces", "sinusoidal_fine",
+                 "--wettability", "hydrophobic", "--name", "t2"]) == 0
+    assert list(built) == ["hydrophobic_sinusoidal_fine"]
+    assert built["hydrophobic_sinusoidal_fine"].bodies[0].centre[0] == 0.0
+    stored = json.loads((tmp_path / "t2.json").read_text())
+    assert stored["over"] == "block" and [r["surface"] for r in stored["rows"]] == ["sinusoidal_fine"]

@@ -39,7 +39,7 @@ def measure_state(case, positions, velocities, density, kind, *, pressure=False)
     members = droplet_members(fpos, h)
     dpos = fpos[members]
     volume = sph_volume(frho[members], m)
-    out = {"n_droplet": int(members.sum()), "n_stray": int((~members).sum()),
+    out = {"lattice_spacing": dx, "n_droplet": int(members.sum()), "n_stray": int((~members).sum()),
            "centre": dpos.mean(axis=0).tolist(), "volume": volume,
            "equivalent_radius": equivalent_radius(volume),
            "mean_density": float(frho[members].mean()),
@@ -72,6 +72,8 @@ def measure_state(case, positions, velocities, density, kind, *, pressure=False)
                        **_by_ring("wet_fraction_ring", ws.ring_wet_fraction))
             if pressure:
                 out.update(_slab_pressures(case, fpos, fvel, spos, out["centre"], ws))
+            if rough[0].rough_surface().is_rectangular and ws.state != "no contact":
+                out.update(_contact_line(dpos, spos, dx))
             spheres = [b for b in case.bodies if b.kind == "fluid_sphere"]
             if len(spheres) == 1:
                 out["roughness_ratio"] = rough[0].rough_surface().roughness_ratio(spheres[0].radius)
@@ -86,6 +88,20 @@ def measure_state(case, positions, velocities, density, kind, *, pressure=False)
                    virial_pressure_both_inside=literal.pressure,
                    virial_particles=vp.n_particles,
                    laplace_two_sigma=vp.pressure * out["equivalent_radius"])
+    return out
+
+
+def _contact_line(droplet_positions, solid_positions, dx) -> dict:
+    """contact_line_{x,z}_{minus,plus} (m), edge_offset_... (m, outwards from the
+    outer edge of the top under the line; None without a top) and pinned_x / pinned_z
+    (ends on a top within dx of its edge): :mod:`pfsph.measure.pinning`."""
+    from .pinning import contact_line_edges
+    out = {"pinned_x": 0, "pinned_z": 0}
+    for e in contact_line_edges(droplet_positions, solid_positions, dx):
+        end = f"{e.axis}_{'plus' if e.side > 0 else 'minus'}"
+        out[f"contact_line_{end}"] = _number(e.position)
+        out[f"edge_offset_{end}"] = _number(e.edge_offset)
+        out[f"pinned_{e.axis}"] += int(e.pinned(dx))
     return out
 
 
@@ -164,6 +180,15 @@ def format_history(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _mm(value) -> str:
+    return "-" if value is None else f"{value * 1e3:.3f}"
+
+
+def _dx(value, m) -> str:
+    """An edge offset in lattice spacings (the measurement's dx: R_eq's run)."""
+    return "-" if value is None else f"{round(value / m['lattice_spacing'], 2) + 0.0:+.2f}"
+
+
 def _rings(m: dict, name: str = "wet_fraction_ring", spec: str = ".2f") -> str:
     """'a/b/c/d': phi (or another ring quantity) by ring, centre first ('-' for a ring
     without depression sites, or without enough liquid to measure)."""
@@ -228,6 +253,12 @@ def format_measurement(m: dict) -> str:
             if "wet_fraction_ring1" in m:
                 lines.append(f"  wet by ring      {_rings(m)} (phi in {RINGS} rings from the centre out to "
                              f"the contact area's equivalent radius)")
+            if "pinned_x" in m:
+                lines.append("  contact line     " + "; ".join(
+                    f"{a}: at {_mm(m[f'contact_line_{a}_minus'])} / {_mm(m[f'contact_line_{a}_plus'])} mm, "
+                    f"{_dx(m[f'edge_offset_{a}_minus'], m)} / {_dx(m[f'edge_offset_{a}_plus'], m)} dx "
+                    f"from a top's outer edge, {m[f'pinned_{a}']} of 2 at it" for a in "xz")
+                    + " (offsets outwards; pinning, pfsph.measure.pinning)")
             if "slab_pressure" in m:
                 lines.append(f"  slab pressure    P = {_text(m['slab_pressure'], '.1f')} Pa in the "
                              f"liquid h .. 2h above the tops, "

@@ -84,6 +84,11 @@ def add_cli(sub) -> None:
                            help="subset of the 12 surfaces, e.g. dual_rectangular_fine")
             q.add_argument("--wettability", nargs="+", default=None,
                            choices=("hydrophobic", "hydrophilic"))
+            q.add_argument("--over", default="block", choices=("block", "pit"),
+                           help="centre the droplets over a block / crest (default) or over a "
+                                "pit / trough; the paper does not say which (Table IV shows "
+                                "it matters); a stored study keeps one position, so give the "
+                                "other its own --name")
         if which == "table3":
             q.add_argument("--grades", nargs="+", default=None, choices=("fine", "medium", "coarse"))
             q.add_argument("--radii", type=float, nargs="+", default=None, help="R0 in mm")
@@ -446,6 +451,8 @@ def _rough(args) -> int:
             kw["wettabilities"] = tuple(args.wettability)
         if args.placement != "contact":
             kw["placement"] = args.placement
+        if args.over != "block":
+            kw["over"] = args.over
         result = rough.run_table2(args.out, **common, **kw)
         print(rough_tables.format_table2(result))
         for png in (rough_figures.plot_fig12(result, fig_dir / f"fig12_{args.name}.png"),

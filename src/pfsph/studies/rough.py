@@ -226,18 +226,23 @@ def _row(result):
             "floor_fraction": m.get("floor_fraction"), "equivalent_radius": m.get("equivalent_radius"),
             "height": m["height"], "time": m["time"], "equilibrium_reached": m["equilibrium_reached"],
             "n_stray": m["n_stray"], "edge_clearance": m.get("edge_clearance"),
-            "reaches_solid_edge": m.get("reaches_solid_edge"), "wall_time": result.get("wall_time")}
+            "reaches_solid_edge": m.get("reaches_solid_edge"),
+            **{k: m.get(k) for k in ("pinned_x", "pinned_z", "contact_line_x_minus",
+                                     "contact_line_x_plus") if k in m},
+            "wall_time": result.get("wall_time")}
 
 
 def _merge_stored(name, results_dir, rows, keys, params, lattice_spacing,
-                  solid_density="summation", placement=None):
+                  solid_density="summation", placement=None, over=None):
     """Rows of this call plus the rows of an earlier call stored under the same name
-    (same strengths, dx, solid density mode and, for Tables II-III, placement) that
-    this call did not redo: a study run in parts."""
+    (same strengths, dx, solid density mode and, for Tables II-III, placement; for
+    Table II also the position over a block or a pit) that this call did not redo: a
+    study run in parts."""
     old = load_result(name, results_dir)
     if (old is None or old.get("lattice_spacing") != lattice_spacing
             or solid_density_of(old) != solid_density
-            or (placement is not None and old.get("placement", "contact") != placement)):
+            or (placement is not None and old.get("placement", "contact") != placement)
+            or (over is not None and old.get("over", "block") != over)):
         return rows
     same = all(math.isclose(old["parameters"][w]["solid_fluid_strength"],
                             params[w]["solid_fluid_strength"], rel_tol=1e-9, abs_tol=1e-15)
@@ -255,17 +260,23 @@ def _merge_stored(name, results_dir, rows, keys, params, lattice_spacing,
 # ------------------------------------------------------------------ Table II
 def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hydrophilic"),
                params=None, lattice_spacing=5e-5, workers=1, scheduler=None, progress=True,
-               results_dir=None, name="table2", **case_options) -> dict:
-    """Table II: R0 = 0.8 mm on the 12 surfaces, hydrophobic and hydrophilic."""
+               results_dir=None, name="table2", over="block", **case_options) -> dict:
+    """Table II: R0 = 0.8 mm on the 12 surfaces, hydrophobic and hydrophilic, centred
+    ``over`` a block / crest (default) or a pit / trough: the paper does not say
+    where its Table II droplets were centred, and its Table IV shows that this moves
+    the effective angle by up to 17 deg (pinning)."""
     params = params or calibrated_parameters(results_dir)
+    suffix = "" if over == "block" else "_over_pit"
     cases = {}
     for w in wettabilities:
         s = params[w]["solid_fluid_strength"]
         for surf in surfaces:
             cases[f"{w}_{surf}"] = rough_case(surf, s, lattice_spacing=lattice_spacing,
                                               fluid_fluid_strength=params["fluid_fluid_strength"],
-                                              **case_options)
+                                              over=over, **case_options)
+    cases = {k + suffix: c for k, c in cases.items()}
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
+    results = {k[:len(k) - len(suffix)] if suffix else k: v for k, v in results.items()}
     rows = []
     for w in wettabilities:
         for surf in surfaces:
@@ -278,13 +289,13 @@ def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hyd
     solid_density = case_options.get("solid_density", "summation")
     placement = case_options.get("placement", "contact")
     rows = _merge_stored(name, results_dir, rows, ("wettability", "surface"), params, lattice_spacing,
-                         solid_density, placement)
+                         solid_density, placement, over)
     order = {(w, s): i for i, (w, s) in enumerate((w, s) for w in ("hydrophobic", "hydrophilic")
                                                    for s in SURFACES)}
     rows.sort(key=lambda r: order.get((r["wettability"], r["surface"]), len(order)))
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
                "study_wall_time_s": wall, "summary": table2_summary(rows),
-               "solid_density": solid_density, "placement": placement}
+               "solid_density": solid_density, "placement": placement, "over": over}
     if placement == "slow":
         payload["slow_schedule"] = _slow_schedule()
     payload["stored_as"] = str(store_result(name, payload, results_dir))

@@ -132,7 +132,8 @@ def format_table2(result) -> str:
     lines = [f"Table II: effective contact angles on rough surfaces, R0 = 0.8 mm, dx = "
              f"{result['lattice_spacing']:g} m, s_ff = {p['fluid_fluid_strength']:.4g} N"
              + _solid_density_clause(result)
-             + f", {_placement_label(result)}",
+             + f", {_placement_label(result)}"
+             + (", centred over a pit / trough" if result.get("over", "block") == "pit" else ""),
              _strengths_line(result),
              "  surface                  lambda  theta_c  wett.    theta_x  paper  theta_z  paper   "
              "eps paper   state (wet, floor)         paper"]

@@ -87,6 +87,9 @@ def measure_sessile_run(run_dir, window=1e-3) -> dict:
     if clearances:                                  # the nearest the liquid came to the solid's end
         out["edge_clearance"] = float(min(clearances))
     out["reaches_solid_edge"] = any(r.get("reaches_solid_edge", False) for r in rows)
+    # bars and blocks: where the contact line ends, last snapshot (pfsph.measure.pinning)
+    out.update({k: v for k, v in rows[-1].items()
+                if k.startswith(("contact_line_", "edge_offset_", "pinned_"))})
     out.update(theta_std=float(np.std([r["theta"] for r in rows])), n_snapshots=len(rows),
                time=float(t_end), n_stray=int(rows[-1]["n_stray"]),
                rms_speed=float(rows[-1]["rms_speed"]))
