@@ -11,8 +11,8 @@ import pytest
 from pfsph.case import load_case
 from pfsph.cli import main
 from pfsph.history_plot import plot_history
-from pfsph.measure.snapshot import (HISTORY_COLUMNS, PRESSURE_COLUMNS, measure_history,
-                                    measure_snapshot)
+from pfsph.measure.snapshot import (CONTACT_LINE_COLUMNS, HISTORY_COLUMNS, PRESSURE_COLUMNS,
+                                    measure_history, measure_snapshot)
 from pfsph.run import list_snapshots, run_case
 from pfsph.studies.rough import rough_case
 
@@ -65,7 +65,11 @@ def test_history_cli_writes_csv_and_json_that_agree(rough_run, tmp_path, capsys)
     rows = json.loads(js.read_text())
     assert len(table) == len(rows) + 1
     data = np.genfromtxt(csv, delimiter=",", names=True)
-    assert data.dtype.names == HISTORY_COLUMNS
+    # on blocks: the contact line's ends and their edge offsets follow, where it touched
+    assert data.dtype.names == HISTORY_COLUMNS + CONTACT_LINE_COLUMNS
+    assert np.allclose(data["contact_line_x_plus"],
+                       [r.get("contact_line_x_plus", np.nan) for r in rows], equal_nan=True)
+    assert np.isfinite(data["pinned_x"]).any()
     assert np.array_equal(data["step"], [r["step"] for r in rows])
     assert np.allclose(data["theta_x"], [r.get("theta_x", np.nan) for r in rows], equal_nan=True)
     assert np.allclose(data["centre_y"], [r["centre"][1] for r in rows])
@@ -102,7 +106,7 @@ def test_pressure_flag_adds_the_slab_pressure_and_changes_nothing_else(rough_run
     last = capsys.readouterr().out.strip().splitlines()[-1]
     assert f"; P {with_p['slab_pressure']:.0f} (" in last
     assert np.genfromtxt(csv, delimiter=",", names=True).dtype.names == (
-        HISTORY_COLUMNS + PRESSURE_COLUMNS)
+        HISTORY_COLUMNS + PRESSURE_COLUMNS + CONTACT_LINE_COLUMNS)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     rows = measure_history(rough_run, every=3, pressure=True)
     assert plot_history(rows, tmp_path / "q.png") == ["angles", "wet fraction", "slab pressure"]

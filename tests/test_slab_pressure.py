@@ -10,7 +10,8 @@ import pytest
 from pfsph.case import case_from_dict
 from pfsph.geometry import lattice_points
 from pfsph.measure import slab_pressure
-from pfsph.measure.snapshot import PRESSURE_COLUMNS, history_csv, measure_state
+from pfsph.measure.snapshot import (CONTACT_LINE_COLUMNS, PRESSURE_COLUMNS, history_csv,
+                                    measure_state)
 from pfsph.particles import ParticleSet
 from pfsph.rough import RoughSurface, rough_surface_points
 from pfsph.simulation import Simulation
@@ -136,7 +137,8 @@ def test_measure_state_reports_the_slab_pressure_by_ring():
     assert "slab_pressure" not in plain
     m.update(step=0, time=0.0, centre_y=m["centre"][1])
     plain.update(step=0, time=0.0, centre_y=plain["centre"][1])
-    assert history_csv([m]).splitlines()[0].endswith(",".join(PRESSURE_COLUMNS))
+    # (on blocks the contact-line columns come last)
+    assert history_csv([m]).splitlines()[0].endswith(",".join(PRESSURE_COLUMNS + CONTACT_LINE_COLUMNS))
     assert "slab_pressure" not in history_csv([plain]).splitlines()[0]
 
 

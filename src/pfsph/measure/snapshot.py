@@ -63,7 +63,7 @@ def measure_state(case, positions, velocities, density, kind, *, pressure=False)
         out["n_in_solid"] = int(inside_solid_lattice(spos, fpos, dx).sum())
         rough = [b for b in case.bodies if b.kind == "rough_surface"]
         if rough:
-            from .wetting import classify_wetting
+            from .wetting import NO_CONTACT, classify_wetting
             ws = classify_wetting(dpos, spos, dx)
             out.update(wetting_state=ws.state, wet_fraction=ws.wet_fraction,
                        depression_sites=ws.depression_sites, contact_columns=ws.contact_columns,
@@ -72,7 +72,7 @@ def measure_state(case, positions, velocities, density, kind, *, pressure=False)
                        **_by_ring("wet_fraction_ring", ws.ring_wet_fraction))
             if pressure:
                 out.update(_slab_pressures(case, fpos, fvel, spos, out["centre"], ws))
-            if rough[0].rough_surface().is_rectangular and ws.state != "no contact":
+            if rough[0].rough_surface().is_rectangular and ws.state != NO_CONTACT:
                 out.update(_contact_line(dpos, spos, dx))
             spheres = [b for b in case.bodies if b.kind == "fluid_sphere"]
             if len(spheres) == 1:
@@ -140,6 +140,9 @@ HISTORY_COLUMNS = ("step", "time", "theta_x", "theta_z", "height", "equivalent_r
                        f"wet_fraction_ring{i}" for i in range(1, RINGS + 1))
 #: the columns added with ``pressure`` (Pa)
 PRESSURE_COLUMNS = ("slab_pressure",) + tuple(f"slab_pressure_ring{i}" for i in range(1, RINGS + 1))
+#: the columns added on bars and blocks (m; pinned_*: ends at a top's edge, 0-2)
+CONTACT_LINE_COLUMNS = tuple(f"{q}_{a}_{e}" for q in ("contact_line", "edge_offset")
+                             for a in "xz" for e in ("minus", "plus")) + ("pinned_x", "pinned_z")
 
 
 def measure_history(out_dir, every: int = 1, *, pressure=False) -> list[dict]:
@@ -172,6 +175,9 @@ def format_history(rows: list[dict]) -> str:
         if "slab_pressure" in m:
             rings += (f"; P {_text(m['slab_pressure'], '.0f')} "
                       f"({_rings(m, 'slab_pressure_ring', '.0f')}) Pa")
+        if "pinned_x" in m:
+            rings += (f"; x line {_mm(m['contact_line_x_minus'])}/{_mm(m['contact_line_x_plus'])} mm, "
+                      f"{m['pinned_x']} at an edge")
         state = (f"{m['wetting_state']} ({m['wet_fraction']:.2f}; reach {m['wet_reach']:.2f}, "
                  f"floor {m['floor_fraction']:.2f}{rings})" if "wetting_state" in m else "")
         lines.append(f"  {m['step']:6d}  {m['time'] * 1e3:7.3f}  {ang}  "
@@ -185,7 +191,7 @@ def _mm(value) -> str:
 
 
 def _dx(value, m) -> str:
-    """An edge offset in lattice spacings (the measurement's dx: R_eq's run)."""
+    """An edge offset (m) in lattice spacings of the measured run, as +a.bc."""
     return "-" if value is None else f"{round(value / m['lattice_spacing'], 2) + 0.0:+.2f}"
 
 
@@ -213,8 +219,10 @@ def _by_ring(name: str, values) -> dict:
 def history_csv(rows: list[dict]) -> str:
     """The history as CSV (header line of :data:`HISTORY_COLUMNS`; empty where a
     quantity does not apply, e.g. no wet fraction on a smooth plate), followed by
-    :data:`PRESSURE_COLUMNS` when the rows were measured with ``pressure``."""
-    columns = HISTORY_COLUMNS + (PRESSURE_COLUMNS if any("slab_pressure" in m for m in rows) else ())
+    :data:`PRESSURE_COLUMNS` when the rows were measured with ``pressure`` and
+    :data:`CONTACT_LINE_COLUMNS` on bars and blocks."""
+    columns = (HISTORY_COLUMNS + (PRESSURE_COLUMNS if any("slab_pressure" in m for m in rows) else ())
+               + (CONTACT_LINE_COLUMNS if any("pinned_x" in m for m in rows) else ()))
     out = [",".join(columns)]
     for m in rows:
         out.append(",".join("" if m.get(c) is None else f"{m[c]:.10g}" for c in columns))
