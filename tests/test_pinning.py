@@ -88,9 +88,12 @@ def test_blocks_pin_in_z_and_a_line_over_a_groove_has_no_edge():
     # centre (x = 0.2 mm, mid-gap) has no top under it
     bars = _solid()
     drop = _liquid(range(-2, 11), range(-6, 7))
+    sag = np.array([[0.2 * MM, -DX, 0.1 * MM]])          # liquid sagging into the groove
+    drop = np.vstack([drop, sag, sag * [1, 1, -1]])
     e = _ends(contact_line_edges(drop, bars, DX))
     assert drop[:, 0].mean() == pytest.approx(0.2 * MM)
     assert math.isnan(e["z+"].top_edge) and math.isnan(e["z+"].edge_offset)
+    assert math.isnan(e["z-"].position)
     assert not e["z+"].pinned(DX)
     with pytest.raises(ValueError, match="droplet and solid"):
         contact_line_edges(np.zeros((0, 3)), bars, DX)

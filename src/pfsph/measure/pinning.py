@@ -20,8 +20,9 @@ lower) and the top edge next to it:
   edge, negative inside on the top, positive beyond it (over the depression).
 
 Works from the particles alone (pfsph or LAMMPS output, any extent); NaN where the
-line has no top under or inside it (e.g. the zy plane of a droplet centred over the
-groove between two bars).
+plane has no top along it (e.g. the zy plane of a droplet centred over the groove
+between two bars: liquid sagging into the groove is no contact line) or no liquid
+resting on one.
 """
 from __future__ import annotations
 
@@ -96,7 +97,7 @@ def contact_line_edges(droplet_positions: np.ndarray, solid_positions: np.ndarra
         keep = (over & (y <= 1.5 * dx)) | (y < 0.5 * dx)
         row, over = row[keep], over[keep]
         for side in (-1, 1):
-            if len(row) == 0:
+            if len(row) == 0 or len(seg) == 0:
                 out.append(ContactLineEdge(name, side, math.nan, math.nan, math.nan, False))
                 continue
             i = int(np.argmax(side * row[:, a]))
