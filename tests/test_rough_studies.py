@@ -853,3 +853,49 @@ def test_table2_over_a_pit_centres_every_droplet_there_and_keeps_its_rows_apart(
     assert built["hydrophobic_sinusoidal_fine"].bodies[0].centre[0] == 0.0
     stored = json.loads((tmp_path / "t2.json").read_text())
     assert stored["over"] == "block" and [r["surface"] for r in stored["rows"]] == ["sinusoidal_fine"]
+
+
+def test_report_draws_theta_x_against_the_bars_x_footprint_when_rows_have_it(tmp_path):
+    from pfsph.studies.report import write_report
+    params = {"fluid_fluid_strength": 5.3e-6, "surface_tension": 0.075,
+              "hydrophobic": {"solid_fluid_strength": 1e-7, "theta": 122.7, "verified": True}}
+
+    def row(surface, theta_x, half_width, pinned):
+        r = {"surface": surface, "wettability": "hydrophobic", "roughness_ratio": 0.05,
+             "solid_fluid_strength": 1e-7, "paper_theta_x": 150.0, "paper_theta_z": 123.0,
+             "paper_state": "Cassie", "status": "finished", "theta_x": theta_x, "theta_z": 123.0,
+             "epsilon": 1.0, "state": "Cassie", "wet_fraction": 0.1, "wall_time": 1.0}
+        if half_width is not None:
+            r.update(contact_line_x_minus=-half_width * 1e-3, contact_line_x_plus=half_width * 1e-3,
+                     pinned_x=pinned, pinned_z=0)
+        return r
+
+    def store(name, rows, **extra):
+        _store(tmp_path, name, {"study": name, "date": "2026-12-23", "git_commit": "abc",
+                                "lattice_spacing": DX, "parameters": params, "rows": rows,
+                                "summary": rough.table2_summary(rows), **extra})
+
+    # no contact lines stored (rows made before the measurement existed): no section
+    store("table2_old", [row("rectangular_fine", 130.0, None, None)])
+    text = write_report(tmp_path / "rep" / "REPORT.md", tmp_path).read_text()
+    assert "Where the contact line stops on the bars" not in text
+    store("table2_block", [row("rectangular_fine", 134.8, 0.44, 2),
+                           row("dual_rectangular_fine", 140.0, 0.4, 2)])
+    store("table2_pit", [row("rectangular_fine", 122.0, 0.61, 1)], over="pit")
+    text = write_report(tmp_path / "rep" / "REPORT.md", tmp_path).read_text()
+    assert "from the rows of `table2_block`, `table2_pit`" in text
+    assert (tmp_path / "rep" / "figures" / "bar_pinning.png").stat().st_size > 10_000
+    # each bar row is one marker at its half-width (blocks are left out), filled only
+    # where both ends stand at an edge; circles centred over a bar, triangles over a
+    # groove; the paper's three grades as lines
+    from pfsph.studies import rough_figures
+    fig = rough_figures.bar_pinning_figure([json.loads((tmp_path / f"{n}.json").read_text())
+                                            for n in ("table2_block", "table2_pit")])
+    ax = fig.axes[0]
+    marks = [(ln.get_marker(), ln.get_xdata()[0], ln.get_ydata()[0], ln.get_markerfacecolor())
+             for ln in ax.lines if ln.get_marker() in ("o", "^")]
+    assert [m[:3] for m in marks] == [("o", pytest.approx(0.44), 134.8), ("^", pytest.approx(0.61), 122.0)]
+    assert marks[0][3] != "none" and marks[1][3] == "none"
+    assert sorted(ln.get_ydata()[0] for ln in ax.lines if ln.get_linestyle() == "--") == [
+        rough.PAPER_TABLE2[f"rectangular_{g}"][0][0] for g in ("coarse", "medium", "fine")]
+    assert not [ln for ln in fig.axes[1].lines if ln.get_marker() in ("o", "^")]

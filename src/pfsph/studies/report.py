@@ -146,6 +146,11 @@ LATER = (("table2*", _rough_section), ("table3*", _rough_section), ("table4*", _
          ("hysteresis*", _hysteresis_section))
 
 
+def _bar_lines(result) -> bool:
+    from . import rough_figures
+    return rough_figures.has_bar_contact_lines(result)
+
+
 def write_report(path="report/REPORT.md", results_dir=None) -> Path:
     path = Path(path)
     fig_dir = path.parent / "figures"
@@ -177,6 +182,15 @@ def write_report(path="report/REPORT.md", results_dir=None) -> Path:
         for p in sorted(results_dir.glob(f"{pattern}.json")):
             lines += section(load_result(p.stem, results_dir), fig_dir)
             found += 1
+    bars = [r for r in (load_result(p.stem, results_dir) for p in sorted(results_dir.glob("table2*.json")))
+            if _bar_lines(r)]
+    if bars:
+        from . import rough_figures
+        png = rough_figures.plot_bar_pinning(bars, fig_dir / "bar_pinning.png")
+        lines += _text_section("Where the contact line stops on the bars (Table II, not in the paper)",
+                               "theta_eff^x against the half-width of the x contact line, from the "
+                               "rows of " + ", ".join(f"`{r['study']}`" for r in bars),
+                               [("theta_x against the x footprint", png)], fig_dir)
     if not found:
         lines.append("No stored studies yet: run `pfsph calibrate surface-tension` or "
                      "`pfsph study table1`.")

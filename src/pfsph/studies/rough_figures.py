@@ -110,3 +110,48 @@ def transition_figure(result):
     fig.suptitle("filled Cassie, open Wenzel, + Cassie-Wenzel (label: wet fraction phi); colour: "
                  "pfsph, grey squares: the paper (states of SPEC.md S5; dot: not stated)", fontsize=8)
     return fig
+
+
+def has_bar_contact_lines(result) -> bool:
+    """A Table II result with rows that record the x contact line on the bars."""
+    return any(r.get("contact_line_x_plus") is not None and r["surface"].startswith("rectangular")
+               for r in result.get("rows", ()))
+
+
+def plot_bar_pinning(results, png) -> Path:
+    """:func:`bar_pinning_figure` written to ``png``."""
+    return save_figure(bar_pinning_figure(results), png)
+
+
+def bar_pinning_figure(results):
+    """theta_eff^x on the bars against the half-width of the x contact line
+    ((contact_line_x_plus - contact_line_x_minus) / 2, :mod:`pfsph.measure.pinning`),
+    for every bar row of the given Table II results; one panel per wettability,
+    colour by grade, circles centred over a bar, triangles over a groove, filled
+    where both x ends stand at a bar's outer edge; the paper's theta_eff^x of each
+    grade as a dashed line (its footprints are not known)."""
+    from .rough import PAPER_TABLE2
+    colours = {"fine": "tab:blue", "medium": "tab:orange", "coarse": "tab:green"}
+    fig = new_figure(10, 4.5)
+    axes = fig.subplots(1, 2, sharey=True)
+    for ax, wett in zip(axes, ("hydrophobic", "hydrophilic")):
+        for grade, colour in colours.items():
+            paper = PAPER_TABLE2[f"rectangular_{grade}"][0 if wett == "hydrophobic" else 1][0]
+            ax.axhline(paper, color=colour, ls="--", lw=1, label=f"paper, {grade}")
+        for result in results:
+            shape = "^" if result.get("over", "block") == "pit" else "o"
+            for r in result["rows"]:
+                if (r["wettability"] != wett or not r["surface"].startswith("rectangular")
+                        or r.get("contact_line_x_plus") is None or r.get("contact_line_x_minus") is None
+                        or r["theta_x"] is None):
+                    continue
+                colour = colours[r["surface"].rsplit("_", 1)[1]]
+                half = 0.5 * (r["contact_line_x_plus"] - r["contact_line_x_minus"]) * 1e3
+                ax.plot([half], [r["theta_x"]], shape, color=colour, ms=8,
+                        mfc=colour if r.get("pinned_x") == 2 else "none")
+        ax.set_xlabel("half-width of the x contact line [mm]")
+        ax.set_title(f"{wett} bars: o over a bar, ^ over a groove; filled: both ends at an edge",
+                     fontsize=8)
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel("theta_eff^x [deg]")
+    return fig
