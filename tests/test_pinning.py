@@ -49,10 +49,24 @@ def test_a_line_at_the_outer_edge_of_a_bar_is_pinned_there():
         assert e[end].top_edge == pytest.approx(sign * 0.425 * MM)
         assert e[end].edge_offset == pytest.approx(0.0, abs=1e-12)
         assert e[end].over_top and e[end].pinned(DX)
-    # along the bars the top goes on to the end of the plate: far inside, not pinned
-    assert e["z+"].position == pytest.approx(6.5 * DX)
-    assert e["z+"].edge_offset == pytest.approx(6.5 * DX - 1.2 * MM - 0.5 * DX)
+    # along the bars the top goes on to the end of the plate, which is no edge
+    assert e["z+"].position == pytest.approx(6.5 * DX) and e["z+"].over_top
+    assert math.isnan(e["z+"].top_edge) and math.isnan(e["z-"].edge_offset)
     assert not e["z+"].pinned(DX) and not e["z-"].pinned(DX)
+
+
+@pytest.mark.parametrize("inside, pinned", [(0.1, True), (0.9, True), (1.1, False), (1.6, False)])
+def test_the_line_is_at_the_edge_while_its_particle_stands_over_the_last_column(inside, pinned):
+    # the outermost resting particle off the lattice, ``inside`` spacings inside bar
+    # 1's outer edge (0.425 mm): over its last column (the cell [0.375, 0.425] mm),
+    # i.e. at the edge (offset >= -dx/2), while inside <= 1
+    solid = _solid()
+    drop = _liquid(range(-6, 7), range(-6, 7))                # ends on 0.3 mm
+    tip = np.array([[0.425 * MM - inside * DX, DX, 0.0]])
+    e = _ends(contact_line_edges(np.vstack([drop, tip]), solid, DX))
+    assert e["x+"].over_top
+    assert e["x+"].edge_offset == pytest.approx((0.5 - inside) * DX)
+    assert e["x+"].pinned(DX) is pinned
 
 
 def test_a_meniscus_bulging_out_over_the_gap_does_not_move_the_line():
@@ -112,6 +126,7 @@ def test_measure_reports_the_line_on_bars_and_not_on_sinusoids():
         m = measure_state(case, pos, np.zeros_like(pos), np.full(len(pos), 1000.0), kind)
         assert ("pinned_x" in m) == has_line
         if has_line:
+            # along the bars the line ends far from any edge: measured, 0 of 2 at one
             assert m["pinned_x"] == 2 and m["pinned_z"] == 0
             assert m["contact_line_x_plus"] == pytest.approx(0.425 * MM)
             assert m["edge_offset_x_minus"] == pytest.approx(0.0, abs=1e-12)
@@ -119,3 +134,13 @@ def test_measure_reports_the_line_on_bars_and_not_on_sinusoids():
                                                      "snapshot": "s"}).splitlines()
                     if "contact line" in ln][0]
             assert "x: at -0.425 / 0.425 mm, +0.00 / +0.00 dx from a top's outer edge, 2 of 2" in line
+            assert "z: at -0.325 / 0.325 mm, - / - dx from a top's outer edge, 0 of 2" in line
+    # blocks, the droplet centred over the crossing of two grooves: no top along either
+    # plane through its centre, so no line is measured (None, not "0 of 2 pinned")
+    case = rough_case("dual_rectangular_fine", 0.0, radius=0.3e-3, plate_half_width=1.2 * MM)
+    solid = _solid("dual_rectangular_fine")
+    drop = _liquid(range(-2, 11), range(-2, 11))                 # centre (0.2, 0.2) mm
+    pos = np.vstack([drop, solid])
+    kind = np.r_[np.zeros(len(drop), int), np.ones(len(solid), int)]
+    m = measure_state(case, pos, np.zeros_like(pos), np.full(len(pos), 1000.0), kind)
+    assert m["pinned_x"] is None and m["pinned_z"] is None and m["contact_line_x_plus"] is None

@@ -811,12 +811,11 @@ def test_table3_rows_of_another_pit_depth_are_refused_not_merged(tmp_path, monke
     assert paper["summary"]["below_band_mouth_only"] == 1
 
 
-def test_table2_over_a_pit_centres_every_droplet_there_and_keeps_its_rows_apart(
+def test_table2_over_a_pit_centres_every_droplet_there_and_refuses_to_mix_positions(
         tmp_path, monkeypatch, capsys):
     # the paper does not say where its Table II droplets sat; --over pit centres each
     # one over a pit / trough, runs it under its own run name (a block-centred run in
-    # the same -o is not taken for it) and stores the position, so a block-centred
-    # call under the same name does not merge the pit rows as its own
+    # the same -o is not taken for it) and stores the position
     from pfsph.cli import main
     _calibration(tmp_path)
     built = {}
@@ -845,13 +844,19 @@ def test_table2_over_a_pit_centres_every_droplet_there_and_keeps_its_rows_apart(
     stored = json.loads((tmp_path / "t2.json").read_text())
     assert stored["over"] == "pit" and len(stored["rows"]) == 2
     assert stored["rows"][0]["pinned_x"] == 2 and stored["rows"][0]["contact_line_x_plus"] == 4.25e-4
+    # a block-centred call under that name is refused before any run (it would drop
+    # the stored pit rows); under its own name it runs and stores "block"
     built.clear()
-    assert main(["study", "table2", "--results", str(tmp_path), "-o", str(tmp_path / "o"),
-                 "--calibration", "t1", "--surfaces", "sinusoidal_fine",
-                 "--wettability", "hydrophobic", "--name", "t2"]) == 0
+    argv = ["study", "table2", "--results", str(tmp_path), "-o", str(tmp_path / "o"),
+            "--calibration", "t1", "--surfaces", "sinusoidal_fine", "--wettability", "hydrophobic"]
+    assert main(argv + ["--name", "t2"]) == 2
+    assert ("t2: the stored Table II rows are centred over a pit, this call's over a block: "
+            "store it under another name (--name)") in capsys.readouterr().err
+    assert not built and len(json.loads((tmp_path / "t2.json").read_text())["rows"]) == 2
+    assert main(argv + ["--name", "t2_block"]) == 0
     assert list(built) == ["hydrophobic_sinusoidal_fine"]
     assert built["hydrophobic_sinusoidal_fine"].bodies[0].centre[0] == 0.0
-    stored = json.loads((tmp_path / "t2.json").read_text())
+    stored = json.loads((tmp_path / "t2_block.json").read_text())
     assert stored["over"] == "block" and [r["surface"] for r in stored["rows"]] == ["sinusoidal_fine"]
 
 
@@ -883,7 +888,7 @@ def test_report_draws_theta_x_against_the_bars_x_footprint_when_rows_have_it(tmp
                            row("dual_rectangular_fine", 140.0, 0.4, 2)])
     store("table2_pit", [row("rectangular_fine", 122.0, 0.61, 1)], over="pit")
     text = write_report(tmp_path / "rep" / "REPORT.md", tmp_path).read_text()
-    assert "from the rows of `table2_block`, `table2_pit`" in text
+    assert "from the rows of table2_block, table2_pit" in text
     assert (tmp_path / "rep" / "figures" / "bar_pinning.png").stat().st_size > 10_000
     # each bar row is one marker at its half-width (blocks are left out), filled only
     # where both ends stand at an edge; circles centred over a bar, triangles over a

@@ -16,8 +16,14 @@ lower) and the top edge next to it:
   [first column - dx/2, last column + dx/2];
 * ``edge_offset`` is the contact line minus the outer edge (in the direction of the
   side) of the segment the particle stands over (``over_top``), or of the last
-  segment it passed when it stands over a depression; 0 means the line is at the
-  edge, negative inside on the top, positive beyond it (over the depression).
+  segment it passed when it stands over a depression.  On a top it is at most
+  +dx/2 (the particle lies within the top's last cell): between -dx/2 and +dx/2 the
+  particle stands over the top's last column, i.e. the line is *at the edge*
+  (:meth:`ContactLineEdge.pinned`), below -dx/2 it is inside on the top.  Over a
+  depression it is the distance the liquid went past the edge, down into it.
+  Only ``over_top`` tells the two cases apart;
+* a segment that runs to the end of the solid (along a bar) has no edge there: the
+  solid's end is not a roughness edge, so that end of the line gets NaN.
 
 Works from the particles alone (pfsph or LAMMPS output, any extent); NaN where the
 plane has no top along it (e.g. the zy plane of a droplet centred over the groove
@@ -46,8 +52,9 @@ class ContactLineEdge:
     over_top: bool        # the outermost resting particle stands over a top column
 
     def pinned(self, lattice_spacing: float) -> bool:
-        """The line stands on a top within one spacing of its outer edge."""
-        return bool(self.over_top and abs(self.edge_offset) < lattice_spacing)
+        """The line's outermost particle stands over the last column of a top (module
+        doc): its edge offset is at least -dx/2."""
+        return bool(self.over_top and self.edge_offset >= -0.5 * lattice_spacing * (1 + 1e-9))
 
 
 def top_segments(coords: np.ndarray, lattice_spacing: float) -> np.ndarray:
@@ -81,6 +88,7 @@ def contact_line_edges(droplet_positions: np.ndarray, solid_positions: np.ndarra
         raise ValueError("contact_line_edges needs droplet and solid particles")
     keys, tops = solid_columns(solid, dx)
     top = float(tops.max())
+    extent = (keys.min(axis=0) * dx - 0.5 * dx, keys.max(axis=0) * dx + 0.5 * dx)
     level = keys[tops > top - 0.5 * dx] * dx              # (x, z) of the top columns
     centre = drop.mean(axis=0)
     out = []
@@ -106,6 +114,9 @@ def contact_line_edges(droplet_positions: np.ndarray, solid_positions: np.ndarra
             if over[i]:
                 s = seg[(seg[:, 0] <= p) & (p <= seg[:, 1])][0]
                 edge = float(s[1] if side > 0 else s[0])
+                solid_end = extent[1][j] if side > 0 else extent[0][j]
+                if abs(edge - solid_end) < 0.25 * dx:         # the end of the solid
+                    edge = math.nan
             else:
                 # the last top passed on the way out from the centre
                 passed = seg[seg[:, 1] < p, 1] if side > 0 else seg[seg[:, 0] > p, 0]

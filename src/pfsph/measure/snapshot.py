@@ -97,11 +97,16 @@ def _contact_line(droplet_positions, solid_positions, dx) -> dict:
     (ends on a top within dx of its edge): :mod:`pfsph.measure.pinning`."""
     from .pinning import contact_line_edges
     out = {"pinned_x": 0, "pinned_z": 0}
+    measured = {"x": False, "z": False}
     for e in contact_line_edges(droplet_positions, solid_positions, dx):
         end = f"{e.axis}_{'plus' if e.side > 0 else 'minus'}"
         out[f"contact_line_{end}"] = _number(e.position)
         out[f"edge_offset_{end}"] = _number(e.edge_offset)
         out[f"pinned_{e.axis}"] += int(e.pinned(dx))
+        measured[e.axis] |= e.position == e.position
+    for axis, seen in measured.items():     # no line in that plane: not "0 pinned"
+        if not seen:
+            out[f"pinned_{axis}"] = None
     return out
 
 
@@ -177,7 +182,7 @@ def format_history(rows: list[dict]) -> str:
                       f"({_rings(m, 'slab_pressure_ring', '.0f')}) Pa")
         if "pinned_x" in m:
             rings += (f"; x line {_mm(m['contact_line_x_minus'])}/{_mm(m['contact_line_x_plus'])} mm, "
-                      f"{m['pinned_x']} at an edge")
+                      f"{_text(m['pinned_x'], 'd')} at an edge")
         state = (f"{m['wetting_state']} ({m['wet_fraction']:.2f}; reach {m['wet_reach']:.2f}, "
                  f"floor {m['floor_fraction']:.2f}{rings})" if "wetting_state" in m else "")
         lines.append(f"  {m['step']:6d}  {m['time'] * 1e3:7.3f}  {ang}  "
@@ -220,7 +225,8 @@ def history_csv(rows: list[dict]) -> str:
     """The history as CSV (header line of :data:`HISTORY_COLUMNS`; empty where a
     quantity does not apply, e.g. no wet fraction on a smooth plate), followed by
     :data:`PRESSURE_COLUMNS` when the rows were measured with ``pressure`` and
-    :data:`CONTACT_LINE_COLUMNS` on bars and blocks."""
+    :data:`CONTACT_LINE_COLUMNS` when a row has a contact line measured on bars or
+    blocks (the droplet touched them)."""
     columns = (HISTORY_COLUMNS + (PRESSURE_COLUMNS if any("slab_pressure" in m for m in rows) else ())
                + (CONTACT_LINE_COLUMNS if any("pinned_x" in m for m in rows) else ()))
     out = [",".join(columns)]
@@ -265,7 +271,7 @@ def format_measurement(m: dict) -> str:
                 lines.append("  contact line     " + "; ".join(
                     f"{a}: at {_mm(m[f'contact_line_{a}_minus'])} / {_mm(m[f'contact_line_{a}_plus'])} mm, "
                     f"{_dx(m[f'edge_offset_{a}_minus'], m)} / {_dx(m[f'edge_offset_{a}_plus'], m)} dx "
-                    f"from a top's outer edge, {m[f'pinned_{a}']} of 2 at it" for a in "xz")
+                    f"from a top's outer edge, {_text(m[f'pinned_{a}'], 'd')} of 2 at it" for a in "xz")
                     + " (offsets outwards; pinning, pfsph.measure.pinning)")
             if "slab_pressure" in m:
                 lines.append(f"  slab pressure    P = {_text(m['slab_pressure'], '.1f')} Pa in the "

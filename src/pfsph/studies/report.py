@@ -189,7 +189,7 @@ def write_report(path="report/REPORT.md", results_dir=None) -> Path:
         png = rough_figures.plot_bar_pinning(bars, fig_dir / "bar_pinning.png")
         lines += _text_section("Where the contact line stops on the bars (Table II, not in the paper)",
                                "theta_eff^x against the half-width of the x contact line, from the "
-                               "rows of " + ", ".join(f"`{r['study']}`" for r in bars),
+                               "rows of " + ", ".join(r["study"] for r in bars),
                                [("theta_x against the x footprint", png)], fig_dir)
     if not found:
         lines.append("No stored studies yet: run `pfsph calibrate surface-tension` or "

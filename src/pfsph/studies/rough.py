@@ -266,6 +266,14 @@ def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hyd
     where its Table II droplets were centred, and its Table IV shows that this moves
     the effective angle by up to 17 deg (pinning)."""
     params = params or calibrated_parameters(results_dir)
+    if over not in ("block", "pit"):
+        raise CaseError(f"over = {over!r}: 'block' or 'pit'")
+    old = load_result(name, results_dir)
+    if old is not None and old.get("over", "block") != over:
+        # the stored rows would be dropped and the file overwritten by this call's
+        raise CaseError(f"{name}: the stored Table II rows are centred over a "
+                        f"{old.get('over', 'block')}, this call's over a {over}: store it "
+                        f"under another name (--name)")
     suffix = "" if over == "block" else "_over_pit"
     cases = {}
     for w in wettabilities:
