@@ -233,16 +233,15 @@ def _row(result):
 
 
 def _merge_stored(name, results_dir, rows, keys, params, lattice_spacing,
-                  solid_density="summation", placement=None, over=None):
+                  solid_density="summation", placement=None):
     """Rows of this call plus the rows of an earlier call stored under the same name
-    (same strengths, dx, solid density mode and, for Tables II-III, placement; for
-    Table II also the position over a block or a pit) that this call did not redo: a
-    study run in parts."""
+    (same strengths, dx, solid density mode and, for Tables II-III, placement) that
+    this call did not redo: a study run in parts.  (A Table II call with the other
+    position over a block or a pit is refused before it runs: :func:`run_table2`.)"""
     old = load_result(name, results_dir)
     if (old is None or old.get("lattice_spacing") != lattice_spacing
             or solid_density_of(old) != solid_density
-            or (placement is not None and old.get("placement", "contact") != placement)
-            or (over is not None and old.get("over", "block") != over)):
+            or (placement is not None and old.get("placement", "contact") != placement)):
         return rows
     same = all(math.isclose(old["parameters"][w]["solid_fluid_strength"],
                             params[w]["solid_fluid_strength"], rel_tol=1e-9, abs_tol=1e-15)
@@ -297,7 +296,7 @@ def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hyd
     solid_density = case_options.get("solid_density", "summation")
     placement = case_options.get("placement", "contact")
     rows = _merge_stored(name, results_dir, rows, ("wettability", "surface"), params, lattice_spacing,
-                         solid_density, placement, over)
+                         solid_density, placement)
     order = {(w, s): i for i, (w, s) in enumerate((w, s) for w in ("hydrophobic", "hydrophilic")
                                                    for s in SURFACES)}
     rows.sort(key=lambda r: order.get((r["wettability"], r["surface"]), len(order)))
