@@ -343,17 +343,31 @@ def test_a_study_run_in_parts_keeps_the_earlier_rows(tmp_path):
     assert [(r["surface"], r["theta_x"]) for r in merged] == [
         (rough.SURFACES[0], 1.0), (rough.SURFACES[1], 1.0), (rough.SURFACES[2], 2.0),
         (rough.SURFACES[0], 3.0)]
+    # another experiment under that name is refused, not dropped: other strengths,
+    # solid-density mode, placement (stored without one: the undamped contact), dx
     other = dict(params, hydrophobic={"solid_fluid_strength": 5e-7, "theta": 110, "verified": True})
-    assert rough._merge_stored("t2", tmp_path, now, ("wettability", "surface"), other, DX) == now
-    # rows of the other solid-density mode are never mixed in
-    assert rough._merge_stored("t2", tmp_path, now, ("wettability", "surface"), params, DX,
-                               "reference") == now
-    # nor rows of another placement (stored without one: the undamped contact)
-    assert rough._merge_stored("t2", tmp_path, now, ("wettability", "surface"), params, DX,
-                               placement="slow") == now
+    for args, kwargs, needle in [
+            ((other, DX), {}, "were run with the hydrophobic s_sf = 1e-07 N, this call's with 5e-07 N"),
+            ((dict(params, fluid_fluid_strength=6e-6), DX), {}, "s_ff = 5.3e-06 N, this call's with 6e-06 N"),
+            ((params, DX, "reference"), {}, "solid_density = summation, this call's with reference"),
+            ((params, DX), {"placement": "slow"}, "were placed 'contact', this call's 'slow'"),
+            ((params, DX / 2), {}, "were run at dx = 5e-05 m, this call's at 2.5e-05 m")]:
+        with pytest.raises(CaseError, match="^t2: the stored Table II rows ") as err:
+            rough._merge_stored("t2", tmp_path, now, ("wettability", "surface"), *args,
+                                **kwargs, label="Table II")
+        assert needle in str(err.value) and str(err.value).endswith("store it under another name (--name)")
     assert len(rough._merge_stored("t2", tmp_path, now, ("wettability", "surface"), params, DX,
                                    placement="contact")) == 4
-
+    # slow rows damped on another schedule are another experiment too; rows made on
+    # this schedule merge
+    slow = [dict(r, placement="slow") for r in first]
+    _store(tmp_path, "t4", {"lattice_spacing": DX, "parameters": params, "rows": slow,
+                            "slow_schedule": dict(rough._slow_schedule(), damped_for=0.03)})
+    with pytest.raises(CaseError, match="t4: the stored Table IV rows were damped on another slow schedule"):
+        rough._merge_stored("t4", tmp_path, now, ("wettability", "surface"), params, DX, label="Table IV")
+    _store(tmp_path, "t4", {"lattice_spacing": DX, "parameters": params, "rows": slow,
+                            "slow_schedule": rough._slow_schedule()})
+    assert len(rough._merge_stored("t4", tmp_path, now, ("wettability", "surface"), params, DX)) == 4
 
 
 def test_the_resolution_study_run_in_parts_keeps_the_other_spacing(tmp_path):
@@ -624,7 +638,7 @@ def test_table4_summary_compares_only_runs_with_a_paper_row():
     assert line.rstrip().endswith("-")
 
 
-def test_table4_runs_only_the_chosen_placements_and_positions(monkeypatch):
+def test_table4_runs_only_the_chosen_placements_and_positions(monkeypatch, tmp_path):
     class Built(Exception):
         pass
 
@@ -636,10 +650,10 @@ def test_table4_runs_only_the_chosen_placements_and_positions(monkeypatch):
               "hydrophobic": {"solid_fluid_strength": 1e-7, "theta": 122.7, "verified": True}}
     with pytest.raises(Built) as built:
         rough.run_table4("unused", radii_mm=(1.4,), placements=("dropped",), positions=("pit",),
-                         params=params)
+                         params=params, results_dir=tmp_path)
     assert built.value.args[0] == ["R1.4mm_dropped_pit"]
     with pytest.raises(Built) as built:
-        rough.run_table4("unused", radii_mm=(0.7,), params=params)
+        rough.run_table4("unused", radii_mm=(0.7,), params=params, results_dir=tmp_path)
     assert built.value.args[0] == sorted(f"R0.7mm_{p}_{o}" for p in ("contact", "dropped")
                                          for o in ("pit", "block"))
 
@@ -904,3 +918,36 @@ def test_report_draws_theta_x_against_the_bars_x_footprint_when_rows_have_it(tmp
     assert sorted(ln.get_ydata()[0] for ln in ax.lines if ln.get_linestyle() == "--") == [
         rough.PAPER_TABLE2[f"rectangular_{g}"][0][0] for g in ("coarse", "medium", "fine")]
     assert not [ln for ln in fig.axes[1].lines if ln.get_marker() in ("o", "^")]
+
+
+@pytest.mark.parametrize("study, argv, stored, needle", [
+    ("table2", ["--placement", "slow"], {},
+     "t: the stored Table II rows were placed 'contact', this call's 'slow'"),
+    ("table3", [], {"placement": "slow"},
+     "t: the stored Table III rows were placed 'slow', this call's 'contact'"),
+    ("table3", [], {"lattice_spacing": 1e-4},
+     "t: the stored Table III rows were run at dx = 0.0001 m, this call's at 5e-05 m"),
+    ("table4", [], {"hydrophobic_ssf": 9e-7},
+     "t: the stored Table IV rows were run with the hydrophobic s_sf = 9e-07 N, this call's with")])
+def test_a_study_of_another_experiment_under_the_same_name_is_refused_before_it_runs(
+        study, argv, stored, needle, tmp_path, monkeypatch, capsys):
+    # storing it would drop the stored rows: the call is refused in one line, nothing
+    # runs and the stored file is kept as it was
+    from pfsph.cli import main
+    _calibration(tmp_path)
+    params = rough.calibrated_parameters(tmp_path, source="t1")
+    if "hydrophobic_ssf" in stored:
+        params["hydrophobic"]["solid_fluid_strength"] = stored.pop("hydrophobic_ssf")
+    rows = [{"wettability": "hydrophobic", "surface": "rectangular_fine", "grade": "fine",
+             "radius": 8e-4, "placement": "contact", "over": "pit", "theta_x": 1.0}]
+    payload = {"lattice_spacing": DX, "parameters": params, "rows": rows, **stored}
+    _store(tmp_path, "t", payload)
+    ran = []
+    monkeypatch.setattr(rough, "_run", lambda name, cases, *a, **k: ran.append(cases))
+    assert main(["study", study, "--results", str(tmp_path), "-o", str(tmp_path / "o"),
+                 "--calibration", "t1", "--name", "t", *argv]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "store it under another name (--name)" in err
+    assert len(err.strip().splitlines()) == 1
+    assert not ran and not (tmp_path / "o").exists()
+    assert json.loads((tmp_path / "t.json").read_text()) == payload

@@ -40,52 +40,14 @@ from ..integrator import sound_speed_limit
 from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, laplace_pressure
 from .common import (DEFAULT_RESULTS_DIR, STUDY_MAX_COMPRESSION, load_result,
                      solid_density_of, store_result)
+from .rough_paper import C, CW, PAPER_TABLE2, PAPER_TABLE3, PAPER_TABLE4, W  # noqa: F401
 
 GRADES = ("fine", "medium", "coarse")
 KINDS = ("rectangular", "dual_rectangular", "sinusoidal", "dual_sinusoidal")
 SURFACES = tuple(f"{k}_{g}" for k in KINDS for g in GRADES)
-C, W, CW = "Cassie", "Wenzel", "Cassie-Wenzel"
 #: H of the paper's rectangular and dual-rectangular surfaces (SPEC S3), m
 PAPER_PIT_DEPTH = PAPER_SURFACES["dual_rectangular_fine"]["height"]
 
-#: Table II: (theta_x, theta_z, state) hydrophobic, then hydrophilic.  States from the
-#: text of §V-VI; "droplets on the coarse sinusoidal and dual-sinusoidal surfaces are
-#: ... Wenzel" is read as: every dual-sinusoidal surface is Wenzel.
-PAPER_TABLE2 = {
-    "rectangular_fine": ((152.9, 123.3, C), (103.7, 80.9, W)),
-    "rectangular_medium": ((142.7, 124.6, C), (129.2, 81.1, W)),
-    "rectangular_coarse": ((130.3, 125.5, C), (122.2, 84.7, W)),
-    "dual_rectangular_fine": ((151.5, 150.6, C), (98.1, 95.7, W)),
-    "dual_rectangular_medium": ((135.5, 136.6, W), (94.5, 94.5, W)),
-    "dual_rectangular_coarse": ((125.9, 128.1, W), (96.5, 100.6, W)),
-    "sinusoidal_fine": ((144.6, 106.7, C), (99.8, 74.6, W)),
-    "sinusoidal_medium": ((128.3, 110.5, CW), (117.6, 72.9, W)),
-    "sinusoidal_coarse": ((145.3, 118.4, W), (123.2, 79.7, W)),
-    "dual_sinusoidal_fine": ((111.8, 110.5, W), (105.4, 103.0, W)),
-    "dual_sinusoidal_medium": ((121.2, 122.9, W), (113.7, 114.5, W)),
-    "dual_sinusoidal_coarse": ((135.7, 135.7, W), (95.7, 96.5, W)),
-}
-#: Table III: R0 (mm) -> R_eq (mm), Delta P (Pa); theta_x, theta_z per grade
-PAPER_TABLE3 = {
-    "radii_mm": (0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.4, 1.6),
-    "req_mm": (0.44, 0.54, 0.64, 0.73, 0.83, 0.92, 1.02, 1.11, 1.3, 1.5),
-    "delta_p": (330.68, 269.33, 227.34, 199.32, 175.3, 158.15, 142.65, 131.08, 111.92, 97.00),
-    "p_c": {"fine": 235.81, "medium": 193.49, "coarse": 209.61},
-    "theta_x": {"fine": (122.8, 135.7, 123.7, 151.5, 133.6, 139.3, 142.1, 129.8, 136.2, 126.1),
-                "medium": (123.4, 135.2, 142.7, 135.5, 139.5, 129.5, 129.1, 137.4, 135.6, 132.8),
-                "coarse": (120.6, 125.6, 136.6, 125.9, 130.8, 140.7, 146.4, 135.2, 128.9, 135.8)},
-    "theta_z": {"fine": (124.1, 137.9, 122.7, 150.6, 135.2, 140.7, 143.4, 136.8, 136.7, 126.2),
-                "medium": (124.1, 124.3, 138.4, 136.6, 131.7, 129.4, 131.2, 126.6, 137.7, 137.2),
-                "coarse": (135.3, 125.0, 139.0, 128.1, 133.5, 126.7, 141.1, 130.4, 141.7, 126.6)},
-}
-#: Table IV: (R0 mm, placement, over) -> (theta_x, theta_z, state); R_eq 0.64 / 1.3 mm
-#: are the Table III droplets of R0 = 0.7 / 1.4 mm
-PAPER_TABLE4 = {
-    (0.7, "contact", "pit"): (121.7, 122.1, W), (0.7, "contact", "block"): (138.4, 137.9, W),
-    (0.7, "dropped", "pit"): (118.7, 119.1, W), (0.7, "dropped", "block"): (113.3, 113.5, W),
-    (1.4, "contact", "pit"): (137.9, 138.2, C), (1.4, "contact", "block"): (129.5, 130.4, C),
-    (1.4, "dropped", "pit"): (118.8, 118.4, W), (1.4, "dropped", "block"): (113.3, 113.8, W),
-}
 DROP_HEIGHT = 1.75e-3
 #: placement = "slow": the damped approach and contact (s), the ramp of tau (s) and
 #: its final value, held after the ramp (s)
@@ -232,28 +194,71 @@ def _row(result):
             "wall_time": result.get("wall_time")}
 
 
-def _merge_stored(name, results_dir, rows, keys, params, lattice_spacing,
-                  solid_density="summation", placement=None):
-    """Rows of this call plus the rows of an earlier call stored under the same name
-    (same strengths, dx, solid density mode and, for Tables II-III, placement) that
-    this call did not redo: a study run in parts.  (A Table II call with the other
-    position over a block or a pit is refused before it runs: :func:`run_table2`.)"""
+def _stored_difference(old, *, lattice_spacing, solid_density, params, placement=None,
+                       over=None, pit_depth=None) -> str | None:
+    """What makes the study stored as ``old`` another experiment than this call's, as
+    the end of a sentence "the stored rows ..." (None: the same one, whose rows this
+    call may keep): the position over a block or a pit (Table II), the pits' depth
+    (Table III), the placement (Tables II-III; stored without one: "contact"), the
+    lattice spacing, the solid density mode, s_ff and each s_sf, and the damping
+    schedule of its slow rows."""
+    if over is not None and old.get("over", "block") != over:
+        return f"are centred over a {old.get('over', 'block')}, this call's over a {over}"
+    if pit_depth is not None and not math.isclose(_stored_pit_depth(old), pit_depth, rel_tol=1e-9):
+        return (f"have pits {_stored_pit_depth(old) * 1e3:g} mm deep, this call's are "
+                f"{pit_depth * 1e3:g} mm")
+    if placement is not None and old.get("placement", "contact") != placement:
+        return f"were placed {old.get('placement', 'contact')!r}, this call's {placement!r}"
+    dx = old.get("lattice_spacing")
+    if dx is None or not math.isclose(dx, lattice_spacing, rel_tol=1e-9):
+        return f"were run at dx = {dx:g} m, this call's at {lattice_spacing:g} m" if dx else (
+            "do not record their lattice spacing")
+    if solid_density_of(old) != solid_density:
+        return (f"were run with solid_density = {solid_density_of(old)}, this call's "
+                f"with {solid_density}")
+    stored = old.get("parameters", {})
+    pairs = [("s_ff", stored.get("fluid_fluid_strength"), params.get("fluid_fluid_strength"))]
+    pairs += [(f"the {w} s_sf", stored.get(w, {}).get("solid_fluid_strength"),
+               params.get(w, {}).get("solid_fluid_strength")) for w in ("hydrophobic", "hydrophilic")]
+    for what, then, now in pairs:
+        if then is not None and now is not None and not math.isclose(then, now, rel_tol=1e-9,
+                                                                     abs_tol=1e-15):
+            return f"were run with {what} = {then:.4g} N, this call's with {now:.4g} N"
+    has_slow = old.get("placement") == "slow" or any(r.get("placement") == "slow"
+                                                      for r in old.get("rows", []))
+    schedule = old.get("slow_schedule")
+    if has_slow and schedule is not None and schedule != _slow_schedule():
+        return (f"were damped on another slow schedule ({schedule}), this version's is "
+                f"{_slow_schedule()}")
+    return None
+
+
+def _refuse_another_study(name, results_dir, label, **this_call) -> dict | None:
+    """Refuse, before anything runs, a call whose rows could not be stored beside the
+    ones stored under ``name`` (:func:`_stored_difference`): storing it would drop
+    them.  Returns the stored study (None: none)."""
     old = load_result(name, results_dir)
-    if (old is None or old.get("lattice_spacing") != lattice_spacing
-            or solid_density_of(old) != solid_density
-            or (placement is not None and old.get("placement", "contact") != placement)):
-        return rows
-    same = all(math.isclose(old["parameters"][w]["solid_fluid_strength"],
-                            params[w]["solid_fluid_strength"], rel_tol=1e-9, abs_tol=1e-15)
-               for w in ("hydrophobic", "hydrophilic") if w in old["parameters"] and w in params)
-    if not same:
+    if old is not None:
+        why = _stored_difference(old, **this_call)
+        if why:
+            raise CaseError(f"{name}: the stored {label} rows {why}: store it under another "
+                            f"name (--name)")
+    return old
+
+
+def _merge_stored(name, results_dir, rows, keys, params, lattice_spacing,
+                  solid_density="summation", placement=None, label="study"):
+    """Rows of this call plus the rows of an earlier call stored under the same name
+    that this call did not redo: a study run in parts.  A stored study that is another
+    experiment (:func:`_stored_difference`) is refused, not dropped; the run functions
+    refuse it before they run (:func:`_refuse_another_study`), this repeats the check
+    in case the file changed meanwhile."""
+    old = _refuse_another_study(name, results_dir, label, lattice_spacing=lattice_spacing,
+                                solid_density=solid_density, params=params, placement=placement)
+    if old is None:
         return rows
     done = {tuple(r[k] for k in keys) for r in rows}
-    kept = [r for r in old["rows"] if tuple(r[k] for k in keys) not in done]
-    if old.get("slow_schedule", _slow_schedule()) != _slow_schedule():
-        # slow rows made with another damping schedule are a different experiment
-        kept = [r for r in kept if r.get("placement", old.get("placement")) != "slow"]
-    return kept + rows
+    return [r for r in old["rows"] if tuple(r[k] for k in keys) not in done] + rows
 
 
 # ------------------------------------------------------------------ Table II
@@ -267,12 +272,11 @@ def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hyd
     params = params or calibrated_parameters(results_dir)
     if over not in ("block", "pit"):
         raise CaseError(f"over = {over!r}: 'block' or 'pit'")
-    old = load_result(name, results_dir)
-    if old is not None and old.get("over", "block") != over:
-        # the stored rows would be dropped and the file overwritten by this call's
-        raise CaseError(f"{name}: the stored Table II rows are centred over a "
-                        f"{old.get('over', 'block')}, this call's over a {over}: store it "
-                        f"under another name (--name)")
+    solid_density = case_options.get("solid_density", "summation")
+    placement = case_options.get("placement", "contact")
+    _refuse_another_study(name, results_dir, "Table II", over=over, placement=placement,
+                          lattice_spacing=lattice_spacing, solid_density=solid_density,
+                          params=params)
     suffix = "" if over == "block" else "_over_pit"
     cases = {}
     for w in wettabilities:
@@ -293,10 +297,8 @@ def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hyd
                          "solid_fluid_strength": params[w]["solid_fluid_strength"],
                          "paper_theta_x": paper[0], "paper_theta_z": paper[1], "paper_state": paper[2],
                          **_row(results[f"{w}_{surf}"])})
-    solid_density = case_options.get("solid_density", "summation")
-    placement = case_options.get("placement", "contact")
     rows = _merge_stored(name, results_dir, rows, ("wettability", "surface"), params, lattice_spacing,
-                         solid_density, placement)
+                         solid_density, placement, "Table II")
     order = {(w, s): i for i, (w, s) in enumerate((w, s) for w in ("hydrophobic", "hydrophilic")
                                                    for s in SURFACES)}
     rows.sort(key=lambda r: order.get((r["wettability"], r["surface"]), len(order)))
@@ -394,12 +396,12 @@ def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], par
     not contain, decides the state.  Rows stored under ``name`` with another depth are
     refused before anything runs."""
     depth = _check_pit_depth(pit_depth, lattice_spacing)
-    old = load_result(name, results_dir)
-    if old is not None and not math.isclose(_stored_pit_depth(old), depth, rel_tol=1e-9):
-        raise CaseError(f"{name}: the stored Table III rows have pits "
-                        f"{_stored_pit_depth(old) * 1e3:g} mm deep, this call's are "
-                        f"{depth * 1e3:g} mm: store it under another name (--name)")
     params = params or calibrated_parameters(results_dir)
+    solid_density = case_options.get("solid_density", "summation")
+    placement = case_options.get("placement", "contact")
+    _refuse_another_study(name, results_dir, "Table III", pit_depth=depth, placement=placement,
+                          lattice_spacing=lattice_spacing, solid_density=solid_density,
+                          params=params)
     _check_surface_tension(params, results_dir)
     s = params["hydrophobic"]["solid_fluid_strength"]
     cases, keys = {}, {}
@@ -423,10 +425,8 @@ def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], par
                          "paper_equivalent_radius": None if i is None else PAPER_TABLE3["req_mm"][i] * 1e-3}
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
     rows = _transition_rows(results, keys, params, lambda m: m["grade"])
-    solid_density = case_options.get("solid_density", "summation")
-    placement = case_options.get("placement", "contact")
     rows = _merge_stored(name, results_dir, rows, ("grade", "radius"), params, lattice_spacing,
-                         solid_density, placement)
+                         solid_density, placement, "Table III")
     rows.sort(key=lambda r: (GRADES.index(r["grade"]), r["radius"]))
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
                "study_wall_time_s": wall,
@@ -478,6 +478,9 @@ def run_table4(out_dir, *, radii_mm=(0.7, 1.4), placements=("contact", "dropped"
     in parts)."""
     params = params or calibrated_parameters(results_dir)
     _check_surface_tension(params, results_dir)
+    solid_density = case_options.get("solid_density", "summation")
+    _refuse_another_study(name, results_dir, "Table IV", lattice_spacing=lattice_spacing,
+                          solid_density=solid_density, params=params)
     s = params["hydrophobic"]["solid_fluid_strength"]
     cases, keys = {}, {}
     for r in radii_mm:
@@ -495,9 +498,8 @@ def run_table4(out_dir, *, radii_mm=(0.7, 1.4), placements=("contact", "dropped"
                              "paper_state": paper and paper[2]}
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
     rows = _transition_rows(results, keys, params, lambda m: "fine")
-    solid_density = case_options.get("solid_density", "summation")
     rows = _merge_stored(name, results_dir, rows, ("radius", "placement", "over"), params,
-                         lattice_spacing, solid_density)
+                         lattice_spacing, solid_density, label="Table IV")
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
                "study_wall_time_s": wall, "solid_density": solid_density,
                "summary": table4_summary(rows)}
