@@ -340,3 +340,27 @@ def test_failed_run_is_recorded_others_go_on_and_changed_cases(tmp_path, capsys)
     assert after["a.json"] == before["a.json"] and after["c.json"] == before["c.json"]
     assert after["bad.json"] != before["bad.json"]
     assert results["bad"]["measure"]["n_outside"] == 0       # the default measure
+
+
+def test_each_running_run_prints_a_named_progress_line_on_the_clients_stderr(tmp_path):
+    # the worker processes of the local cluster write to the client's stderr: every
+    # --progress-every seconds (here: every step) a line that names the run, and none
+    # with --progress-every 0 (only the lines as the runs end)
+    path = write_sweep(tmp_path, {"sweep": {"base": "base.toml"},
+                                  "run": [{"name": "alpha"}, {"name": "beta"}]}, tiny_case(30))
+    proc = sweep_cli(path, "-o", tmp_path / "OUT", "--progress-every", "1e-9",
+                     "--threads-per-worker", "1", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    for run in ("alpha", "beta"):
+        lines = [ln for ln in proc.stderr.splitlines() if ln.startswith(f"{run}: [")]
+        steps = [int(ln.split("step ")[1].split("/")[0]) for ln in lines]
+        assert steps == list(range(1, 31)), proc.stderr
+        assert "step 30/30  t = 0.06 ms" in lines[-1] and "ETA 00:00" in lines[-1]
+    proc = sweep_cli(path, "-o", tmp_path / "OUT2", "--progress-every", "0",
+                     "--threads-per-worker", "1", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert not [ln for ln in proc.stderr.splitlines() if ": [" in ln], proc.stderr
+    assert sum("/2 done" in ln for ln in proc.stderr.splitlines()) == 2
+    proc = sweep_cli(path, "-o", tmp_path / "OUT3", "--progress-every", "-1", cwd=tmp_path)
+    assert proc.returncode == 2 and "must be a number of seconds >= 0" in proc.stderr
+    assert not (tmp_path / "OUT3").exists()

@@ -23,12 +23,15 @@ class Progress:
     when the step shrinks during fast motion."""
 
     def __init__(self, total_steps: int, *, enabled=True, start_step=0, end_time=None,
-                 start_time=0.0, stream=None, refresh=0.25, log_interval=10.0):
+                 start_time=0.0, stream=None, refresh=0.25, log_interval=10.0, label="",
+                 lines=False):
         self.total = max(int(total_steps), 1)
         self.end_time = end_time if end_time and end_time > 0 else None
         self.enabled = enabled
         self.stream = stream or sys.stderr
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.label = f"{label}: " if label else ""     # e.g. the run's name in a sweep's log
+        # lines: a line every log_interval even on a terminal (a sweep's runs share it)
+        self.tty = not lines and hasattr(self.stream, "isatty") and self.stream.isatty()
         self.refresh = refresh if self.tty else log_interval
         self.start_step = start_step
         self.start_time = start_time
@@ -53,7 +56,7 @@ class Progress:
             where = f"step {step}/{self.total}  t = {sim_time * 1e3:.4g} ms"
         frac = min(max(frac, 0.0), 1.0)
         bar = "#" * int(20 * frac) + "-" * (20 - int(20 * frac))
-        return (f"[{bar}] {where}  {rate:.1f} steps/s  ETA {_clock(eta)}  "
+        return (f"{self.label}[{bar}] {where}  {rate:.1f} steps/s  ETA {_clock(eta)}  "
                 f"max|v| = {report.max_speed:.3g} m/s  "
                 f"max|rho/rho0-1| = {report.max_density_error:.3f}")
 

@@ -202,10 +202,13 @@ def warn_cohesion(case: Case) -> bool:
 
 
 def run_case(case: Case | str | os.PathLike, out_dir, *, threads: int | None = None,
-             progress: bool = True, overwrite: bool = False) -> RunResult:
+             progress: bool | float = True, overwrite: bool = False) -> RunResult:
     """Run a case (a :class:`Case` or a TOML path) and write its output to ``out_dir``.
 
     The case is validated and its particles built before anything is written.
+    ``progress``: True, a live line on stderr (every 10 s in a log); False, none; a
+    number of seconds, a line that often, starting with the name of ``out_dir`` (the
+    runs of a sweep, :mod:`pfsph.sweep`, whose directories have the runs' names).
     """
     if not isinstance(case, Case):
         case = load_case(case)
@@ -229,8 +232,10 @@ def run_case(case: Case | str | os.PathLike, out_dir, *, threads: int | None = N
     return _loop(sim, writer, progress)
 
 
-def resume_run(out_dir, *, threads: int | None = None, progress: bool = True) -> RunResult:
-    """Continue the run in ``out_dir`` from its latest checkpoint."""
+def resume_run(out_dir, *, threads: int | None = None,
+               progress: bool | float = True) -> RunResult:
+    """Continue the run in ``out_dir`` from its latest checkpoint (``progress``: as
+    :func:`run_case`'s)."""
     out = Path(out_dir)
     if not (out / "case.toml").exists():
         raise CaseError(f"{out}: not a pfsph output directory (no case.toml)")
@@ -270,14 +275,21 @@ def _done(sim: Simulation, case: Case) -> bool:
     return sim.step_count >= tc.n_steps
 
 
-def _loop(sim: Simulation, writer: _Writer, show_progress: bool,
+def _progress_bar(case: Case, sim: Simulation, progress: bool | float, label: str) -> Progress:
+    """The :class:`Progress` of ``run_case``'s ``progress`` argument."""
+    adaptive_end = case.time.end_time if case.time.time_step is None else None
+    every = {} if isinstance(progress, bool) or not progress else dict(
+        log_interval=float(progress), label=label, lines=True)
+    return Progress(case.time.n_steps, enabled=bool(progress), start_step=sim.step_count,
+                    end_time=adaptive_end, start_time=sim.time, **every)
+
+
+def _loop(sim: Simulation, writer: _Writer, progress: bool | float,
           resumed: bool = False) -> RunResult:
     case = writer.case
     oc = case.output
     kill_at = int(os.environ.get("PFSPH_DEBUG_KILL_AT_STEP", "-1"))   # for the resume tests
-    adaptive_end = case.time.end_time if case.time.time_step is None else None
-    bar = Progress(case.time.n_steps, enabled=show_progress, start_step=sim.step_count,
-                   end_time=adaptive_end, start_time=sim.time)
+    bar = _progress_bar(case, sim, progress, Path(writer.out).name)
     t0 = writer.segment_start = time.perf_counter()
     status, message = "finished", ""
     watch = _EquilibriumWatch(case, writer)

@@ -65,6 +65,7 @@ import argparse
 import functools
 import importlib
 import json
+import math
 import os
 import socket
 import subprocess
@@ -148,11 +149,12 @@ def _run_task(spec: dict) -> dict:
             resumed = meta.get("resumed_from")
         else:
             if same and latest_checkpoint(run_dir) is not None:
-                r = resume_run(run_dir, threads=threads, progress=False)
+                r = resume_run(run_dir, threads=threads, progress=spec["progress_every"])
                 resumed = (_read_json(run_dir / "meta.json") or {}).get("resumed_from")
             else:
                 case = case_from_dict(spec["case"], spec["case"]["case"]["name"])
-                r = run_case(case, run_dir, threads=threads, progress=False, overwrite=True)
+                r = run_case(case, run_dir, threads=threads, progress=spec["progress_every"],
+                             overwrite=True)
             status, message, steps, sim_time, segment = (r.status, r.message, r.steps, r.time,
                                                          r.wall_time)
             wall = r.run_wall_time if r.run_wall_time is not None else segment
@@ -199,7 +201,8 @@ def _connect(scheduler, n_workers: int):
 
 def run_sweep(sweep: Sweep, out_dir, *, scheduler=None, n_workers: int = 1,
               threads_per_worker: int | None = None, progress: bool = True, measure=None,
-              restart_changed: bool = False, retry_failed: bool = False) -> dict[str, dict]:
+              restart_changed: bool = False, retry_failed: bool = False,
+              progress_every: float = 60.0) -> dict[str, dict]:
     """Run every run of ``sweep`` as one Dask task; return {run name: result dict}.
 
     ``scheduler``: None starts a local cluster of ``n_workers`` processes (one task at a
@@ -210,9 +213,16 @@ def run_sweep(sweep: Sweep, out_dir, *, scheduler=None, n_workers: int = 1,
     :func:`final_diagnostics`) is stored in the result of finished runs.  Resume rules
     and the layout of ``out_dir``: see the module docstring.  Returned dicts equal the
     result files plus ``skipped`` (True for stored results that were not redone).
+    ``progress``: a line on stderr as each run ends and, every ``progress_every``
+    seconds (0: never), one from each running run with its name, simulated time and
+    ETA (printed by the worker: on the client's stderr for a local cluster, in the
+    worker's log for a remote scheduler).
     """
     if n_workers < 1 or (threads_per_worker is not None and threads_per_worker < 1):
         raise SweepError("workers and threads per worker must be >= 1")
+    if not (isinstance(progress_every, (int, float)) and math.isfinite(progress_every)
+            and progress_every >= 0):
+        raise SweepError(f"progress every {progress_every!r} s: must be a number of seconds >= 0")
     if len({r.name for r in sweep.runs}) != len(sweep.runs):
         raise SweepError("duplicate run names")
     out = Path(out_dir).absolute()
@@ -257,7 +267,8 @@ def run_sweep(sweep: Sweep, out_dir, *, scheduler=None, n_workers: int = 1,
             spec = dict(name=run.name, sweep=sweep.name, overrides=_jsonify(run.overrides),
                         case=cd, run_dir=str(out / "runs" / run.name), measure=measure,
                         result=str(out / "results" / f"{run.name}.json"),
-                        threads=threads_per_worker, per_host=per_host)
+                        threads=threads_per_worker, per_host=per_host,
+                        progress_every=float(progress_every) if progress else 0.0)
             key = f"pfsph-{sweep.name}-{run.name}-{uuid.uuid4().hex[:8]}"
             futures[client.submit(_run_task, spec, key=key, pure=False)] = spec
         for fut in as_completed(futures):
@@ -302,6 +313,9 @@ def add_cli(subparsers) -> None:
                    help="redo runs whose stored output was made with a different case")
     p.add_argument("--retry-failed", action="store_true", help="redo runs stored as failed")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--progress-every", type=float, default=60.0, metavar="S",
+                   help="a progress line from each running run every S seconds (default 60; "
+                        "0: only as runs end)")
 
 
 def format_table(results: dict[str, dict]) -> str:
@@ -329,7 +343,7 @@ def cli_main(args) -> int:
         results = run_sweep(sweep, args.out, scheduler=args.scheduler, n_workers=args.workers,
                             threads_per_worker=args.threads_per_worker, progress=not args.quiet,
                             measure=measure, restart_changed=args.restart_changed,
-                            retry_failed=args.retry_failed)
+                            retry_failed=args.retry_failed, progress_every=args.progress_every)
     except CaseError as exc:
         print(f"pfsph: error: {exc}", file=sys.stderr)
         return 2
