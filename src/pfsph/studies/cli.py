@@ -423,7 +423,8 @@ def _rough(args) -> int:
     print("parameters ({} solid density): s_ff = {:.4g} N, sigma = {}, hydrophobic s_sf = {:.4g} N ({:.1f} deg{}), "
           "hydrophilic s_sf = {:.4g} N ({:.1f} deg{})".format(
               params["solid_density"], params["fluid_fluid_strength"],
-              "?" if params["surface_tension"] is None else f"{params['surface_tension'] * 1e3:.1f} mN/m",
+              ("not calibrated at this s_ff" if params["surface_tension"] is None
+               else f"{params['surface_tension'] * 1e3:.1f} mN/m"),
               params["hydrophobic"]["solid_fluid_strength"], params["hydrophobic"]["theta"],
               "" if params["hydrophobic"]["verified"] else ", interpolated",
               params["hydrophilic"]["solid_fluid_strength"], params["hydrophilic"]["theta"],
