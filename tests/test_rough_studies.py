@@ -332,42 +332,66 @@ def test_report_renders_a_stored_rough_study(tmp_path):
 
 
 def test_a_study_run_in_parts_keeps_the_earlier_rows(tmp_path):
+    from pfsph.studies.rough_store import merge_stored
     params = {"fluid_fluid_strength": 5.3e-6, "surface_tension": 0.075,
               "hydrophobic": {"solid_fluid_strength": 1e-7, "theta": 122.7, "verified": True},
               "hydrophilic": {"solid_fluid_strength": 2e-6, "theta": 84.7, "verified": True}}
+
+    def merge(name, rows, label="Table II", **kw):
+        call = dict(keys=rough.TABLE2_KEYS, params=params, lattice_spacing=DX,
+                    solid_density="summation", placement="contact",
+                    slow_schedule=rough._slow_schedule())
+        return merge_stored(name, tmp_path, rows, label, **{**call, **kw})
+
     first = [{"wettability": "hydrophobic", "surface": s, "theta_x": 1.0} for s in rough.SURFACES[:3]]
     _store(tmp_path, "t2", {"lattice_spacing": DX, "parameters": params, "rows": first})
     now = [{"wettability": "hydrophobic", "surface": rough.SURFACES[2], "theta_x": 2.0},
            {"wettability": "hydrophilic", "surface": rough.SURFACES[0], "theta_x": 3.0}]
-    merged = rough._merge_stored("t2", tmp_path, now, ("wettability", "surface"), params, DX)
-    assert [(r["surface"], r["theta_x"]) for r in merged] == [
+    assert [(r["surface"], r["theta_x"]) for r in merge("t2", now)] == [
         (rough.SURFACES[0], 1.0), (rough.SURFACES[1], 1.0), (rough.SURFACES[2], 2.0),
         (rough.SURFACES[0], 3.0)]
     # another experiment under that name is refused, not dropped: other strengths,
-    # solid-density mode, placement (stored without one: the undamped contact), dx
+    # solid-density mode, placement (stored without one: the undamped contact), dx,
+    # rows of another table
     other = dict(params, hydrophobic={"solid_fluid_strength": 5e-7, "theta": 110, "verified": True})
-    for args, kwargs, needle in [
-            ((other, DX), {}, "were run with the hydrophobic s_sf = 1e-07 N, this call's with 5e-07 N"),
-            ((dict(params, fluid_fluid_strength=6e-6), DX), {}, "s_ff = 5.3e-06 N, this call's with 6e-06 N"),
-            ((params, DX, "reference"), {}, "solid_density = summation, this call's with reference"),
-            ((params, DX), {"placement": "slow"}, "were placed 'contact', this call's 'slow'"),
-            ((params, DX / 2), {}, "were run at dx = 5e-05 m, this call's at 2.5e-05 m")]:
+    for kwargs, needle in [
+            ({"params": other}, "were run with the hydrophobic s_sf = 1e-07 N, this call's with 5e-07 N"),
+            ({"params": dict(params, fluid_fluid_strength=6e-6)}, "s_ff = 5.3e-06 N, this call's with 6e-06 N"),
+            ({"params": dict(params, fluid_fluid_strength=None)}, "s_ff = 5.3e-06 N, this call's with not set"),
+            ({"solid_density": "reference"}, "solid_density = summation, this call's with reference"),
+            ({"placement": "slow"}, "were placed 'contact', this call's 'slow'"),
+            ({"lattice_spacing": DX / 2}, "were run at dx = 5e-05 m, this call's at 2.5e-05 m"),
+            ({"keys": rough.TABLE4_KEYS}, "are not rows of this table (they have no 'radius')")]:
         with pytest.raises(CaseError, match="^t2: the stored Table II rows ") as err:
-            rough._merge_stored("t2", tmp_path, now, ("wettability", "surface"), *args,
-                                **kwargs, label="Table II")
+            merge("t2", now, **kwargs)
         assert needle in str(err.value) and str(err.value).endswith("store it under another name (--name)")
-    assert len(rough._merge_stored("t2", tmp_path, now, ("wettability", "surface"), params, DX,
-                                   placement="contact")) == 4
+    # the s_sf of a wettability no stored row used may differ: those rows are kept
+    philic = dict(params, hydrophilic={"solid_fluid_strength": 3e-6, "theta": 80.0, "verified": True})
+    assert len(merge("t2", now, params=philic)) == 4
     # slow rows damped on another schedule are another experiment too; rows made on
     # this schedule merge
-    slow = [dict(r, placement="slow") for r in first]
-    _store(tmp_path, "t4", {"lattice_spacing": DX, "parameters": params, "rows": slow,
+    t4 = [{"radius": 7e-4, "placement": p, "over": "pit", "theta_x": 1.0} for p in ("slow", "dropped")]
+    _store(tmp_path, "t4", {"lattice_spacing": DX, "parameters": params, "rows": t4,
                             "slow_schedule": dict(rough._slow_schedule(), damped_for=0.03)})
+    redo = [dict(t4[1], theta_x=2.0)]
     with pytest.raises(CaseError, match="t4: the stored Table IV rows were damped on another slow schedule"):
-        rough._merge_stored("t4", tmp_path, now, ("wettability", "surface"), params, DX, label="Table IV")
-    _store(tmp_path, "t4", {"lattice_spacing": DX, "parameters": params, "rows": slow,
+        merge("t4", redo, "Table IV", keys=rough.TABLE4_KEYS, placement=None)
+    _store(tmp_path, "t4", {"lattice_spacing": DX, "parameters": params, "rows": t4,
                             "slow_schedule": rough._slow_schedule()})
-    assert len(rough._merge_stored("t4", tmp_path, now, ("wettability", "surface"), params, DX)) == 4
+    assert merge("t4", redo, "Table IV", keys=rough.TABLE4_KEYS, placement=None) == [t4[0]] + redo
+    # rows that carry p_c and Delta P (Tables III-IV) were evaluated with sigma and the
+    # hydrophobic theta_0: other values are another evaluation; the hydrophilic s_sf,
+    # which these tables do not use, is not compared
+    t4 = [dict(r, critical_pressure=250.0, laplace_pressure=230.0) for r in t4]
+    _store(tmp_path, "t4", {"lattice_spacing": DX, "parameters": params, "rows": t4,
+                            "slow_schedule": rough._slow_schedule()})
+    for changed, needle in [(dict(params, surface_tension=0.07), "sigma = 75 mN/m, this call's with 70 mN/m"),
+                            (dict(params, hydrophobic=dict(params["hydrophobic"], theta=123.9)),
+                             "hydrophobic theta_0 = 122.7 deg, this call's with 123.9 deg")]:
+        with pytest.raises(CaseError, match=needle):
+            merge("t4", redo, "Table IV", keys=rough.TABLE4_KEYS, placement=None, params=changed)
+    assert len(merge("t4", redo, "Table IV", keys=rough.TABLE4_KEYS, placement=None,
+                     params=philic)) == 2
 
 
 def test_the_resolution_study_run_in_parts_keeps_the_other_spacing(tmp_path):
@@ -397,10 +421,13 @@ def test_the_resolution_study_run_in_parts_keeps_the_other_spacing(tmp_path):
     assert resolution._merge_stored_resolution("res", tmp_path, redo, params, "reference") == redo
     other_c = [{"lattice_spacing": 5e-5, "sound_speed": 6.0, "theta_x": 140.0}]
     assert len(resolution._merge_stored_resolution("res", tmp_path, other_c, params, "reference")) == 2
-    # other strengths or another solid-density mode: nothing is mixed in
+    # other strengths or another solid-density mode: refused, not dropped
     other = dict(params, fluid_fluid_strength=3.5e-6)
-    assert resolution._merge_stored_resolution("res", tmp_path, fine, other, "reference") == fine
-    assert resolution._merge_stored_resolution("res", tmp_path, fine, params, "summation") == fine
+    with pytest.raises(CaseError, match="^res: the stored resolution rows were scaled from "
+                                        "s_ff = 5.3e-06, this call's from 3.5e-06: store it"):
+        resolution._merge_stored_resolution("res", tmp_path, fine, other, "reference")
+    with pytest.raises(CaseError, match="solid_density = reference, this call's with summation"):
+        resolution._merge_stored_resolution("res", tmp_path, fine, params, "summation")
 
 
 def test_resolution_study_takes_a_given_solid_fluid_strength_at_one_spacing(tmp_path, monkeypatch):
@@ -928,7 +955,10 @@ def test_report_draws_theta_x_against_the_bars_x_footprint_when_rows_have_it(tmp
     ("table3", [], {"lattice_spacing": 1e-4},
      "t: the stored Table III rows were run at dx = 0.0001 m, this call's at 5e-05 m"),
     ("table4", [], {"hydrophobic_ssf": 9e-7},
-     "t: the stored Table IV rows were run with the hydrophobic s_sf = 9e-07 N, this call's with")])
+     "t: the stored Table IV rows were run with the hydrophobic s_sf = 9e-07 N, this call's with"),
+    ("table4", [], {"rows": [{"wettability": "hydrophobic", "surface": "rectangular_fine",
+                              "theta_x": 1.0}]},
+     "t: the stored Table IV rows are not rows of this table (they have no 'radius')")])
 def test_a_study_of_another_experiment_under_the_same_name_is_refused_before_it_runs(
         study, argv, stored, needle, tmp_path, monkeypatch, capsys):
     # storing it would drop the stored rows: the call is refused in one line, nothing

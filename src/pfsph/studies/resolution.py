@@ -52,6 +52,8 @@ def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, 
     if bad:
         raise CaseError(f"spacings: {bad[0]!r} is not a positive lattice spacing in m")
     params = params or calibrated_parameters(results_dir)
+    _refuse_another_resolution_study(name, results_dir, params,
+                                     case_options.get("solid_density", "summation"))
     dx0 = params["lattice_spacing"]
     c0 = Material().sound_speed
     speed = sound_speeds(spacings, dx0, sound_speed_scaling, sound_speed)
@@ -111,24 +113,42 @@ def scaling_summary(rows) -> str:
     return scalings.pop() if len(scalings) == 1 else "per row"
 
 
+def _refuse_another_resolution_study(name, results_dir, params, solid_density) -> dict | None:
+    """The resolution study stored under ``name`` (None: none), refused (CaseError) if
+    its rows are another experiment than this call's: another solid density mode, dx0,
+    s_ff or hydrophobic s_sf at dx0 (storing this call would drop them)."""
+    old = load_result(name, results_dir)
+    if old is None:
+        return None
+    why = None
+    if solid_density_of(old) != solid_density:
+        why = f"were run with solid_density = {solid_density_of(old)}, this call's with {solid_density}"
+    else:
+        stored = old["parameters"]
+        for what, then, now in (
+                ("the calibration's dx", stored["lattice_spacing"], params["lattice_spacing"]),
+                ("s_ff", stored["fluid_fluid_strength"], params["fluid_fluid_strength"]),
+                ("the hydrophobic s_sf", stored["hydrophobic"]["solid_fluid_strength"],
+                 params["hydrophobic"]["solid_fluid_strength"])):
+            if not math.isclose(then, now, rel_tol=1e-9):
+                why = f"were scaled from {what} = {then:.4g}, this call's from {now:.4g}"
+                break
+    if why:
+        raise CaseError(f"{name}: the stored resolution rows {why}: store it under another "
+                        "name (--name)")
+    return old
+
+
 def _merge_stored_resolution(name, results_dir, rows, params, solid_density):
     """This call's rows plus those of an earlier call under the same name whose
-    (dx, c, s_sf) this call did not redo, if both used the same strengths at dx0 and the
-    same solid density: the study run in parts (e.g. ``--spacings 2.5e-5`` alone).
+    (dx, c, s_sf) this call did not redo: the study run in parts (e.g. ``--spacings
+    2.5e-5`` alone); one with other strengths at dx0 or another solid density is
+    refused (:func:`_refuse_another_resolution_study`).
     A kept row without its own ``sound_speed_scaling`` (stored before rows carried
     one) takes the stored file's, i.e. that of the call that stored it last, or
     ``"unknown"`` where that file's rows were of several."""
-    old = load_result(name, results_dir)
-    if old is None or solid_density_of(old) != solid_density:
-        return rows
-
-    def strengths(p):
-        return (p["lattice_spacing"], p["fluid_fluid_strength"],
-                p["hydrophobic"]["solid_fluid_strength"])
-
-    same = all(math.isclose(a, b, rel_tol=1e-9)
-               for a, b in zip(strengths(old["parameters"]), strengths(params)))
-    if not same:
+    old = _refuse_another_resolution_study(name, results_dir, params, solid_density)
+    if old is None:
         return rows
     c0 = Material().sound_speed
 

@@ -40,13 +40,13 @@ from ..integrator import sound_speed_limit
 from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, laplace_pressure
 from .common import (DEFAULT_RESULTS_DIR, STUDY_MAX_COMPRESSION, load_result,
                      solid_density_of, store_result)
-from .rough_paper import C, CW, PAPER_TABLE2, PAPER_TABLE3, PAPER_TABLE4, W  # noqa: F401
+from .rough_paper import (C, CW, PAPER_PIT_DEPTH, PAPER_TABLE2, PAPER_TABLE3,  # noqa: F401
+                          PAPER_TABLE4, W)
+from .rough_store import merge_stored, refuse_another_study
 
 GRADES = ("fine", "medium", "coarse")
 KINDS = ("rectangular", "dual_rectangular", "sinusoidal", "dual_sinusoidal")
 SURFACES = tuple(f"{k}_{g}" for k in KINDS for g in GRADES)
-#: H of the paper's rectangular and dual-rectangular surfaces (SPEC S3), m
-PAPER_PIT_DEPTH = PAPER_SURFACES["dual_rectangular_fine"]["height"]
 
 DROP_HEIGHT = 1.75e-3
 #: placement = "slow": the damped approach and contact (s), the ramp of tau (s) and
@@ -54,6 +54,9 @@ DROP_HEIGHT = 1.75e-3
 SLOW_APPROACH, SLOW_RAMP, SLOW_FINAL_DAMPING = 0.045, 0.03, 3e-3
 SLOW_INITIAL_DAMPING = 1e-5
 PLACEMENTS = ("contact", "slow", "dropped")
+#: what identifies a row of each table (a study run in parts replaces rows by these)
+TABLE2_KEYS, TABLE3_KEYS, TABLE4_KEYS = ("wettability", "surface"), ("grade", "radius"), (
+    "radius", "placement", "over")
 TARGET_PHOBIC, TARGET_PHILIC = 122.7, 84.7
 
 
@@ -194,73 +197,6 @@ def _row(result):
             "wall_time": result.get("wall_time")}
 
 
-def _stored_difference(old, *, lattice_spacing, solid_density, params, placement=None,
-                       over=None, pit_depth=None) -> str | None:
-    """What makes the study stored as ``old`` another experiment than this call's, as
-    the end of a sentence "the stored rows ..." (None: the same one, whose rows this
-    call may keep): the position over a block or a pit (Table II), the pits' depth
-    (Table III), the placement (Tables II-III; stored without one: "contact"), the
-    lattice spacing, the solid density mode, s_ff and each s_sf, and the damping
-    schedule of its slow rows."""
-    if over is not None and old.get("over", "block") != over:
-        return f"are centred over a {old.get('over', 'block')}, this call's over a {over}"
-    if pit_depth is not None and not math.isclose(_stored_pit_depth(old), pit_depth, rel_tol=1e-9):
-        return (f"have pits {_stored_pit_depth(old) * 1e3:g} mm deep, this call's are "
-                f"{pit_depth * 1e3:g} mm")
-    if placement is not None and old.get("placement", "contact") != placement:
-        return f"were placed {old.get('placement', 'contact')!r}, this call's {placement!r}"
-    dx = old.get("lattice_spacing")
-    if dx is None or not math.isclose(dx, lattice_spacing, rel_tol=1e-9):
-        return f"were run at dx = {dx:g} m, this call's at {lattice_spacing:g} m" if dx else (
-            "do not record their lattice spacing")
-    if solid_density_of(old) != solid_density:
-        return (f"were run with solid_density = {solid_density_of(old)}, this call's "
-                f"with {solid_density}")
-    stored = old.get("parameters", {})
-    pairs = [("s_ff", stored.get("fluid_fluid_strength"), params.get("fluid_fluid_strength"))]
-    pairs += [(f"the {w} s_sf", stored.get(w, {}).get("solid_fluid_strength"),
-               params.get(w, {}).get("solid_fluid_strength")) for w in ("hydrophobic", "hydrophilic")]
-    for what, then, now in pairs:
-        if then is not None and now is not None and not math.isclose(then, now, rel_tol=1e-9,
-                                                                     abs_tol=1e-15):
-            return f"were run with {what} = {then:.4g} N, this call's with {now:.4g} N"
-    has_slow = old.get("placement") == "slow" or any(r.get("placement") == "slow"
-                                                      for r in old.get("rows", []))
-    schedule = old.get("slow_schedule")
-    if has_slow and schedule is not None and schedule != _slow_schedule():
-        return (f"were damped on another slow schedule ({schedule}), this version's is "
-                f"{_slow_schedule()}")
-    return None
-
-
-def _refuse_another_study(name, results_dir, label, **this_call) -> dict | None:
-    """Refuse, before anything runs, a call whose rows could not be stored beside the
-    ones stored under ``name`` (:func:`_stored_difference`): storing it would drop
-    them.  Returns the stored study (None: none)."""
-    old = load_result(name, results_dir)
-    if old is not None:
-        why = _stored_difference(old, **this_call)
-        if why:
-            raise CaseError(f"{name}: the stored {label} rows {why}: store it under another "
-                            f"name (--name)")
-    return old
-
-
-def _merge_stored(name, results_dir, rows, keys, params, lattice_spacing,
-                  solid_density="summation", placement=None, label="study"):
-    """Rows of this call plus the rows of an earlier call stored under the same name
-    that this call did not redo: a study run in parts.  A stored study that is another
-    experiment (:func:`_stored_difference`) is refused, not dropped; the run functions
-    refuse it before they run (:func:`_refuse_another_study`), this repeats the check
-    in case the file changed meanwhile."""
-    old = _refuse_another_study(name, results_dir, label, lattice_spacing=lattice_spacing,
-                                solid_density=solid_density, params=params, placement=placement)
-    if old is None:
-        return rows
-    done = {tuple(r[k] for k in keys) for r in rows}
-    return [r for r in old["rows"] if tuple(r[k] for k in keys) not in done] + rows
-
-
 # ------------------------------------------------------------------ Table II
 def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hydrophilic"),
                params=None, lattice_spacing=5e-5, workers=1, scheduler=None, progress=True,
@@ -274,9 +210,10 @@ def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hyd
         raise CaseError(f"over = {over!r}: 'block' or 'pit'")
     solid_density = case_options.get("solid_density", "summation")
     placement = case_options.get("placement", "contact")
-    _refuse_another_study(name, results_dir, "Table II", over=over, placement=placement,
-                          lattice_spacing=lattice_spacing, solid_density=solid_density,
-                          params=params)
+    this_call = dict(keys=TABLE2_KEYS, over=over, placement=placement, params=params,
+                     lattice_spacing=lattice_spacing, solid_density=solid_density,
+                     slow_schedule=_slow_schedule())
+    refuse_another_study(name, results_dir, "Table II", **this_call)
     suffix = "" if over == "block" else "_over_pit"
     cases = {}
     for w in wettabilities:
@@ -297,8 +234,7 @@ def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hyd
                          "solid_fluid_strength": params[w]["solid_fluid_strength"],
                          "paper_theta_x": paper[0], "paper_theta_z": paper[1], "paper_state": paper[2],
                          **_row(results[f"{w}_{surf}"])})
-    rows = _merge_stored(name, results_dir, rows, ("wettability", "surface"), params, lattice_spacing,
-                         solid_density, placement, "Table II")
+    rows = merge_stored(name, results_dir, rows, "Table II", **this_call)
     order = {(w, s): i for i, (w, s) in enumerate((w, s) for w in ("hydrophobic", "hydrophilic")
                                                    for s in SURFACES)}
     rows.sort(key=lambda r: order.get((r["wettability"], r["surface"]), len(order)))
@@ -381,12 +317,6 @@ def _check_pit_depth(pit_depth, lattice_spacing):
     return float(pit_depth)
 
 
-def _stored_pit_depth(result) -> float:
-    """The pit depth of a stored Table III study (rows stored before the option have the
-    paper's)."""
-    return result.get("pit_depth", PAPER_PIT_DEPTH)
-
-
 def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], params=None,
                lattice_spacing=5e-5, workers=1, scheduler=None, progress=True, results_dir=None,
                name="table3", pit_depth=None, **case_options) -> dict:
@@ -399,9 +329,10 @@ def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], par
     params = params or calibrated_parameters(results_dir)
     solid_density = case_options.get("solid_density", "summation")
     placement = case_options.get("placement", "contact")
-    _refuse_another_study(name, results_dir, "Table III", pit_depth=depth, placement=placement,
-                          lattice_spacing=lattice_spacing, solid_density=solid_density,
-                          params=params)
+    this_call = dict(keys=TABLE3_KEYS, pit_depth=depth, placement=placement, params=params,
+                     lattice_spacing=lattice_spacing, solid_density=solid_density,
+                     slow_schedule=_slow_schedule())
+    refuse_another_study(name, results_dir, "Table III", **this_call)
     _check_surface_tension(params, results_dir)
     s = params["hydrophobic"]["solid_fluid_strength"]
     cases, keys = {}, {}
@@ -425,8 +356,7 @@ def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], par
                          "paper_equivalent_radius": None if i is None else PAPER_TABLE3["req_mm"][i] * 1e-3}
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
     rows = _transition_rows(results, keys, params, lambda m: m["grade"])
-    rows = _merge_stored(name, results_dir, rows, ("grade", "radius"), params, lattice_spacing,
-                         solid_density, placement, "Table III")
+    rows = merge_stored(name, results_dir, rows, "Table III", **this_call)
     rows.sort(key=lambda r: (GRADES.index(r["grade"]), r["radius"]))
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
                "study_wall_time_s": wall,
@@ -479,8 +409,9 @@ def run_table4(out_dir, *, radii_mm=(0.7, 1.4), placements=("contact", "dropped"
     params = params or calibrated_parameters(results_dir)
     _check_surface_tension(params, results_dir)
     solid_density = case_options.get("solid_density", "summation")
-    _refuse_another_study(name, results_dir, "Table IV", lattice_spacing=lattice_spacing,
-                          solid_density=solid_density, params=params)
+    this_call = dict(keys=TABLE4_KEYS, params=params, lattice_spacing=lattice_spacing,
+                     solid_density=solid_density, slow_schedule=_slow_schedule())
+    refuse_another_study(name, results_dir, "Table IV", **this_call)
     s = params["hydrophobic"]["solid_fluid_strength"]
     cases, keys = {}, {}
     for r in radii_mm:
@@ -498,8 +429,7 @@ def run_table4(out_dir, *, radii_mm=(0.7, 1.4), placements=("contact", "dropped"
                              "paper_state": paper and paper[2]}
     results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
     rows = _transition_rows(results, keys, params, lambda m: "fine")
-    rows = _merge_stored(name, results_dir, rows, ("radius", "placement", "over"), params,
-                         lattice_spacing, solid_density, label="Table IV")
+    rows = merge_stored(name, results_dir, rows, "Table IV", **this_call)
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "rows": rows,
                "study_wall_time_s": wall, "solid_density": solid_density,
                "summary": table4_summary(rows)}

@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .common import new_figure, save_figure
-from .rough import PAPER_TABLE3
+from .rough_paper import PAPER_TABLE2, PAPER_TABLE3
 from .rough_tables import paper_table3_state
 
 
@@ -130,7 +130,6 @@ def bar_pinning_figure(results):
     colour by grade, circles centred over a bar, triangles over a groove, filled
     where both x ends stand at a bar's outer edge; the paper's theta_eff^x of each
     grade as a dashed line (its footprints are not known)."""
-    from .rough import PAPER_TABLE2
     colours = {"fine": "tab:blue", "medium": "tab:orange", "coarse": "tab:green"}
     fig = new_figure(10, 4.5)
     axes = fig.subplots(1, 2, sharey=True)

@@ -2,6 +2,10 @@
 II-IV; SPEC.md S3, S5, S6): the validation targets of :mod:`pfsph.studies.rough`."""
 from __future__ import annotations
 
+from ..rough import PAPER_SURFACES
+
+#: H of the paper's rectangular and dual-rectangular surfaces (SPEC S3), m
+PAPER_PIT_DEPTH = PAPER_SURFACES["dual_rectangular_fine"]["height"]
 C, W, CW = "Cassie", "Wenzel", "Cassie-Wenzel"
 
 #: Table II: (theta_x, theta_z, state) hydrophobic, then hydrophilic.  States from the

@@ -10,8 +10,9 @@ import math
 
 from ..rough import PAPER_SURFACES, RoughSurface, hemiwicking_angle
 from .common import solid_density_label, solid_density_of
-from .rough import (PAPER_PIT_DEPTH, PAPER_TABLE3, _slow_schedule, _stored_pit_depth,
-                    paper_table3_index)
+from .rough import _slow_schedule, paper_table3_index
+from .rough_paper import PAPER_PIT_DEPTH, PAPER_TABLE3
+from .rough_store import stored_pit_depth
 
 
 def _placement_label(result) -> str:
@@ -160,7 +161,7 @@ def format_table2(result) -> str:
 def _pit_depth_clause(result) -> str:
     """', pits H = ... deep (not the paper's 0.2 mm)' for a study run with another
     block height (rough.run_table3's pit_depth); '' for the paper's."""
-    depth = _stored_pit_depth(result)
+    depth = stored_pit_depth(result)
     if math.isclose(depth, PAPER_PIT_DEPTH, rel_tol=1e-9):
         return ""
     layers = depth / result["lattice_spacing"]
