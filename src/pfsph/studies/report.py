@@ -146,11 +146,6 @@ LATER = (("table2*", _rough_section), ("table3*", _rough_section), ("table4*", _
          ("hysteresis*", _hysteresis_section))
 
 
-def _bar_lines(result) -> bool:
-    from . import rough_figures
-    return rough_figures.has_bar_contact_lines(result)
-
-
 def write_report(path="report/REPORT.md", results_dir=None) -> Path:
     path = Path(path)
     fig_dir = path.parent / "figures"
@@ -178,14 +173,16 @@ def write_report(path="report/REPORT.md", results_dir=None) -> Path:
         r = load_result(p.stem, results_dir)
         lines += _table1_section(r, fig_dir, results_dir)
         found += 1
+    from . import rough_figures
+    bars = []                      # Table II results with the x contact line on the bars
     for pattern, section in LATER:
         for p in sorted(results_dir.glob(f"{pattern}.json")):
-            lines += section(load_result(p.stem, results_dir), fig_dir)
+            r = load_result(p.stem, results_dir)
+            lines += section(r, fig_dir)
             found += 1
-    bars = [r for r in (load_result(p.stem, results_dir) for p in sorted(results_dir.glob("table2*.json")))
-            if _bar_lines(r)]
+            if pattern == "table2*" and rough_figures.has_bar_contact_lines(r):
+                bars.append(r)
     if bars:
-        from . import rough_figures
         png = rough_figures.plot_bar_pinning(bars, fig_dir / "bar_pinning.png")
         lines += _text_section("Where the contact line stops on the bars (Table II, not in the paper)",
                                "theta_eff^x against the half-width of the x contact line, from the "

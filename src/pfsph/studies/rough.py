@@ -210,10 +210,8 @@ def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hyd
         raise CaseError(f"over = {over!r}: 'block' or 'pit'")
     solid_density = case_options.get("solid_density", "summation")
     placement = case_options.get("placement", "contact")
-    this_call = dict(keys=TABLE2_KEYS, over=over, placement=placement, params=params,
-                     lattice_spacing=lattice_spacing, solid_density=solid_density,
-                     slow_schedule=_slow_schedule())
-    refuse_another_study(name, results_dir, "Table II", **this_call)
+    this_call = _refuse_stored(name, results_dir, "Table II", TABLE2_KEYS, params, lattice_spacing,
+                               solid_density, over=over, placement=placement)
     suffix = "" if over == "block" else "_over_pit"
     cases = {}
     for w in wettabilities:
@@ -256,6 +254,17 @@ def table2_summary(rows) -> dict:
             "state_matches": sum(r["state"] == r["paper_state"] for r in done),
             "angles_within_5deg": int(sum(within)), "angles": len(within),
             "droplets_both_within_5deg": int(sum(both))}
+
+
+def _refuse_stored(name, results_dir, label, keys, params, lattice_spacing, solid_density,
+                   **position) -> dict:
+    """This call as :func:`pfsph.studies.rough_store.stored_difference` compares it
+    (``position``: over / pit_depth / placement), after refusing it if the study stored
+    under ``name`` is another experiment; pass it on to ``merge_stored``."""
+    this_call = dict(keys=keys, params=params, lattice_spacing=lattice_spacing,
+                     solid_density=solid_density, slow_schedule=_slow_schedule(), **position)
+    refuse_another_study(name, results_dir, label, **this_call)
+    return this_call
 
 
 def _slow_schedule() -> dict:
@@ -329,10 +338,8 @@ def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], par
     params = params or calibrated_parameters(results_dir)
     solid_density = case_options.get("solid_density", "summation")
     placement = case_options.get("placement", "contact")
-    this_call = dict(keys=TABLE3_KEYS, pit_depth=depth, placement=placement, params=params,
-                     lattice_spacing=lattice_spacing, solid_density=solid_density,
-                     slow_schedule=_slow_schedule())
-    refuse_another_study(name, results_dir, "Table III", **this_call)
+    this_call = _refuse_stored(name, results_dir, "Table III", TABLE3_KEYS, params, lattice_spacing,
+                               solid_density, pit_depth=depth, placement=placement)
     _check_surface_tension(params, results_dir)
     s = params["hydrophobic"]["solid_fluid_strength"]
     cases, keys = {}, {}
@@ -409,9 +416,8 @@ def run_table4(out_dir, *, radii_mm=(0.7, 1.4), placements=("contact", "dropped"
     params = params or calibrated_parameters(results_dir)
     _check_surface_tension(params, results_dir)
     solid_density = case_options.get("solid_density", "summation")
-    this_call = dict(keys=TABLE4_KEYS, params=params, lattice_spacing=lattice_spacing,
-                     solid_density=solid_density, slow_schedule=_slow_schedule())
-    refuse_another_study(name, results_dir, "Table IV", **this_call)
+    this_call = _refuse_stored(name, results_dir, "Table IV", TABLE4_KEYS, params, lattice_spacing,
+                               solid_density)
     s = params["hydrophobic"]["solid_fluid_strength"]
     cases, keys = {}, {}
     for r in radii_mm:
