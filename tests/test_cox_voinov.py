@@ -142,3 +142,83 @@ def test_format_study_gives_no_error_bar_for_a_two_point_fit():
                          "parameters": {"hydrophilic": {"solid_fluid_strength": 2.8e-6}},
                          "rows": rows, "fit": fit, "monotonic": True})
     assert fit["points"] == 2 and "two points, no error bar" in text and "+-" not in text
+
+
+def test_immersion_case_pushes_the_plate_down_and_keeps_it_off_the_floor():
+    from pfsph.studies.cox_voinov import IMMERSION_FLOOR_GAP
+    speed = -0.05
+    case = withdrawal_case(speed, 1e-6, plate_clearance=1e-3, plate_above_pool=1.5e-3)
+    ps = build_particles(case)
+    plate = np.all(ps.solid_velocities == [0.0, speed, 0.0], axis=1)
+    floor = np.all(ps.solid_velocities == 0.0, axis=1)
+    assert plate.any() and np.all(plate | floor) and ps.solid_positions[floor, 1].max() <= 1e-12
+    # 1.2 mm at 5 cm/s is 24 ms; the floor gap allows 1 mm - 6 dx = 0.7 mm, 14 ms
+    assert case.time.end_time == pytest.approx((1e-3 - IMMERSION_FLOOR_GAP * DX) / -speed)
+    travel = -speed * case.time.end_time
+    bottom, top = ps.solid_positions[plate, 1].min(), ps.solid_positions[plate, 1].max()
+    assert bottom - travel >= IMMERSION_FLOOR_GAP * DX - 1e-12      # still off the floor
+    assert top - travel > 2.5e-3 + 2e-4                              # still out of the pool
+    assert ps.fluid_positions[:, 1].max() <= 2.5e-3 + 1e-12 and top < case.domain.upper[1]
+    with pytest.raises(ValueError, match="plate_clearance"):        # the default 0.3 mm
+        withdrawal_case(speed, 1e-6)
+    with pytest.raises(ValueError, match="floor"):
+        withdrawal_case(speed, 1e-6, plate_clearance=1e-3, duration=0.02)
+    with pytest.raises(ValueError, match="plate_above_pool"):
+        withdrawal_case(speed, 1e-6, plate_clearance=1e-3, plate_above_pool=5e-4)
+    with pytest.raises(ValueError, match="deepen"):
+        withdrawal_case(0.0, 1e-6, plate_clearance=2.2e-3)
+
+
+def test_cox_voinov_fit_of_advancing_runs():
+    ca = np.array([-0.002, -0.004, -0.008])
+    theta0 = 110.0
+    theta_a = np.degrees(np.cbrt(math.radians(theta0) ** 3 + 5.0 * np.abs(ca) ** 0.9))
+    fit = fit_cox_voinov(ca, theta_a, theta0)
+    assert fit["alpha"] == pytest.approx(0.9, abs=1e-9) and fit["prefactor"] == pytest.approx(5.0)
+    with pytest.raises(ValueError, match="apart"):
+        fit_cox_voinov([-0.004, 0.004], [115.0, 105.0], theta0)
+    with pytest.raises(ValueError, match="at least two"):       # advancing runs below theta_0
+        fit_cox_voinov(ca, [theta0 - 1] * 3, theta0)
+
+
+def test_immersion_study_shares_one_settled_pool(tmp_path):
+    """With Ca < 0 every run (settling, control, immersion) has the plate's lower edge
+    raised by the immersion travel; the immersed plate moves down at |Ca| sigma / mu."""
+    from pfsph.case import load_case
+    from pfsph.io.vtk import read_snapshot
+    from pfsph.run import list_snapshots
+    from pfsph.studies import cox_voinov
+    params = {"fluid_fluid_strength": 7e-6, "surface_tension": 0.072, "lattice_spacing": 1e-4,
+              "hydrophobic": {"solid_fluid_strength": 0.0, "theta": 120.0, "verified": False}}
+    dx, duration = 1e-4, 2e-4
+    result = cox_voinov.run_study(
+        tmp_path / "cv", params=params, capillary_numbers=(-0.02,), lattice_spacing=dx,
+        wettability="hydrophobic", progress=False, results_dir=tmp_path, name="cv_adv",
+        pool_length=1.2e-3, depth_z=1.2e-3, pool_depth=1.6e-3, plate_thickness=4e-4,
+        duration=duration, settle_duration=3e-4, settle_time=1e-4)
+    speed = 0.02 * 0.072 / 0.001296
+    travel = speed * duration
+    assert [r["capillary_number"] for r in result["rows"]] == [0.0, -0.02]
+    assert [r["status"] for r in result["rows"]] == ["finished", "finished"]
+    assert result["rows"][1]["speed"] == pytest.approx(-speed)
+    assert result["plate_clearance"] == pytest.approx(cox_voinov.IMMERSION_FLOOR_GAP * dx + travel)
+    settled = read_snapshot(list_snapshots(tmp_path / "cv" / "stage1" / "runs" / "Ca0")[-1])
+    plate0 = (np.asarray(settled.fields["kind"]) == 1) & (settled.positions[:, 1] > dx)
+    # the settled pool's plate already has the raised lower edge
+    assert settled.positions[plate0, 1].min() == pytest.approx(result["plate_clearance"], abs=dx)
+    for k in ("Ca0", "Ca-0.02"):
+        run = tmp_path / "cv" / "stage2" / "runs" / k
+        first = read_snapshot(list_snapshots(run)[0])
+        assert np.array_equal(first.positions, settled.positions)
+    adv = tmp_path / "cv" / "stage2" / "runs" / "Ca-0.02"
+    first, last = (read_snapshot(p) for p in (list_snapshots(adv)[0], list_snapshots(adv)[-1]))
+    def plate_bottom(snap):
+        return snap.positions[(np.asarray(snap.fields["kind"]) == 1) & (snap.positions[:, 1] > dx), 1].min()
+    drop = plate_bottom(first) - plate_bottom(last)
+    assert drop == pytest.approx(speed * (last.time - first.time), rel=1e-9)
+    assert plate_bottom(last) >= cox_voinov.IMMERSION_FLOOR_GAP * dx - 1e-9
+    assert load_case(adv / "case.toml").time.end_time == pytest.approx(duration)
+    assert "fit_advancing" in result and result["fit"] is None
+    text = cox_voinov.format_study(result)
+    assert "advancing angle" in text and "alpha (advancing) = (not enough runs)" in text
+    assert "alpha (receding)" not in text            # no receding run in this study

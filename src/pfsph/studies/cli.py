@@ -131,12 +131,15 @@ def add_cli(sub) -> None:
     tn.add_argument("--duration", type=float, default=0.04, help="spreading time in s")
     _common(tn)
 
-    cv = ssub.add_parser("cox-voinov", help="Fig. 5: receding angle of a plate pulled from a pool")
+    cv = ssub.add_parser("cox-voinov", help="Fig. 5: receding angle of a plate pulled from a pool "
+                                            "(Ca < 0: advancing, the plate pushed in)")
     cv.add_argument("-o", "--out", default="studies/cox_voinov")
     cv.add_argument("--name", default="cox_voinov")
     cv.add_argument("--calibration", default="table1_calibrated_sff")
     cv.add_argument("--capillary-numbers", type=float, nargs="+", default=None,
-                    help="Ca values (0: the plate at rest, gives theta_0)")
+                    help="Ca values (0: the plate at rest, gives theta_0; < 0: the plate "
+                         "pushed into the pool, the advancing angle; its lower edge then starts "
+                         "the longest immersion travel higher in every run)")
     cv.add_argument("--wettability", default="hydrophilic", choices=("hydrophobic", "hydrophilic"))
     cv.add_argument("--viscosity-factor", type=float, default=1.0,
                     help="multiplies the liquid's viscosity (100: a glycerol-like liquid, "
