@@ -224,19 +224,17 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
     moving_duration = case_options.pop("duration", None)      # None: per speed (withdrawal_case)
     if not viscosity_factor > 0:
         raise ValueError(f"viscosity_factor = {viscosity_factor}: must be > 0")
+    from ..case import Material
     if viscosity_factor != 1.0:
-        from ..case import Material
         case_options["viscosity"] = Material().viscosity * viscosity_factor
-    settle = withdrawal_case(0.0, ssf, lattice_spacing=lattice_spacing, fluid_fluid_strength=sff,
-                             duration=case_options.pop("settle_duration", 1e-2), **case_options)
-    mu = settle.material.viscosity
+    mu = case_options.get("viscosity", Material().viscosity)
     immersion = [abs(ca) * sigma / mu for ca in capillary_numbers if ca < 0]
     if immersion:
         travel = max(v * (moving_duration or max(6e-3, 1.2e-3 / v)) for v in immersion)
         case_options.setdefault("plate_clearance", IMMERSION_FLOOR_GAP * lattice_spacing + travel)
         case_options.setdefault("plate_above_pool", 1e-3 + travel)
-        settle = withdrawal_case(0.0, ssf, lattice_spacing=lattice_spacing, fluid_fluid_strength=sff,
-                                 duration=settle.time.end_time, **case_options)
+    settle = withdrawal_case(0.0, ssf, lattice_spacing=lattice_spacing, fluid_fluid_strength=sff,
+                             duration=case_options.pop("settle_duration", 1e-2), **case_options)
     for ca in capillary_numbers:       # every moving case must fit the pool: check first
         if ca != 0:
             withdrawal_case(ca * sigma / mu, ssf, lattice_spacing=lattice_spacing,
@@ -315,14 +313,16 @@ def format_study(result) -> str:
                 f"{f['alpha']:.3f} (two points, no error bar)" if f["points"] < 3
                 else f"{f['alpha']:.3f} +- {f['alpha_se']:.3f}")
     wall = sum(r['wall_time'] or 0 for r in result['rows']) + (st.get('wall_time') or 0)
-    sides = [("receding", "fit", "monotonic", "theta_r does not fall monotonically below theta_0")]
-    if "fit_advancing" in result:
+    advancing = "fit_advancing" in result
+    sides = []
+    if not advancing or any(r["capillary_number"] > 0 for r in result["rows"]):
+        sides.append(("receding", "fit", "monotonic",
+                      "theta_r does not fall monotonically below theta_0"))
+    if advancing:
         sides.append(("advancing", "fit_advancing", "monotonic_advancing",
                       "theta_a does not rise monotonically above theta_0"))
-    if not any(r["capillary_number"] > 0 for r in result["rows"]):
-        sides.pop(0)
     for side, fit_key, mono_key, warning in sides:
-        label = f" ({side})" if "fit_advancing" in result else ""
+        label = f" ({side})" if advancing else ""
         lines.append(f"  alpha{label} = {alpha(result[fit_key])} (paper {PAPER_ALPHA}, theory 1)")
         if not result.get(mono_key, True):
             lines.append(f"  WARNING: {warning} with |Ca|: the angles are within their noise of each "
