@@ -133,6 +133,23 @@ def test_cox_voinov_cli_refuses_a_travel_the_pool_cannot_take(tmp_path, capsys):
     assert not (tmp_path / "o").exists()      # refused before the settling run
 
 
+def test_cox_voinov_cli_refuses_an_immersion_the_pool_cannot_take(tmp_path, capsys):
+    import json
+    from pfsph.cli import main
+    rows = [{"solid_fluid_strength": s, "theta": t} for s, t in ((0.0, 130.0), (3e-6, 80.0))]
+    (tmp_path / "t1.json").write_text(json.dumps(
+        {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows}))
+    (tmp_path / "surface_tension_calibration_1.json").write_text(json.dumps(
+        {"fluid_fluid_strength": 5.3e-6, "sigma": 0.075}))
+    # Ca = -0.004 with water's viscosity: 0.23 m/s, 2.3 mm in 10 ms, in a 2.5 mm pool
+    status = main(["study", "cox-voinov", "--results", str(tmp_path), "--calibration", "t1",
+                   "-o", str(tmp_path / "o"), "--capillary-numbers", "-0.004",
+                   "--duration", "0.01"])
+    err = capsys.readouterr().err.strip()
+    assert status == 2 and "\n" not in err and "--pool-depth" in err and "into the pool" in err
+    assert not (tmp_path / "o").exists()      # refused before the settling run
+
+
 def test_format_study_gives_no_error_bar_for_a_two_point_fit():
     from pfsph.studies.cox_voinov import format_study
     rows = [{"capillary_number": c, "speed": c, "theta": t, "theta_std": 1.0, "wall_time": 1.0}

@@ -44,6 +44,8 @@ PAPER_ALPHA = 0.9469
 CAPILLARY_NUMBERS = (0.0, 0.004, 0.008, 0.016, 0.032)
 
 
+#: (m) the pool's default depth
+POOL_DEPTH = 2.5e-3
 #: the immersed plate's lower edge stays this many lattice spacings above the floor
 #: (1.75 h, so that the moving plate and the resting floor never interact; see
 #: particles._check_moving_solids)
@@ -51,7 +53,7 @@ IMMERSION_FLOOR_GAP = 6
 
 
 def withdrawal_case(speed, solid_fluid_strength, *, fluid_fluid_strength=None, lattice_spacing=5e-5,
-                    pool_length=2.4e-3, pool_depth=2.5e-3, depth_z=6e-4, plate_thickness=2e-4,
+                    pool_length=2.4e-3, pool_depth=POOL_DEPTH, depth_z=6e-4, plate_thickness=2e-4,
                     plate_clearance=3e-4, plate_above_pool=1e-3, duration=None, name=None,
                     initial_snapshot=None, settle_time=4e-3, viscosity=None):
     """The plate-withdrawal case at plate speed ``speed`` (m/s, upward; < 0: the plate
@@ -233,6 +235,13 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
         travel = max(v * (moving_duration or max(6e-3, 1.2e-3 / v)) for v in immersion)
         case_options.setdefault("plate_clearance", IMMERSION_FLOOR_GAP * lattice_spacing + travel)
         case_options.setdefault("plate_above_pool", 1e-3 + travel)
+        pool_depth = case_options.get("pool_depth", POOL_DEPTH)
+        if pool_depth - case_options["plate_clearance"] < 6e-4:
+            raise ValueError(f"Ca = {min(capillary_numbers):g} pushes the plate {travel * 1e3:.3g} mm "
+                             f"into the pool; that needs a pool at least "
+                             f"{(case_options['plate_clearance'] + 6e-4) * 1e3:.3g} mm deep, not "
+                             f"{pool_depth * 1e3:.3g} mm: deepen it (--pool-depth) or shorten the "
+                             "run (--duration)")
     settle = withdrawal_case(0.0, ssf, lattice_spacing=lattice_spacing, fluid_fluid_strength=sff,
                              duration=case_options.pop("settle_duration", 1e-2), **case_options)
     for ca in capillary_numbers:       # every moving case must fit the pool: check first
