@@ -116,7 +116,9 @@ def test_withdrawal_case_viscosity_and_travel_checks():
         withdrawal_case(0.5, 1e-6, duration=0.01)
 
 
-def test_cox_voinov_cli_refuses_a_travel_the_pool_cannot_take(tmp_path, capsys):
+def _refused_cli_study(tmp_path, capsys, capillary_numbers):
+    """Run `pfsph study cox-voinov` for 10 ms runs at these Ca on a stored stand-in
+    calibration; return (exit status, stderr)."""
     import json
     from pfsph.cli import main
     rows = [{"solid_fluid_strength": s, "theta": t} for s, t in ((0.0, 130.0), (3e-6, 80.0))]
@@ -124,28 +126,22 @@ def test_cox_voinov_cli_refuses_a_travel_the_pool_cannot_take(tmp_path, capsys):
         {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows}))
     (tmp_path / "surface_tension_calibration_1.json").write_text(json.dumps(
         {"fluid_fluid_strength": 5.3e-6, "sigma": 0.075}))
-    # Ca = 0.032 with water's viscosity: 1.85 m/s, 18 mm in 10 ms
     status = main(["study", "cox-voinov", "--results", str(tmp_path), "--calibration", "t1",
-                   "-o", str(tmp_path / "o"), "--capillary-numbers", "0", "0.032",
+                   "-o", str(tmp_path / "o"), "--capillary-numbers", *capillary_numbers,
                    "--duration", "0.01"])
-    err = capsys.readouterr().err.strip()
+    return status, capsys.readouterr().err.strip()
+
+
+def test_cox_voinov_cli_refuses_a_travel_the_pool_cannot_take(tmp_path, capsys):
+    # Ca = 0.032 with water's viscosity: 1.85 m/s, 18 mm in 10 ms
+    status, err = _refused_cli_study(tmp_path, capsys, ["0", "0.032"])
     assert status == 2 and "\n" not in err and "lower edge" in err
     assert not (tmp_path / "o").exists()      # refused before the settling run
 
 
 def test_cox_voinov_cli_refuses_an_immersion_the_pool_cannot_take(tmp_path, capsys):
-    import json
-    from pfsph.cli import main
-    rows = [{"solid_fluid_strength": s, "theta": t} for s, t in ((0.0, 130.0), (3e-6, 80.0))]
-    (tmp_path / "t1.json").write_text(json.dumps(
-        {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows}))
-    (tmp_path / "surface_tension_calibration_1.json").write_text(json.dumps(
-        {"fluid_fluid_strength": 5.3e-6, "sigma": 0.075}))
     # Ca = -0.004 with water's viscosity: 0.23 m/s, 2.3 mm in 10 ms, in a 2.5 mm pool
-    status = main(["study", "cox-voinov", "--results", str(tmp_path), "--calibration", "t1",
-                   "-o", str(tmp_path / "o"), "--capillary-numbers", "-0.004",
-                   "--duration", "0.01"])
-    err = capsys.readouterr().err.strip()
+    status, err = _refused_cli_study(tmp_path, capsys, ["-0.004"])
     assert status == 2 and "\n" not in err and "--pool-depth" in err and "into the pool" in err
     assert not (tmp_path / "o").exists()      # refused before the settling run
 
