@@ -203,6 +203,24 @@ def test_switching_the_solid_fluid_strength_changes_only_the_liquid_near_the_sol
                               _snapshot(trunk, 60).positions)
 
 
+def test_a_new_gravity_adds_its_change_to_every_fluid_acceleration(touching, tmp_path):
+    g0 = np.asarray(load_case(touching / "case.toml").gravity)
+    g1 = g0 + np.array([0.5, -120.0, 0.0])
+    done = branch_run(touching, tmp_path / "G", step=40, gravity=g1)
+    assert done["gravity"] == list(g1) and done["trunk_gravity"] == list(g0)
+    assert np.array_equal(load_case(tmp_path / "G" / "case.toml").gravity, g1)
+    pos, acc0, _ = _acc_at(touching, 40)
+    pos1, acc1, _ = _acc_at(tmp_path / "G", 40)
+    np.testing.assert_array_equal(pos1, pos)
+    # the body force is uniform and nothing else depends on it: every fluid particle's
+    # acceleration changes by g1 - g0 (to round-off of the re-sort before a checkpoint)
+    np.testing.assert_allclose(acc1 - acc0, np.broadcast_to(g1 - g0, acc0.shape),
+                               atol=1e-9 * np.abs(acc0).max())
+    assert resume_run(tmp_path / "G", progress=False).steps == 60
+    with pytest.raises(CaseError, match="needs three finite components"):
+        branch_run(touching, tmp_path / "H", gravity=(0.0, float("nan"), 0.0))
+
+
 def test_a_switched_branch_starts_the_equilibrium_rule_afresh(tmp_path):
     d = _case()
     d["equilibrium"] = {"check_every": 1e-5, "max_rms_speed": 1e3, "max_angle_drift": 1e3,

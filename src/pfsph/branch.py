@@ -26,6 +26,9 @@ Changes, applied at the checkpoint's time:
   advancing angle), which bounds the contact-angle hysteresis of the model
   (:mod:`pfsph.studies.hysteresis`).  The equilibrium rule starts afresh at the
   switch: no checks inherited, ``min_time`` = the switch + the trunk's ``min_time``;
+* ``gravity``: a new body force (m/s^2, a 3-vector) from the checkpoint on, e.g. the
+  pressure on a liquid layer lowered (:mod:`pfsph.studies.intrusion`); the
+  equilibrium rule starts afresh, as for a new s_sf;
 * ``run_to_end``: switch the equilibrium stop off (``[equilibrium] check_every = 0``),
   e.g. to check that a state the rule calls static stays so once the damping ends;
 * ``snapshot_every`` / ``checkpoint_every``: new output intervals (steps), e.g. to
@@ -97,7 +100,7 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
                velocity: str | None = None, below: float | None = None,
                damping_time: float | None = None, snapshot_every: int | None = None,
                checkpoint_every: int | None = None, keep_checkpoints: int | None = None,
-               solid_fluid_strength: float | None = None,
+               solid_fluid_strength: float | None = None, gravity=None,
                run_to_end: bool = False, overwrite: bool = False) -> dict:
     """Write ``new_dir``: the run in ``run_dir`` branched at checkpoint ``step`` (default:
     its latest) with the changes of the module doc.  Continue it with
@@ -125,6 +128,11 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
                                                  and solid_fluid_strength >= 0):
         raise CaseError(f"--solid-fluid-strength {solid_fluid_strength:g}: must be a finite "
                         "s_sf >= 0 (N)")
+    if gravity is not None:
+        gravity = tuple(float(g) for g in gravity)
+        if len(gravity) != 3 or not all(math.isfinite(g) for g in gravity):
+            raise CaseError(f"--gravity {' '.join(f'{g:g}' for g in gravity)}: needs three "
+                            "finite components (m/s^2)")
     case = load_case(run_dir / "case.toml")
     ckpt = _checkpoint(run_dir, step)
     with np.load(ckpt) as data:
@@ -155,15 +163,18 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
                 raise CaseError(f"--{key.replace('_', '-')} {every}: must be at least 1")
             output = replace(output, **{key: int(every)})
     equilibrium = replace(case.equilibrium, check_every=0.0) if run_to_end else case.equilibrium
-    switched = (solid_fluid_strength is not None
-                and forces.solid_fluid_strength != case.forces.solid_fluid_strength)
+    new_gravity = tuple(case.gravity) if gravity is None else gravity
+    switched = ((solid_fluid_strength is not None
+                 and forces.solid_fluid_strength != case.forces.solid_fluid_strength)
+                or new_gravity != tuple(case.gravity))
     if switched:
-        # a new wettability: the droplet settles again from the switch, so the
+        # a new wettability or body force: the droplet settles again from the switch, so the
         # equilibrium rule starts afresh there, with the trunk's settling allowance
         equilibrium = replace(equilibrium, min_time=t0 + case.equilibrium.min_time)
     # the case as `pfsph resume` will read it back from the branch's case.toml
     branch = case_from_dict(replace(case, time=tc, relaxation=relaxation, output=output,
-                                    equilibrium=equilibrium, forces=forces).to_dict(), case.name)
+                                    equilibrium=equilibrium, forces=forces,
+                                    gravity=new_gravity).to_dict(), case.name)
     changed = 0 if velocity is None else _change_velocity(state, velocity, below)
     sim = Simulation.from_state(branch, state)
     if velocity is not None or damping_time is not None:
@@ -179,7 +190,8 @@ def branch_run(run_dir, new_dir, *, step: int | None = None, end_time: float | N
             "velocity": velocity, "below": below, "fluid_changed": changed,
             "damping_time": damping_time, "end_time": final, "run_to_end": run_to_end,
             "solid_fluid_strength": forces.solid_fluid_strength,
-            "trunk_solid_fluid_strength": case.forces.solid_fluid_strength}
+            "trunk_solid_fluid_strength": case.forces.solid_fluid_strength,
+            "gravity": list(new_gravity), "trunk_gravity": list(case.gravity)}
     clear_outputs(new)
     meta = json.loads((run_dir / "meta.json").read_text()) if (run_dir / "meta.json").exists() else {}
     checks = meta.get("equilibrium")

@@ -56,6 +56,9 @@ def _parser() -> argparse.ArgumentParser:
                     help="a new solid-fluid strength s_sf (N, Eq. 11) from the branch point on: "
                     "the wettability switched (e.g. a spread droplet made to recede, to "
                     "measure the receding angle)")
+    br.add_argument("--gravity", type=float, nargs=3, default=None, metavar=("GX", "GY", "GZ"),
+                    help="a new body force (m/s^2) from the branch point on (e.g. the pressure "
+                    "on a liquid layer lowered)")
     br.add_argument("--run-to-end", action="store_true",
                     help="no equilibrium stop: run to the end time even once static")
     br.add_argument("--snapshot-every", type=int, default=None, metavar="STEPS",
@@ -249,7 +252,7 @@ def _dispatch(args) -> int:
                           damping_time=args.damping_time, snapshot_every=args.snapshot_every,
                           checkpoint_every=args.checkpoint_every, run_to_end=args.run_to_end,
                           solid_fluid_strength=args.solid_fluid_strength,
-                          overwrite=args.overwrite)
+                          gravity=args.gravity, overwrite=args.overwrite)
         changes = [f"velocity {velocity}" + (f" below {args.zero_velocity_below:g} m "
                    f"({done['fluid_changed']} fluid particles)" if velocity == "zero-below" else "")
                    ] if velocity else []
@@ -258,6 +261,9 @@ def _dispatch(args) -> int:
         if args.solid_fluid_strength is not None:
             changes.append(f"s_sf {done['trunk_solid_fluid_strength']:g} -> "
                            f"{done['solid_fluid_strength']:g} N")
+        if args.gravity is not None:
+            changes.append("gravity {} -> {} m/s^2".format(
+                *(" ".join(f"{g:g}" for g in done[k]) for k in ("trunk_gravity", "gravity"))))
         print(f"{args.out}: branched from {args.run} at step {done['step']} "
               f"(t = {done['time'] * 1e3:.4g} ms), {', '.join(changes) or 'unchanged'}, "
               f"to t = {done['end_time'] * 1e3:.4g} ms")

@@ -174,6 +174,8 @@ def add_cli(sub) -> None:
 
     from .hysteresis import add_parser as add_hysteresis
     add_hysteresis(ssub)
+    from .intrusion import add_parser as add_intrusion
+    add_intrusion(ssub)
 
     r = sub.add_parser("report", help="Markdown page of every stored study beside the paper")
     r.add_argument("-o", "--out", default="report/REPORT.md")
@@ -223,6 +225,9 @@ def main(args) -> int:
         return command(args)
     if args.command == "study" and args.which == "hysteresis":
         from .hysteresis import command
+        return command(args)
+    if args.command == "study" and args.which == "intrusion":
+        from .intrusion import command
         return command(args)
     if args.command == "study" and args.which == "cox-voinov":
         from . import cox_voinov

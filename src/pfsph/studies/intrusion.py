@@ -1,0 +1,510 @@
+"""Capillary intrusion into the roughness under a set pressure (not a study of the paper;
+it tests Eq. 30 in the model without a droplet).
+
+A droplet's Laplace pressure (Eq. 31) is not the only thing that acts on its pit
+mouths: the collapse from sphere to cap drives liquid in too (README, rough surfaces),
+and where a droplet's liquid stops is a matter of both.  Here the pressure is set and
+nothing else moves: a liquid layer ``layer_thickness`` thick lies on
+``cells`` x ``cells`` periods of a rough surface, periodic in x and z (an endless
+layer, so it has a flat free surface and no Laplace pressure of its own), and a body
+force g on the liquid presses it onto the tops.  The pressure on the mouth plane (the
+nominal surface, dx/2 above the top solid layer) is then, by the momentum balance of
+the liquid above it, ``Delta P = M g / A``: M the mass of the liquid above the plane
+(counted from the particles, so as liquid enters the pits the pressure falls a
+little, as it would in an experiment with a finite reservoir) and A the patch's area.
+It does not depend on the equation of state or on the liquid's density.
+
+The body force is set so that the start has ``Delta P = ratio x p_c``: for square
+blocks (``dual_rectangular``) p_c of Eq. 30, the force balance of a meniscus that
+advances down the block walls, -sigma cos(theta_0) x block perimeter = Delta P x gap
+area, with the calibrated sigma and theta_0; for bars (``rectangular``, grooves
+along z, not the paper's Table III surfaces) the same balance per groove,
+p_c = -2 sigma cos(theta_0) / d.  The liquid starts on the lattice, its lowest layer one
+spacing above the tops (the pits empty).  The run is overdamped (-v/tau, tau growing
+from 1e-5 s to ``damping_time`` over the first 2 ms, then held) to ``damped_until``:
+quasi-static, no inertia; then free to ``end_time``.
+
+*Lowered* runs (``lower_from`` R1, ``lower_to`` R2, ...) test whether liquid that has
+gone in comes back out: each is a branch (:func:`pfsph.branch.branch_run`) of the run
+at ratio R1 from its last checkpoint with the body force lowered so that Delta P =
+R2 x p_c there, overdamped (tau = ``damping_time``) for ``damped_until``.  (A start
+with the pits already part filled on the lattice is no substitute: the lattice start
+contracts by about 10 % in each direction as the liquid settles to its density, about
+1300 kg/m^3, and that alone pulls such liquid out of the pits.)
+
+Per snapshot the wet fraction phi, the reach and the floor fraction of the pits under
+the whole patch (:func:`pfsph.measure.wetting.classify_wetting`) and Delta P.
+
+By Eq. 30 a meniscus in straight-walled pits goes down to the floor when Delta P >
+p_c cos(theta_a) / cos(theta_0) and comes back up to the mouths when Delta P <
+p_c cos(theta_r) / cos(theta_0); in between it stays where it is.  The outcome of a
+run is its pits' depth of liquid in lattice layers (reach x n) at the end, beside
+the depth it started with (a lowered run: the depth at its branch point).
+"""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..case import CaseError, case_from_dict
+from ..integrator import sound_speed_limit
+from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, rough_surface_points
+from .common import STUDY_MAX_COMPRESSION, load_result, new_figure, save_figure, store_result
+
+PATTERNS = ("dual_rectangular", "rectangular")
+#: the start's Delta P / p_c by default
+RATIOS = (0.5, 0.7, 0.85, 1.0, 1.15, 1.3, 1.5)
+#: the protocol (s, m): see the module doc
+PROTOCOL = {"damping_time": 1e-4, "damped_until": 0.02, "end_time": 0.03,
+            "layer_thickness": 1.0e-3, "cells": 2}
+#: solid under the pits' floors (lattice spacings); > h / dx
+SOLID_THICKNESS = 4
+#: the keys of a stored row
+ROW_KEYS = ("pattern", "grade", "from_ratio", "ratio")
+
+
+def capillary_pressure(surface: RoughSurface, surface_tension, contact_angle_deg) -> float:
+    """p_c of the module doc (Pa): Eq. 30 for square blocks, -2 sigma cos(theta) / d
+    for bars."""
+    if surface.pattern == "dual_rectangular":
+        return critical_pressure(surface_tension, contact_angle_deg, surface.width, surface.gap)
+    if surface.pattern == "rectangular":
+        return -2.0 * surface_tension * math.cos(math.radians(contact_angle_deg)) / surface.gap
+    raise CaseError(f"pattern = {surface.pattern!r}: the intrusion study needs one of "
+                    f"{', '.join(PATTERNS)}")
+
+
+def layer_surface(pattern, grade, lattice_spacing=5e-5) -> RoughSurface:
+    """The paper's surface of ``pattern`` and ``grade`` (SPEC S3), top at y = 0, a block
+    centred at x = z = 0; its period must be a whole number of lattice spacings."""
+    if pattern not in PATTERNS:
+        raise CaseError(f"pattern = {pattern!r}: one of {', '.join(PATTERNS)}")
+    key = f"{pattern}_{grade}"
+    if key not in PAPER_SURFACES:
+        raise CaseError(f"grade = {grade!r}: one of fine, medium, coarse")
+    geo = RoughSurface(**PAPER_SURFACES[key])
+    for what, value in (("period l + d", geo.spatial_period), ("height H", geo.height)):
+        n = value / lattice_spacing
+        if abs(n - round(n)) > 1e-6:
+            raise CaseError(f"lattice_spacing = {lattice_spacing:g} m: the {key} surface's "
+                            f"{what} = {value:g} m is not a whole number of spacings")
+    return geo
+
+
+def layer_particles(surface: RoughSurface, *, cells, layer_thickness, lattice_spacing):
+    """(fluid, solid) lattice positions of the module doc: the patch x, z in
+    [0, cells x period); the solid fills y <= S(x, z) down to SOLID_THICKNESS spacings
+    under the floors; the liquid every lattice site from dx to ``layer_thickness``
+    above the tops."""
+    from ..geometry import lattice_points
+    dx = lattice_spacing
+    if not (isinstance(cells, (int, np.integer)) and cells >= 1):
+        raise CaseError(f"cells = {cells!r}: a whole number of periods >= 1")
+    if not layer_thickness >= 4 * dx:
+        raise CaseError(f"layer_thickness = {layer_thickness:g} m: at least 4 dx")
+    length = cells * surface.spatial_period
+    half = 0.5 * dx
+    solid = rough_surface_points(surface, (0.0, length - half), (0.0, length - half),
+                                 SOLID_THICKNESS * dx, dx)
+    fluid = lattice_points((0.0, dx, 0.0), (length - half, layer_thickness, length - half), dx)
+    return fluid, solid
+
+
+def mouth_plane(lattice_spacing) -> float:
+    """y of the plane Delta P acts on: the nominal surface, dx/2 above the tops at 0."""
+    return 0.5 * lattice_spacing
+
+
+def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5e-5,
+                   protocol=None, name=None):
+    """The case of one run, with its start written to ``snapshot`` (a .vtu path); the
+    body force gives Delta P = ``ratio`` x p_c at the start.  ``params``: the rough
+    studies' calibration (:func:`pfsph.studies.rough.calibrated_parameters`)."""
+    from ..io.vtk import write_snapshot
+    p = {**PROTOCOL, **(protocol or {})}
+    dx = lattice_spacing
+    if not (math.isfinite(ratio) and ratio >= 0):
+        raise CaseError(f"ratio = {ratio!r}: Delta P / p_c must be a finite number >= 0")
+    if not 0 < p["damped_until"] <= p["end_time"]:
+        raise CaseError(f"damped_until = {p['damped_until']:g} s: must be > 0 and at most "
+                        f"end_time = {p['end_time']:g} s")
+    if not p["damping_time"] > 0:
+        raise CaseError(f"damping_time = {p['damping_time']:g} s: must be > 0")
+    geo = layer_surface(pattern, grade, dx)
+    sigma, theta = params["surface_tension"], params["hydrophobic"]["theta"]
+    if sigma is None:
+        raise CaseError("the calibration has no surface tension: run 'pfsph calibrate "
+                        "surface-tension --target 73.14' first")
+    p_c = capillary_pressure(geo, sigma, theta)
+    fluid, solid = layer_particles(geo, cells=p["cells"], layer_thickness=p["layer_thickness"],
+                                   lattice_spacing=dx)
+    length = p["cells"] * geo.spatial_period
+    least = 3 * 1.1 * 3.42 * dx              # the cell lists' periodic box: 3 (h + skin)
+    if length < least:
+        raise CaseError(f"cells = {p['cells']}: a patch {length * 1e3:g} mm wide; the periodic "
+                        f"box needs at least {least * 1e3:.3g} mm (3 x (support radius + skin)): "
+                        f"use {math.ceil(least / geo.spatial_period)} cells or more")
+    mass = 1000.0 * dx ** 3                      # the default reference density and mass
+    above = np.count_nonzero(fluid[:, 1] > mouth_plane(dx)) * mass
+    gravity = ratio * p_c * length ** 2 / above
+    snapshot = Path(snapshot)
+    snapshot.parent.mkdir(parents=True, exist_ok=True)
+    positions = np.concatenate([fluid, solid])
+    kind = np.concatenate([np.zeros(len(fluid), np.uint8), np.ones(len(solid), np.uint8)])
+    write_snapshot(snapshot, positions, {"kind": kind, "velocity": np.zeros_like(positions)}, 0.0, 0)
+    step_guess = 0.8 * sound_speed_limit(3.42 * dx, 4.5)
+    half = 0.5 * dx
+    d = {
+        "case": {"name": name or _run_name(pattern, grade, ratio)},
+        "resolution": {"lattice_spacing": dx},
+        "forces": {"solid_fluid_strength": params["hydrophobic"]["solid_fluid_strength"],
+                   "fluid_fluid_strength": params["fluid_fluid_strength"]},
+        "gravity": {"vector": [0.0, -gravity, 0.0]},
+        "domain": {"lower": [0.0, -geo.depth - (SOLID_THICKNESS + 4) * dx, 0.0],
+                   "upper": [length, p["layer_thickness"] + 1e-3, length],
+                   "periodic_x": True, "periodic_z": True},
+        # the bodies give the domain and the record of the geometry; the particles come
+        # from the snapshot, which holds just these bodies' lattice (the study's start is a
+        # file, as a lowered run's is a checkpoint)
+        "bodies": [
+            {"kind": "fluid_box", "lower": [0.0, dx, 0.0],
+             "upper": [length - half, p["layer_thickness"], length - half]},
+            {"kind": "rough_surface", "pattern": geo.pattern, "x_range": [0.0, length - half],
+             "z_range": [0.0, length - half], "top": 0.0, "thickness": SOLID_THICKNESS * dx,
+             "height": geo.height, "width": geo.width, "gap": geo.gap, "block_centre": [0.0, 0.0]},
+        ],
+        "initial": {"snapshot": str(snapshot.resolve())},
+        "time": {"time_step": "auto", "safety": 0.8, "end_time": p["end_time"]},
+        "relaxation": {"duration": p["damped_until"], "damping_time": 1e-5,
+                       "final_damping_time": p["damping_time"],
+                       "ramp_time": min(2e-3, p["damped_until"])},
+        "output": {"snapshot_every": max(1, int(2.5e-4 / step_guess)), "checkpoint_every": 2000,
+                   "diagnostics_every": 50},
+        "guard": {"max_compression": STUDY_MAX_COMPRESSION},
+    }
+    return case_from_dict(d), p_c
+
+
+def measure_state(fluid, solid, case) -> dict:
+    """phi, reach, floor fraction, depth in layers and Delta P (Pa) of one state."""
+    from ..measure.wetting import classify_wetting
+    dx = case.resolution.lattice_spacing
+    w = classify_wetting(fluid, solid, dx, rings=0)
+    area = (case.domain.upper[0] - case.domain.lower[0]) * (case.domain.upper[2] - case.domain.lower[2])
+    above = np.count_nonzero(fluid[:, 1] > w.roughness_top + mouth_plane(dx))
+    layers = round((w.roughness_top - solid[:, 1].min()) / dx) - SOLID_THICKNESS
+    return {"wet_fraction": w.wet_fraction, "reach": w.reach, "floor_fraction": w.floor_fraction,
+            "depth_layers": w.reach * layers, "pit_layers": layers,
+            "pressure": above * case.resolution.particle_mass * abs(case.gravity[1]) / area}
+
+
+def measure_run(run_dir) -> dict:
+    """The history of a run (every snapshot) and its states at the last snapshot of the
+    damping and at the end (picklable: the sweep's ``measure``)."""
+    from ..case_file import load_case
+    from ..io.vtk import read_snapshot
+    from ..run import list_snapshots
+    run_dir = Path(run_dir)
+    case = load_case(run_dir / "case.toml")
+    history = []
+    for f in list_snapshots(run_dir):
+        snap = read_snapshot(f)
+        fluid = np.asarray(snap.fields["kind"]) == 0
+        history.append({"time": snap.time, **measure_state(snap.positions[fluid],
+                                                          snap.positions[~fluid], case)})
+    if not history:
+        raise RuntimeError(f"{run_dir}: no snapshot")
+    damped = case.relaxation.duration * (1 + 1e-9)
+    at_damped = [h for h in history if h["time"] <= damped][-1]       # the last damped one
+    return {"history": history, "start": history[0], "damped": at_damped, "end": history[-1]}
+
+
+def outcome(start_layers, end) -> str:
+    """'fills' (a pit floor wet under most of the patch), 'enters' (at least a layer
+    deeper than at the start, the mouth layer, level with the tops, counted as the
+    start of empty pits: a Cassie meniscus sags into it, see
+    :mod:`pfsph.measure.wetting`), 'rises' (at least a layer higher), 'holds'."""
+    if end["floor_fraction"] >= 0.5 and start_layers < end["pit_layers"]:
+        return "fills"
+    depth = end["depth_layers"]
+    if depth >= max(start_layers, 1) + 1 - 1e-9:
+        return "enters"
+    return "rises" if depth <= start_layers - 1 + 1e-9 else "holds"
+
+
+def _run_name(pattern, grade, ratio) -> str:
+    return f"{pattern}_{grade}_p{ratio:g}"
+
+
+def _protocol_difference(old, payload) -> str | None:
+    """What makes a stored study another experiment than this call (None: the same)."""
+    for key in ("lattice_spacing", "fluid_fluid_strength", "solid_fluid_strength",
+                "surface_tension", "contact_angle"):
+        a, b = old.get(key), payload[key]
+        if a is None or not math.isclose(a, b, rel_tol=1e-9):
+            return f"{key} = {a!r}, this call's {b!r}"
+    for key, value in payload["protocol"].items():
+        have = old.get("protocol", {}).get(key)
+        if have is None or not math.isclose(have, value, rel_tol=1e-9):
+            return f"{key} = {have!r}, this call's {value!r}"
+    return None
+
+
+def _stages(m) -> dict:
+    return {stage: {k: m[stage][k] for k in ("time", "wet_fraction", "reach", "floor_fraction",
+                                             "depth_layers", "pressure")}
+            for stage in ("start", "damped", "end")}
+
+
+def _history(m) -> list:
+    return [[h["time"], h["wet_fraction"], h["depth_layers"], h["floor_fraction"], h["pressure"]]
+            for h in m["history"]]
+
+
+def _lowered(trunk_dir, run_dir, ratio, p_c, protocol, progress) -> dict:
+    """The lowered branch of the module doc (made once, resumed if interrupted) and its
+    measures."""
+    from ..branch import branch_run
+    from ..case_file import load_case
+    from ..run import latest_checkpoint
+    from .common import ensure_branch, run_meta, run_or_resume
+    case = load_case(trunk_dir / "case.toml")
+    ckpt = latest_checkpoint(trunk_dir)
+    with np.load(ckpt) as c:
+        t0, step = float(c["time"]), int(c["step_count"])
+        fluid, solid = c["fluid_pos"], c["solid_pos"]
+        at_branch = measure_state(fluid, solid, case)
+    g_trunk = -case.gravity[1]
+    gravity = ratio * p_c / at_branch["pressure"] * g_trunk if at_branch["pressure"] > 0 else 0.0
+    end = t0 + protocol["damped_until"]
+    ensure_branch(run_dir, lambda: branch_run(trunk_dir, run_dir, step=step,
+                                               gravity=(0.0, -gravity, 0.0),
+                                               damping_time=protocol["damping_time"],
+                                               end_time=end, run_to_end=True, overwrite=True),
+                  run=str(trunk_dir.resolve()), step=step, end_time=end,
+                  damping_time=protocol["damping_time"])
+    run_or_resume(run_dir, None, progress)
+    m = measure_run(run_dir)
+    meta = run_meta(run_dir) or {}
+    return {"measure": m, "at_branch": at_branch, "gravity": gravity,
+            "wall_time": meta.get("wall_time_s")}
+
+
+def run_study(out_dir, *, params, patterns=("dual_rectangular",), grades=("fine",), ratios=RATIOS,
+              lower_from=None, lower_to=(), protocol=None, lattice_spacing=5e-5, progress=True,
+              results_dir=None, name="intrusion", workers=1, scheduler=None) -> dict:
+    """Every (pattern, grade, ratio) run of the module doc through the sweep runner
+    (``OUT/runs/<run>``; a second call skips finished runs) and, with ``lower_from`` (one
+    of ``ratios``), the lowered branches to each of ``lower_to`` (``OUT/lowered/``); the
+    rows are merged with those stored under ``name`` by the same protocol (another
+    protocol is refused before anything runs: give it another name) and stored as
+    ``results/<name>.json``."""
+    from ..sweep import run_sweep, sweep_from_cases
+    p = {**PROTOCOL, **(protocol or {})}
+    ratios = tuple(float(r) for r in ratios)
+    if not ratios or not grades or not patterns:
+        raise CaseError("patterns, grades and ratios: at least one value each")
+    if (lower_from is None) != (not lower_to):
+        raise CaseError("lower_from (--lower-from) and lower_to (--lower-to) go together")
+    if lower_from is not None and not any(math.isclose(lower_from, r) for r in ratios):
+        raise CaseError(f"lower_from = {lower_from:g}: must be one of the ratios of the call "
+                        f"({', '.join(f'{r:g}' for r in ratios)})")
+    if any(not (math.isfinite(r) and 0 <= r) for r in lower_to):
+        raise CaseError(f"lower_to = {list(lower_to)}: ratios must be finite and >= 0")
+    payload = {"lattice_spacing": lattice_spacing,
+               "fluid_fluid_strength": params["fluid_fluid_strength"],
+               "solid_fluid_strength": params["hydrophobic"]["solid_fluid_strength"],
+               "surface_tension": params["surface_tension"],
+               "contact_angle": params["hydrophobic"]["theta"], "protocol": p, "parameters": params}
+    old = load_result(name, results_dir)
+    if old is not None:
+        why = _protocol_difference(old, payload)
+        if why:
+            raise CaseError(f"{name}: the stored intrusion rows were run with {why}: store "
+                            "this call under another name (--name)")
+    out = Path(out_dir)
+    t0 = time.perf_counter()
+    cases, meta = {}, {}
+    for pattern in patterns:
+        for grade in grades:
+            for ratio in ratios:
+                key = _run_name(pattern, grade, ratio)
+                case, p_c = intrusion_case(pattern, grade, ratio, params,
+                                           out / "initial" / f"{key}.vtu",
+                                           lattice_spacing=lattice_spacing, protocol=p, name=key)
+                cases[key] = case
+                meta[key] = {"pattern": pattern, "grade": grade, "from_ratio": None,
+                             "ratio": ratio, "critical_pressure": p_c, "gravity": -case.gravity[1]}
+    results = run_sweep(sweep_from_cases(name, cases), out, progress=progress, measure=measure_run,
+                        n_workers=workers, scheduler=scheduler)
+    rows = []
+    for key, r in results.items():
+        row = {**meta[key], "run": str(out / "runs" / key), "status": r["status"],
+               "wall_time": r.get("wall_time")}
+        if r["status"] == "finished":
+            m = r["measure"]
+            row.update(_stages(m), pit_layers=m["end"]["pit_layers"], history=_history(m),
+                       outcome_damped=outcome(m["start"]["depth_layers"], m["damped"]),
+                       outcome=outcome(m["start"]["depth_layers"], m["end"]))
+        else:
+            row["message"] = r.get("message")
+        rows.append(row)
+    if lower_from is not None:
+        for pattern in patterns:
+            for grade in grades:
+                key = _run_name(pattern, grade, lower_from)
+                if results[key]["status"] != "finished":
+                    continue
+                for ratio in lower_to:
+                    low = _lowered(out / "runs" / key, out / "lowered" / f"{key}_to{ratio:g}",
+                                   ratio, meta[key]["critical_pressure"], p, progress)
+                    m = low["measure"]
+                    start = low["at_branch"]["depth_layers"]
+                    rows.append({**meta[key], "from_ratio": float(lower_from), "ratio": float(ratio),
+                                 "gravity": low["gravity"],
+                                 "run": str(out / "lowered" / f"{key}_to{ratio:g}"),
+                                 "status": "finished", "wall_time": low["wall_time"],
+                                 **_stages(m), "pit_layers": m["end"]["pit_layers"],
+                                 "history": _history(m), "outcome_damped": outcome(start, m["end"]),
+                                 "outcome": outcome(start, m["end"])})
+    if old is not None:
+        done = {tuple(r[k] for k in ROW_KEYS) for r in rows}
+        rows = [r for r in old["rows"] if tuple(r[k] for k in ROW_KEYS) not in done] + rows
+    rows.sort(key=lambda r: (r["pattern"], r["grade"], r["from_ratio"] is not None,
+                             r["from_ratio"] or 0.0, r["ratio"]))
+    payload.update(rows=rows, history_columns=["time", "wet_fraction", "depth_layers",
+                                               "floor_fraction", "pressure"],
+                   study_wall_time_s=time.perf_counter() - t0)
+    payload["stored_as"] = str(store_result(name, payload, results_dir))
+    return payload
+
+
+def _label(r) -> str:
+    return "empty" if r["from_ratio"] is None else f"from {r['from_ratio']:g}"
+
+
+def format_study(result) -> str:
+    p = result["protocol"]
+    lines = [f"Capillary intrusion under a set pressure (not in the paper): a liquid layer "
+             f"{p['layer_thickness'] * 1e3:g} mm thick on {p['cells']} x {p['cells']} periods, "
+             f"periodic; sigma = {result['surface_tension'] * 1e3:.2f} mN/m, theta_0 = "
+             f"{result['contact_angle']:.1f} deg, s_sf = {result['solid_fluid_strength']:.4g} N; "
+             f"overdamped (tau = {p['damping_time']:g} s) to {p['damped_until'] * 1e3:g} ms, "
+             f"free to {p['end_time'] * 1e3:g} ms; a lowered run (start 'from R1': a branch of "
+             f"the run at R1) is overdamped for {p['damped_until'] * 1e3:g} ms",
+             "  depth = liquid in the pits in lattice layers (median column; the mouth layer, "
+             "level with the tops, is 1); dP/p_c set at the start, measured at the end",
+             f"  {'surface':24s} {'p_c Pa':>6s} {'start':>8s} {'dP/p_c':>6s} {'depth':>5s} | "
+             f"{'end: dP/p_c':>11s} {'phi':>5s} {'depth':>5s} {'floor':>5s} {'outcome':8s} {'wall s':>6s}"]
+    for r in result["rows"]:
+        head = (f"  {r['pattern'] + ' ' + r['grade']:24s} {r['critical_pressure']:6.1f} "
+                f"{_label(r):>8s} {r['ratio']:6.2f} ")
+        if r["status"] != "finished":
+            lines.append(head + f"{r['status']}: {r.get('message')}")
+            continue
+        e = r["end"]
+        lines.append(head + f"{r['start']['depth_layers']:5.1f} | "
+                     f"{e['pressure'] / r['critical_pressure']:11.2f} {e['wet_fraction']:5.2f} "
+                     f"{e['depth_layers']:5.1f} {e['floor_fraction']:5.2f} {r['outcome']:8s} "
+                     f"{r['wall_time'] or 0:6.0f}")
+    for (pattern, grade, start), o in thresholds(result).items():
+        def txt(v):
+            return "-" if v is None else f"{v:.2f} p_c"
+        lines.append(f"  {pattern} {grade}, start {start}: stays (holds or rises) up to "
+                     f"{txt(o['stays_up_to'])}, goes deeper from {txt(o['deeper_from'])}")
+    total = sum(r.get("wall_time") or 0 for r in result["rows"])
+    lines.append(f"  wall time of the runs {total:.0f} s (this call: {result['study_wall_time_s']:.0f} s)")
+    return "\n".join(lines)
+
+
+def thresholds(result) -> dict:
+    """Per (pattern, grade, start): the largest Delta P / p_c at the end of a run that
+    did not go deeper ('holds' or 'rises') and the smallest of one that did ('enters'
+    or 'fills')."""
+    out = {}
+    for r in result["rows"]:
+        if r["status"] != "finished":
+            continue
+        o = out.setdefault((r["pattern"], r["grade"], _label(r)),
+                           {"stays_up_to": None, "deeper_from": None})
+        ratio = r["end"]["pressure"] / r["critical_pressure"]
+        if r["outcome"] in ("holds", "rises"):
+            o["stays_up_to"] = max(ratio, o["stays_up_to"] or -1.0)
+        else:
+            o["deeper_from"] = min(ratio, o["deeper_from"] or math.inf)
+    return out
+
+
+def plot_study(result, png) -> Path:
+    """Depth of the liquid in the pits at the end against Delta P / p_c there."""
+    fig = new_figure(5.4, 3.8)
+    ax = fig.add_subplot()
+    groups = {}
+    for r in result["rows"]:
+        if r["status"] == "finished":
+            groups.setdefault((r["pattern"], r["grade"], _label(r)), []).append(r)
+    for n, ((pattern, grade, start), rows) in enumerate(sorted(groups.items())):
+        rows.sort(key=lambda r: r["ratio"])
+        x = [r["end"]["pressure"] / r["critical_pressure"] for r in rows]
+        y = [r["end"]["depth_layers"] for r in rows]
+        ax.plot(x, y, "o-" if start == "empty" else "s--", color=f"C{n % 10}",
+                label=f"{pattern.replace('_', '-')} {grade}, {start}")
+    ax.axvline(1.0, color="0.6", lw=0.8)
+    ax.set_xlabel(r"$\Delta P / p_c$ (Eq. 30) at the end")
+    ax.set_ylabel("liquid depth in the pits [lattice layers]")
+    ax.legend(fontsize=7)
+    return save_figure(fig, png)
+
+
+def add_parser(ssub) -> None:
+    q = ssub.add_parser("intrusion", help="a periodic liquid layer pressed onto the roughness "
+                        "by a body force: how deep the liquid goes into the pits at a set Delta P, "
+                        "and whether it comes back out when Delta P is lowered (Eq. 30 without "
+                        "a droplet; not a study of the paper)")
+    q.add_argument("-o", "--out", default="studies/intrusion")
+    q.add_argument("--name", default="intrusion")
+    q.add_argument("--calibration", default="table1_calibrated_sff")
+    q.add_argument("--patterns", nargs="+", default=["dual_rectangular"], choices=PATTERNS)
+    q.add_argument("--grades", nargs="+", default=["fine"], choices=("fine", "medium", "coarse"))
+    q.add_argument("--ratios", type=float, nargs="+", default=list(RATIOS),
+                   help="Delta P / p_c at the start")
+    q.add_argument("--lower-from", type=float, default=None, metavar="R1",
+                   help="branch the run at this ratio (one of --ratios) with Delta P lowered ...")
+    q.add_argument("--lower-to", type=float, nargs="+", default=[], metavar="R2",
+                   help="... to these ratios")
+    for key, text in (("damping_time", "tau of -v/tau (s)"),
+                      ("damped_until", "end of the damping (s)"),
+                      ("end_time", "end of the free run (s)"),
+                      ("layer_thickness", "liquid above the tops at the start (m)")):
+        q.add_argument("--" + key.replace("_", "-"), type=float, default=PROTOCOL[key],
+                       help=f"{text} (default {PROTOCOL[key]:g})")
+    q.add_argument("--cells", type=int, default=PROTOCOL["cells"],
+                   help=f"periods of the patch in x and in z (default {PROTOCOL['cells']})")
+    q.add_argument("--results", default=None, help="results directory (default: results/)")
+    q.add_argument("--quiet", action="store_true")
+
+
+def command(args) -> int:
+    import sys
+    from .cli import _calibrated
+    from .common import DEFAULT_RESULTS_DIR
+    params = _calibrated(args, summation_only=True)
+    if params is None:
+        return 2
+    protocol = {k: getattr(args, k) for k in PROTOCOL}
+    try:
+        result = run_study(args.out, params=params, patterns=tuple(args.patterns),
+                           grades=tuple(args.grades), ratios=tuple(args.ratios),
+                           lower_from=args.lower_from, lower_to=tuple(args.lower_to),
+                           protocol=protocol, lattice_spacing=params["lattice_spacing"],
+                           progress=not args.quiet, results_dir=args.results, name=args.name)
+    except (ValueError, RuntimeError) as exc:     # CaseError is a ValueError
+        print(f"pfsph: error: {exc}", file=sys.stderr)
+        return 2
+    print(format_study(result))
+    png = plot_study(result, Path(args.results or DEFAULT_RESULTS_DIR) / "figures" / f"{args.name}.png")
+    print(f"figure: {png}")
+    return 0

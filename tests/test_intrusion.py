@@ -1,0 +1,122 @@
+"""Capillary intrusion under a set pressure (pfsph.studies.intrusion): the layer's
+particles against the surface, Delta P of the start against ratio x p_c, p_c against
+Eq. 30 and the groove balance, the outcome rule, and a short study end to end."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from pfsph.case import CaseError
+from pfsph.io.vtk import read_snapshot
+from pfsph.rough import critical_pressure
+from pfsph.studies import intrusion
+
+DX = 5e-5
+PARAMS = {"fluid_fluid_strength": 5.338e-6, "surface_tension": 0.0759, "lattice_spacing": DX,
+          "hydrophobic": {"solid_fluid_strength": 4.6e-7, "theta": 123.9, "verified": True},
+          "hydrophilic": {"solid_fluid_strength": 2.85e-6, "theta": 84.1, "verified": True}}
+
+
+@pytest.mark.parametrize("grade,columns,block", [("fine", 7, 3), ("medium", 9, 4), ("coarse", 10, 5)])
+def test_layer_particles_fill_the_lattice_above_the_blocks(grade, columns, block):
+    geo = intrusion.layer_surface("dual_rectangular", grade, DX)
+    cells, layer = 2, 1e-3
+    fluid, solid = intrusion.layer_particles(geo, cells=cells, layer_thickness=layer,
+                                             lattice_spacing=DX)
+    n = cells * columns                          # lattice columns along x and z
+    gap_columns = n * n - (cells * block) ** 2
+    assert len(fluid) == n * n * round(layer / DX)
+    # every block column holds H / dx + 1 + SOLID_THICKNESS particles, a gap column 1 + thickness
+    assert len(solid) == (cells * block) ** 2 * (4 + 1 + intrusion.SOLID_THICKNESS) + \
+        gap_columns * (1 + intrusion.SOLID_THICKNESS)
+    # the liquid rests one spacing above the tops, the pits empty
+    d, _ = cKDTree(solid).query(fluid)
+    assert d.min() == pytest.approx(DX) and fluid[:, 1].min() == pytest.approx(DX)
+    with pytest.raises(CaseError, match="cells"):
+        intrusion.layer_particles(geo, cells=0, layer_thickness=layer, lattice_spacing=DX)
+
+
+def test_the_capillary_pressure_is_eq_30_for_blocks_and_the_groove_balance_for_bars():
+    blocks = intrusion.layer_surface("dual_rectangular", "fine", DX)
+    bars = intrusion.layer_surface("rectangular", "fine", DX)
+    sigma, theta = 0.07314, 122.7
+    assert intrusion.capillary_pressure(blocks, sigma, theta) == pytest.approx(
+        critical_pressure(sigma, theta, 1.5e-4, 2e-4))
+    assert intrusion.capillary_pressure(blocks, sigma, theta) == pytest.approx(235.81, rel=0.01)
+    # a groove d wide: 2 sigma |cos theta| per unit length over d
+    assert intrusion.capillary_pressure(bars, sigma, theta) == pytest.approx(
+        2 * sigma * -math.cos(math.radians(theta)) / 2e-4)
+    with pytest.raises(CaseError, match="spacings"):
+        intrusion.layer_surface("dual_rectangular", "medium", 1e-4)    # 0.45 mm = 4.5 dx
+
+
+@pytest.mark.parametrize("pattern", ["dual_rectangular", "rectangular"])
+@pytest.mark.parametrize("ratio", [0.0, 0.8, 1.3])
+def test_the_body_force_gives_the_start_ratio_times_p_c(tmp_path, pattern, ratio):
+    case, p_c = intrusion.intrusion_case(pattern, "fine", ratio, PARAMS, tmp_path / "s.vtu")
+    snap = read_snapshot(tmp_path / "s.vtu")
+    fluid = np.asarray(snap.fields["kind"]) == 0
+    m = intrusion.measure_state(snap.positions[fluid], snap.positions[~fluid], case)
+    assert m["pressure"] == pytest.approx(ratio * p_c, rel=1e-12, abs=1e-12)
+    assert case.gravity[0] == case.gravity[2] == 0 and case.gravity[1] <= 0
+    assert m["depth_layers"] == 0.0 and m["wet_fraction"] == 0.0 and m["floor_fraction"] == 0.0
+    assert case.domain.periodic == (True, False, True)
+    with pytest.raises(CaseError, match="ratio"):
+        intrusion.intrusion_case(pattern, "fine", -0.1, PARAMS, tmp_path / "t.vtu")
+    with pytest.raises(CaseError, match="cells = 1: .* use 2 cells"):
+        intrusion.intrusion_case(pattern, "fine", 1.0, PARAMS, tmp_path / "t.vtu",
+                                 protocol={"cells": 1})
+
+
+def _state(depth, floor=0.0, layers=4):
+    return {"depth_layers": depth, "floor_fraction": floor, "pit_layers": layers}
+
+
+@pytest.mark.parametrize("start,end,expected", [
+    (0, _state(1.0), "holds"),           # the mouth layer: a Cassie meniscus sags into it
+    (1, _state(0.0), "rises"),
+    (0, _state(2.0), "enters"),
+    (0, _state(4.0, 0.9), "fills"),
+    (2, _state(2.0), "holds"),
+    (2, _state(1.0), "rises"),
+    (2, _state(3.0), "enters"),
+    (2, _state(4.0, 0.3), "enters"),     # the floor wet under a minority of the columns
+    (4, _state(4.0, 1.0), "holds"),      # full from the start
+])
+def test_the_outcome_compares_the_end_with_the_start(start, end, expected):
+    assert intrusion.outcome(start, end) == expected
+
+
+def test_a_short_study_runs_lowers_stores_and_refuses_another_protocol(tmp_path):
+    protocol = {"cells": 2, "damped_until": 4e-4, "end_time": 6e-4, "layer_thickness": 4e-4}
+    kw = dict(params=PARAMS, protocol=protocol, progress=False, results_dir=tmp_path, name="intr")
+    result = intrusion.run_study(tmp_path / "out", ratios=(0.5,), lower_from=0.5,
+                                 lower_to=(0.25,), **kw)
+    rows = result["rows"]
+    assert [(r["from_ratio"], r["ratio"], r["status"]) for r in rows] == [
+        (None, 0.5, "finished"), (0.5, 0.25, "finished")]
+    trunk, low = rows
+    assert trunk["start"]["pressure"] == pytest.approx(0.5 * trunk["critical_pressure"], rel=1e-9)
+    assert trunk["start"]["time"] == 0.0 and trunk["end"]["time"] == pytest.approx(6e-4, abs=2e-5)
+    assert 4e-4 - 2.6e-4 < trunk["damped"]["time"] <= 4e-4      # a snapshot every 0.25 ms
+    # the lowered run starts at the trunk's last checkpoint with Delta P halved there
+    assert low["start"]["time"] <= trunk["end"]["time"] + 1e-12
+    assert low["start"]["pressure"] == pytest.approx(0.25 * low["critical_pressure"], rel=1e-9)
+    assert low["gravity"] == pytest.approx(0.5 * trunk["gravity"], rel=0.05)
+    assert low["end"]["time"] == pytest.approx(low["start"]["time"] + 4e-4, abs=2e-5)
+    stored = json.loads((tmp_path / "intr.json").read_text())
+    assert len(stored["rows"]) == 2 and stored["protocol"]["cells"] == 2
+    text = intrusion.format_study(stored)
+    assert "from 0.5" in text and "dual_rectangular fine" in text
+    # a second call keeps the stored rows it does not redo; another protocol is refused
+    again = intrusion.run_study(tmp_path / "out", ratios=(0.5,), **kw)
+    assert len(again["rows"]) == 2
+    with pytest.raises(CaseError, match="another name"):
+        intrusion.run_study(tmp_path / "o2", ratios=(0.5,),
+                            **{**kw, "protocol": {**protocol, "end_time": 8e-4}})
+    with pytest.raises(CaseError, match="lower_from = 0.7: must be one of the ratios"):
+        intrusion.run_study(tmp_path / "o3", ratios=(0.5,), lower_from=0.7, lower_to=(0.2,), **kw)
