@@ -103,8 +103,9 @@ def test_a_short_study_runs_lowers_stores_and_refuses_another_protocol(tmp_path)
     assert trunk["start"]["pressure"] == pytest.approx(0.5 * trunk["critical_pressure"], rel=1e-9)
     assert trunk["start"]["time"] == 0.0 and trunk["end"]["time"] == pytest.approx(6e-4, abs=2e-5)
     assert 4e-4 - 2.6e-4 < trunk["damped"]["time"] <= 4e-4      # a snapshot every 0.25 ms
-    # the lowered run starts at the trunk's last checkpoint with Delta P halved there
-    assert low["start"]["time"] <= trunk["end"]["time"] + 1e-12
+    # the lowered run starts at the trunk's last checkpoint (one with every snapshot, so
+    # within a snapshot interval of its end) with Delta P halved there
+    assert trunk["end"]["time"] - 2.6e-4 < low["start"]["time"] < trunk["end"]["time"]
     assert low["start"]["pressure"] == pytest.approx(0.25 * low["critical_pressure"], rel=1e-9)
     assert low["gravity"] == pytest.approx(0.5 * trunk["gravity"], rel=0.05)
     assert low["end"]["time"] == pytest.approx(low["start"]["time"] + 4e-4, abs=2e-5)

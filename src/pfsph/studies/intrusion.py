@@ -155,7 +155,7 @@ def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5
     positions = np.concatenate([fluid, solid])
     kind = np.concatenate([np.zeros(len(fluid), np.uint8), np.ones(len(solid), np.uint8)])
     write_snapshot(snapshot, positions, {"kind": kind, "velocity": np.zeros_like(positions)}, 0.0, 0)
-    step_guess = 0.8 * sound_speed_limit(3.42 * dx, 4.5)
+    every = max(1, int(2.5e-4 / (0.8 * sound_speed_limit(3.42 * dx, 4.5))))
     half = 0.5 * dx
     d = {
         "case": {"name": name or _run_name(pattern, grade, ratio)},
@@ -181,7 +181,9 @@ def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5
         "relaxation": {"duration": p["damped_until"], "damping_time": 1e-5,
                        "final_damping_time": p["damping_time"],
                        "ramp_time": min(2e-3, p["damped_until"])},
-        "output": {"snapshot_every": max(1, int(2.5e-4 / step_guess)), "checkpoint_every": 2000,
+        # a checkpoint with every snapshot (the last two kept): a lowered run branches
+        # at most one snapshot interval before the run's end
+        "output": {"snapshot_every": every, "checkpoint_every": every, "keep_checkpoints": 2,
                    "diagnostics_every": 50},
         "guard": {"max_compression": STUDY_MAX_COMPRESSION},
     }
