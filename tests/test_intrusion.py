@@ -91,6 +91,27 @@ def test_the_outcome_compares_the_end_with_the_start(start, end, expected):
     assert intrusion.outcome(start, end) == expected
 
 
+def test_the_passing_pressures_are_those_before_the_liquid_went_on():
+    def h(depth, floor, pressure):
+        return {"depth_layers": depth, "floor_fraction": floor, "pressure": pressure, "pit_layers": 4}
+    history = [h(0, 0, 300), h(1, 0, 290), h(1, 0, 288), h(2, 0, 280), h(4, 0.3, 262),
+               h(4, 0.8, 250), h(4, 0.9, 249)]
+    assert intrusion.passing_pressures(history, 0) == {"past_mouth_pressure": 288,
+                                                       "floor_pressure": 262}
+    assert intrusion.passing_pressures(history[:3], 0) == {"past_mouth_pressure": None,
+                                                           "floor_pressure": None}
+    # from a start two layers deep, "past" means a layer deeper than the start
+    assert intrusion.passing_pressures(history[3:], 2)["past_mouth_pressure"] == 280
+    rows = [{"status": "finished", "pattern": "p", "grade": "g", "from_ratio": None,
+             "critical_pressure": 250.0, "end": {"pressure": end}, "past_mouth_pressure": mouth,
+             "floor_pressure": floor}
+            for end, mouth, floor in ((200.0, None, None), (230.0, 240.0, None),
+                                      (240.0, 260.0, 270.0), (245.0, 250.0, 255.0))]
+    t = intrusion.thresholds({"rows": rows})[("p", "g", "empty")]
+    assert t == {"past_mouth_stays_up_to": 0.8, "past_mouth_from": 0.96,
+                 "floor_stays_up_to": 0.92, "floor_from": 1.02}
+
+
 def test_a_short_study_runs_lowers_stores_and_refuses_another_protocol(tmp_path):
     protocol = {"cells": 2, "damped_until": 4e-4, "end_time": 6e-4, "layer_thickness": 4e-4}
     kw = dict(params=PARAMS, protocol=protocol, progress=False, results_dir=tmp_path, name="intr")
@@ -113,6 +134,10 @@ def test_a_short_study_runs_lowers_stores_and_refuses_another_protocol(tmp_path)
     assert len(stored["rows"]) == 2 and stored["protocol"]["cells"] == 2
     text = intrusion.format_study(stored)
     assert "from 0.5" in text and "dual_rectangular fine" in text
+    from pfsph.studies.report import write_report
+    page = write_report(tmp_path / "report" / "REPORT.md", tmp_path).read_text()
+    assert "Capillary intrusion under a set pressure" in page and "from 0.5" in page
+    assert (tmp_path / "report" / "figures" / "intr.png").stat().st_size > 0
     # a second call keeps the stored rows it does not redo; another protocol is refused
     again = intrusion.run_study(tmp_path / "out", ratios=(0.5,), **kw)
     assert len(again["rows"]) == 2

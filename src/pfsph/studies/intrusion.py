@@ -224,6 +224,20 @@ def measure_run(run_dir) -> dict:
     return {"history": history, "start": history[0], "damped": at_damped, "end": history[-1]}
 
 
+def passing_pressures(history, start_layers) -> dict:
+    """Delta P (Pa) at the snapshot before the liquid first went past the mouth layer
+    (or, from a start deeper than that, a layer deeper than the start) and before a pit
+    floor first got wet under most of the patch: the pressure that pushed it on (None:
+    it never did).  The pressure falls as liquid enters, so the end's is lower."""
+    out = {"past_mouth_pressure": None, "floor_pressure": None}
+    for before, h in zip(history, history[1:]):
+        if out["past_mouth_pressure"] is None and h["depth_layers"] >= max(start_layers, 1) + 1 - 1e-9:
+            out["past_mouth_pressure"] = before["pressure"]
+        if out["floor_pressure"] is None and h["floor_fraction"] >= 0.5 and start_layers < h["pit_layers"]:
+            out["floor_pressure"] = before["pressure"]
+    return out
+
+
 def outcome(start_layers, end) -> str:
     """'fills' (a pit floor wet under most of the patch), 'enters' (at least a layer
     deeper than at the start, the mouth layer, level with the tops, counted as the
@@ -261,9 +275,16 @@ def _stages(m) -> dict:
             for stage in ("start", "damped", "end")}
 
 
+#: the stored history keeps every HISTORY_EVERY-th snapshot (1 ms) and the last
+HISTORY_EVERY = 4
+
+
 def _history(m) -> list:
+    kept = m["history"][::HISTORY_EVERY]
+    if kept[-1] is not m["history"][-1]:
+        kept.append(m["history"][-1])
     return [[h["time"], h["wet_fraction"], h["depth_layers"], h["floor_fraction"], h["pressure"]]
-            for h in m["history"]]
+            for h in kept]
 
 
 def _lowered(trunk_dir, run_dir, ratio, p_c, protocol, progress) -> dict:
@@ -350,7 +371,8 @@ def run_study(out_dir, *, params, patterns=("dual_rectangular",), grades=("fine"
             m = r["measure"]
             row.update(_stages(m), pit_layers=m["end"]["pit_layers"], history=_history(m),
                        outcome_damped=outcome(m["start"]["depth_layers"], m["damped"]),
-                       outcome=outcome(m["start"]["depth_layers"], m["end"]))
+                       outcome=outcome(m["start"]["depth_layers"], m["end"]),
+                       **passing_pressures(m["history"], m["start"]["depth_layers"]))
         else:
             row["message"] = r.get("message")
         rows.append(row)
@@ -371,7 +393,8 @@ def run_study(out_dir, *, params, patterns=("dual_rectangular",), grades=("fine"
                                  "status": "finished", "wall_time": low["wall_time"],
                                  **_stages(m), "pit_layers": m["end"]["pit_layers"],
                                  "history": _history(m), "outcome_damped": outcome(start, m["end"]),
-                                 "outcome": outcome(start, m["end"])})
+                                 "outcome": outcome(start, m["end"]),
+                                 **passing_pressures(m["history"], start)})
     if old is not None:
         done = {tuple(r[k] for k in ROW_KEYS) for r in rows}
         rows = [r for r in old["rows"] if tuple(r[k] for k in ROW_KEYS) not in done] + rows
@@ -413,30 +436,35 @@ def format_study(result) -> str:
                      f"{e['depth_layers']:5.1f} {e['floor_fraction']:5.2f} {r['outcome']:8s} "
                      f"{r['wall_time'] or 0:6.0f}")
     for (pattern, grade, start), o in thresholds(result).items():
-        def txt(v):
-            return "-" if v is None else f"{v:.2f} p_c"
-        lines.append(f"  {pattern} {grade}, start {start}: stays (holds or rises) up to "
-                     f"{txt(o['stays_up_to'])}, goes deeper from {txt(o['deeper_from'])}")
+        def txt(key):
+            return "-" if o.get(key) is None else f"{o[key]:.2f} p_c"
+        lines.append(f"  {pattern} {grade}, start {start}: past the mouth layer: not up to "
+                     f"{txt('past_mouth_stays_up_to')}, pushed on from {txt('past_mouth_from')}; "
+                     f"to the floor: not up to {txt('floor_stays_up_to')}, pushed on from "
+                     f"{txt('floor_from')}")
     total = sum(r.get("wall_time") or 0 for r in result["rows"])
     lines.append(f"  wall time of the runs {total:.0f} s (this call: {result['study_wall_time_s']:.0f} s)")
     return "\n".join(lines)
 
 
 def thresholds(result) -> dict:
-    """Per (pattern, grade, start): the largest Delta P / p_c at the end of a run that
-    did not go deeper ('holds' or 'rises') and the smallest of one that did ('enters'
-    or 'fills')."""
+    """Per (pattern, grade, start), in units of p_c, for going past the mouth layer and
+    for wetting the floor: the largest Delta P at the end of a run that did not
+    (``*_stays_up_to``) and the smallest Delta P that pushed one on
+    (``*_from``, :func:`passing_pressures`)."""
     out = {}
     for r in result["rows"]:
-        if r["status"] != "finished":
+        if r["status"] != "finished" or "past_mouth_pressure" not in r:
             continue
-        o = out.setdefault((r["pattern"], r["grade"], _label(r)),
-                           {"stays_up_to": None, "deeper_from": None})
-        ratio = r["end"]["pressure"] / r["critical_pressure"]
-        if r["outcome"] in ("holds", "rises"):
-            o["stays_up_to"] = max(ratio, o["stays_up_to"] or -1.0)
-        else:
-            o["deeper_from"] = min(ratio, o["deeper_from"] or math.inf)
+        o = out.setdefault((r["pattern"], r["grade"], _label(r)), {})
+        end = r["end"]["pressure"] / r["critical_pressure"]
+        for what in ("past_mouth", "floor"):
+            passed = r[f"{what}_pressure"]
+            if passed is None:
+                o[f"{what}_stays_up_to"] = max(end, o.get(f"{what}_stays_up_to") or -1.0)
+            else:
+                o[f"{what}_from"] = min(passed / r["critical_pressure"],
+                                        o.get(f"{what}_from") or math.inf)
     return out
 
 

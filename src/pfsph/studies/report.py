@@ -135,6 +135,14 @@ def _hysteresis_section(r, fig_dir) -> list[str]:
                          f"{r['date']}", [("static angle by path", png)], fig_dir)
 
 
+def _intrusion_section(r, fig_dir) -> list[str]:
+    from . import intrusion
+    png = intrusion.plot_study(r, fig_dir / f"{r['study']}.png")
+    return _text_section(f"Capillary intrusion under a set pressure (not in the paper) — `{r['study']}`",
+                         intrusion.format_study(r) + f"\ncommit `{(r.get('git_commit') or 'unknown')[:10]}`, "
+                         f"{r['date']}", [("depth in the pits against Delta P / p_c", png)], fig_dir)
+
+
 SECTIONS = (("surface_tension", _surface_tension_section),
             ("surface_tension_before_calibration", _surface_tension_section),
             ("table1", _table1_section),
@@ -143,7 +151,7 @@ SECTIONS = (("surface_tension", _surface_tension_section),
 LATER = (("table2*", _rough_section), ("table3*", _rough_section), ("table4*", _rough_section),
          ("resolution*", _rough_section), ("tanner*", _tanner_section),
          ("cox_voinov*", _cox_voinov_section), ("static_threshold*", _threshold_section),
-         ("hysteresis*", _hysteresis_section))
+         ("hysteresis*", _hysteresis_section), ("intrusion*", _intrusion_section))
 
 
 def write_report(path="report/REPORT.md", results_dir=None) -> Path:
