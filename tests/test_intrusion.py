@@ -13,7 +13,7 @@ from scipy.spatial import cKDTree
 from pfsph.case import CaseError
 from pfsph.io.vtk import read_snapshot
 from pfsph.rough import critical_pressure
-from pfsph.studies import intrusion
+from pfsph.studies import intrusion, intrusion_cli
 
 DX = 5e-5
 PARAMS = {"fluid_fluid_strength": 5.338e-6, "surface_tension": 0.0759, "lattice_spacing": DX,
@@ -114,7 +114,7 @@ def test_the_passing_pressures_are_those_before_the_liquid_went_on():
 
 def test_a_short_study_runs_lowers_stores_and_refuses_another_protocol(tmp_path):
     protocol = {"cells": 2, "damped_until": 4e-4, "end_time": 6e-4, "layer_thickness": 4e-4}
-    kw = dict(params=PARAMS, protocol=protocol, progress=False, results_dir=tmp_path, name="intr")
+    kw = dict(params=PARAMS, protocol=protocol, progress=False, results_dir=tmp_path, name="intrusion_short")
     result = intrusion.run_study(tmp_path / "out", ratios=(0.5,), lower_from=0.5,
                                  lower_to=(0.25,), **kw)
     rows = result["rows"]
@@ -130,14 +130,14 @@ def test_a_short_study_runs_lowers_stores_and_refuses_another_protocol(tmp_path)
     assert low["start"]["pressure"] == pytest.approx(0.25 * low["critical_pressure"], rel=1e-9)
     assert low["gravity"] == pytest.approx(0.5 * trunk["gravity"], rel=0.05)
     assert low["end"]["time"] == pytest.approx(low["start"]["time"] + 4e-4, abs=2e-5)
-    stored = json.loads((tmp_path / "intr.json").read_text())
+    stored = json.loads((tmp_path / "intrusion_short.json").read_text())
     assert len(stored["rows"]) == 2 and stored["protocol"]["cells"] == 2
-    text = intrusion.format_study(stored)
+    text = intrusion_cli.format_study(stored)
     assert "from 0.5" in text and "dual_rectangular fine" in text
     from pfsph.studies.report import write_report
     page = write_report(tmp_path / "report" / "REPORT.md", tmp_path).read_text()
     assert "Capillary intrusion under a set pressure" in page and "from 0.5" in page
-    assert (tmp_path / "report" / "figures" / "intr.png").stat().st_size > 0
+    assert (tmp_path / "report" / "figures" / "intrusion_short.png").stat().st_size > 0
     # a second call keeps the stored rows it does not redo; another protocol is refused
     again = intrusion.run_study(tmp_path / "out", ratios=(0.5,), **kw)
     assert len(again["rows"]) == 2
@@ -146,3 +146,22 @@ def test_a_short_study_runs_lowers_stores_and_refuses_another_protocol(tmp_path)
                             **{**kw, "protocol": {**protocol, "end_time": 8e-4}})
     with pytest.raises(CaseError, match="lower_from = 0.7: must be one of the ratios"):
         intrusion.run_study(tmp_path / "o3", ratios=(0.5,), lower_from=0.7, lower_to=(0.2,), **kw)
+
+
+@pytest.mark.parametrize("options, needle", [
+    (["--lower-from", "0.7", "--lower-to", "0.2"], "lower_from = 0.7: must be one of the ratios"),
+    (["--lower-from", "0.5"], "go together"),
+    (["--cells", "1"], "cells = 1"),
+])
+def test_the_cli_refuses_bad_requests_in_one_line_before_running(tmp_path, capsys, options, needle):
+    from pfsph.cli import main
+    rows = [{"solid_fluid_strength": s, "theta": t} for s, t in ((0.0, 130.0), (3e-6, 80.0))]
+    (tmp_path / "t1.json").write_text(json.dumps(
+        {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows}))
+    (tmp_path / "surface_tension_calibration_1.json").write_text(json.dumps(
+        {"fluid_fluid_strength": 5.3e-6, "sigma": 0.075}))
+    status = main(["study", "intrusion", "--results", str(tmp_path), "--calibration", "t1",
+                   "-o", str(tmp_path / "o"), "--ratios", "0.5", *options])
+    err = capsys.readouterr().err.strip()
+    assert status == 2 and "\n" not in err and needle in err
+    assert not (tmp_path / "o" / "runs").exists()

@@ -174,7 +174,7 @@ def add_cli(sub) -> None:
 
     from .hysteresis import add_parser as add_hysteresis
     add_hysteresis(ssub)
-    from .intrusion import add_parser as add_intrusion
+    from .intrusion_cli import add_parser as add_intrusion
     add_intrusion(ssub)
 
     r = sub.add_parser("report", help="Markdown page of every stored study beside the paper")
@@ -227,7 +227,7 @@ def main(args) -> int:
         from .hysteresis import command
         return command(args)
     if args.command == "study" and args.which == "intrusion":
-        from .intrusion import command
+        from .intrusion_cli import command
         return command(args)
     if args.command == "study" and args.which == "cox-voinov":
         from . import cox_voinov

@@ -136,7 +136,7 @@ def _hysteresis_section(r, fig_dir) -> list[str]:
 
 
 def _intrusion_section(r, fig_dir) -> list[str]:
-    from . import intrusion
+    from . import intrusion_cli as intrusion
     png = intrusion.plot_study(r, fig_dir / f"{r['study']}.png")
     return _text_section(f"Capillary intrusion under a set pressure (not in the paper) — `{r['study']}`",
                          intrusion.format_study(r) + f"\ncommit `{(r.get('git_commit') or 'unknown')[:10]}`, "

@@ -1,0 +1,117 @@
+"""Printing, drawing and the command line of ``pfsph study intrusion``
+(:mod:`pfsph.studies.intrusion`)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .common import new_figure, save_figure
+from .intrusion import PATTERNS, PROTOCOL, RATIOS, _label, run_study, thresholds
+
+
+def format_study(result) -> str:
+    """The study's table and, per grade, the thresholds (:func:`thresholds`)."""
+    p = result["protocol"]
+    lines = [f"Capillary intrusion under a set pressure (not in the paper): a liquid layer "
+             f"{p['layer_thickness'] * 1e3:g} mm thick on {p['cells']} x {p['cells']} periods, "
+             f"periodic; sigma = {result['surface_tension'] * 1e3:.2f} mN/m, theta_0 = "
+             f"{result['contact_angle']:.1f} deg, s_sf = {result['solid_fluid_strength']:.4g} N; "
+             f"overdamped (tau = {p['damping_time']:g} s) to {p['damped_until'] * 1e3:g} ms, "
+             f"free to {p['end_time'] * 1e3:g} ms; a lowered run (start 'from R1': a branch of "
+             f"the run at R1) is overdamped for {p['damped_until'] * 1e3:g} ms",
+             "  depth = liquid in the pits in lattice layers (median column; the mouth layer, "
+             "level with the tops, is 1); dP/p_c set at the start, measured at the end",
+             f"  {'surface':24s} {'p_c Pa':>6s} {'start':>8s} {'dP/p_c':>6s} {'depth':>5s} | "
+             f"{'end: dP/p_c':>11s} {'phi':>5s} {'depth':>5s} {'floor':>5s} {'outcome':8s} {'wall s':>6s}"]
+    for r in result["rows"]:
+        head = (f"  {r['pattern'] + ' ' + r['grade']:24s} {r['critical_pressure']:6.1f} "
+                f"{_label(r):>8s} {r['ratio']:6.2f} ")
+        if r["status"] != "finished":
+            lines.append(head + f"{r['status']}: {r.get('message')}")
+            continue
+        e = r["end"]
+        lines.append(head + f"{r['start']['depth_layers']:5.1f} | "
+                     f"{e['pressure'] / r['critical_pressure']:11.2f} {e['wet_fraction']:5.2f} "
+                     f"{e['depth_layers']:5.1f} {e['floor_fraction']:5.2f} {r['outcome']:8s} "
+                     f"{r['wall_time'] or 0:6.0f}")
+    for (pattern, grade, start), o in thresholds(result).items():
+        def txt(key):
+            return "-" if o.get(key) is None else f"{o[key]:.2f} p_c"
+        lines.append(f"  {pattern} {grade}, start {start}: past the mouth layer: not up to "
+                     f"{txt('past_mouth_stays_up_to')}, pushed on from {txt('past_mouth_from')}; "
+                     f"to the floor: not up to {txt('floor_stays_up_to')}, pushed on from "
+                     f"{txt('floor_from')}")
+    total = sum(r.get("wall_time") or 0 for r in result["rows"])
+    lines.append(f"  wall time of the runs {total:.0f} s (this call: {result['study_wall_time_s']:.0f} s)")
+    return "\n".join(lines)
+
+
+def plot_study(result, png) -> Path:
+    """Depth of the liquid in the pits at the end against Delta P / p_c there."""
+    fig = new_figure(5.4, 3.8)
+    ax = fig.add_subplot()
+    groups = {}
+    for r in result["rows"]:
+        if r["status"] == "finished":
+            groups.setdefault((r["pattern"], r["grade"], _label(r)), []).append(r)
+    for n, ((pattern, grade, start), rows) in enumerate(sorted(groups.items())):
+        rows.sort(key=lambda r: r["ratio"])
+        x = [r["end"]["pressure"] / r["critical_pressure"] for r in rows]
+        y = [r["end"]["depth_layers"] for r in rows]
+        ax.plot(x, y, "o-" if start == "empty" else "s--", color=f"C{n % 10}",
+                label=f"{pattern.replace('_', '-')} {grade}, {start}")
+    ax.axvline(1.0, color="0.6", lw=0.8)
+    ax.set_xlabel(r"$\Delta P / p_c$ (Eq. 30) at the end")
+    ax.set_ylabel("liquid depth in the pits [lattice layers]")
+    ax.legend(fontsize=7)
+    return save_figure(fig, png)
+
+
+def add_parser(ssub) -> None:
+    q = ssub.add_parser("intrusion", help="a periodic liquid layer pressed onto the roughness "
+                        "by a body force: how deep the liquid goes into the pits at a set Delta P, "
+                        "and whether it comes back out when Delta P is lowered (Eq. 30 without "
+                        "a droplet; not a study of the paper)")
+    q.add_argument("-o", "--out", default="studies/intrusion")
+    q.add_argument("--name", default="intrusion")
+    q.add_argument("--calibration", default="table1_calibrated_sff")
+    q.add_argument("--patterns", nargs="+", default=["dual_rectangular"], choices=PATTERNS)
+    q.add_argument("--grades", nargs="+", default=["fine"], choices=("fine", "medium", "coarse"))
+    q.add_argument("--ratios", type=float, nargs="+", default=list(RATIOS),
+                   help="Delta P / p_c at the start")
+    q.add_argument("--lower-from", type=float, default=None, metavar="R1",
+                   help="branch the run at this ratio (one of --ratios) with Delta P lowered ...")
+    q.add_argument("--lower-to", type=float, nargs="+", default=[], metavar="R2",
+                   help="... to these ratios")
+    for key, text in (("damping_time", "tau of -v/tau (s)"),
+                      ("damped_until", "end of the damping (s)"),
+                      ("end_time", "end of the free run (s)"),
+                      ("layer_thickness", "liquid above the tops at the start (m)")):
+        q.add_argument("--" + key.replace("_", "-"), type=float, default=PROTOCOL[key],
+                       help=f"{text} (default {PROTOCOL[key]:g})")
+    q.add_argument("--cells", type=int, default=PROTOCOL["cells"],
+                   help=f"periods of the patch in x and in z (default {PROTOCOL['cells']})")
+    q.add_argument("--results", default=None, help="results directory (default: results/)")
+    q.add_argument("--quiet", action="store_true")
+
+
+def command(args) -> int:
+    import sys
+    from .cli import _calibrated
+    from .common import DEFAULT_RESULTS_DIR
+    params = _calibrated(args, summation_only=True)
+    if params is None:
+        return 2
+    protocol = {k: getattr(args, k) for k in PROTOCOL}
+    try:
+        result = run_study(args.out, params=params, patterns=tuple(args.patterns),
+                           grades=tuple(args.grades), ratios=tuple(args.ratios),
+                           lower_from=args.lower_from, lower_to=tuple(args.lower_to),
+                           protocol=protocol, lattice_spacing=params["lattice_spacing"],
+                           progress=not args.quiet, results_dir=args.results, name=args.name)
+    except (ValueError, RuntimeError) as exc:     # CaseError is a ValueError
+        print(f"pfsph: error: {exc}", file=sys.stderr)
+        return 2
+    print(format_study(result))
+    png = plot_study(result, Path(args.results or DEFAULT_RESULTS_DIR) / "figures" / f"{args.name}.png")
+    print(f"figure: {png}")
+    return 0
