@@ -116,16 +116,22 @@ def test_withdrawal_case_viscosity_and_travel_checks():
         withdrawal_case(0.5, 1e-6, duration=0.01)
 
 
+def write_stand_in_calibration(directory, name="t1"):
+    """A stored Table I study ``name`` and its surface-tension calibration in
+    ``directory``, for a study's CLI (``--results DIRECTORY --calibration NAME``)."""
+    import json
+    rows = [{"solid_fluid_strength": s, "theta": t} for s, t in ((0.0, 130.0), (3e-6, 80.0))]
+    (directory / f"{name}.json").write_text(json.dumps(
+        {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows}))
+    (directory / "surface_tension_calibration_1.json").write_text(json.dumps(
+        {"fluid_fluid_strength": 5.3e-6, "sigma": 0.075}))
+
+
 def _refused_cli_study(tmp_path, capsys, capillary_numbers):
     """Run `pfsph study cox-voinov` for 10 ms runs at these Ca on a stored stand-in
     calibration; return (exit status, stderr)."""
-    import json
     from pfsph.cli import main
-    rows = [{"solid_fluid_strength": s, "theta": t} for s, t in ((0.0, 130.0), (3e-6, 80.0))]
-    (tmp_path / "t1.json").write_text(json.dumps(
-        {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows}))
-    (tmp_path / "surface_tension_calibration_1.json").write_text(json.dumps(
-        {"fluid_fluid_strength": 5.3e-6, "sigma": 0.075}))
+    write_stand_in_calibration(tmp_path)
     status = main(["study", "cox-voinov", "--results", str(tmp_path), "--calibration", "t1",
                    "-o", str(tmp_path / "o"), "--capillary-numbers", *capillary_numbers,
                    "--duration", "0.01"])

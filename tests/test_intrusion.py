@@ -155,11 +155,8 @@ def test_a_short_study_runs_lowers_stores_and_refuses_another_protocol(tmp_path)
 ])
 def test_the_cli_refuses_bad_requests_in_one_line_before_running(tmp_path, capsys, options, needle):
     from pfsph.cli import main
-    rows = [{"solid_fluid_strength": s, "theta": t} for s, t in ((0.0, 130.0), (3e-6, 80.0))]
-    (tmp_path / "t1.json").write_text(json.dumps(
-        {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows}))
-    (tmp_path / "surface_tension_calibration_1.json").write_text(json.dumps(
-        {"fluid_fluid_strength": 5.3e-6, "sigma": 0.075}))
+    from test_cox_voinov import write_stand_in_calibration
+    write_stand_in_calibration(tmp_path)
     status = main(["study", "intrusion", "--results", str(tmp_path), "--calibration", "t1",
                    "-o", str(tmp_path / "o"), "--ratios", "0.5", *options])
     err = capsys.readouterr().err.strip()

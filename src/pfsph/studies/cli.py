@@ -422,6 +422,22 @@ def _calibrated(args, summation_only=False):
     return params
 
 
+def run_and_print(args, run, format_study, plot_study) -> int:
+    """Run a study (``run()`` returns its stored result), print its table and draw its
+    figure into RESULTS/figures/NAME.png; a ValueError (CaseError) or RuntimeError it
+    raises becomes a one-line error and exit status 2."""
+    from .common import DEFAULT_RESULTS_DIR
+    try:
+        result = run()
+    except (ValueError, RuntimeError) as exc:     # CaseError is a ValueError
+        print(f"pfsph: error: {exc}", file=sys.stderr)
+        return 2
+    print(format_study(result))
+    png = plot_study(result, Path(args.results or DEFAULT_RESULTS_DIR) / "figures" / f"{args.name}.png")
+    print(f"figure: {png}")
+    return 0
+
+
 def _rough(args) -> int:
     from . import resolution, rough, rough_figures, rough_tables
     from .common import DEFAULT_RESULTS_DIR

@@ -212,20 +212,10 @@ def add_parser(ssub) -> None:
 
 
 def command(args) -> int:
-    import sys
-    from .cli import _calibrated
-    from .common import DEFAULT_RESULTS_DIR
+    from .cli import _calibrated, run_and_print
     params = _calibrated(args)
     if params is None:
         return 2
-    try:
-        result = run_study(args.out, params=params, strengths=args.strengths,
-                           switch_duration=args.switch_duration, progress=not args.quiet,
-                           results_dir=args.results, name=args.name)
-    except (ValueError, RuntimeError) as exc:     # CaseError is a ValueError
-        print(f"pfsph: error: {exc}", file=sys.stderr)
-        return 2
-    print(format_study(result))
-    png = plot_study(result, Path(args.results or DEFAULT_RESULTS_DIR) / "figures" / f"{args.name}.png")
-    print(f"figure: {png}")
-    return 0
+    return run_and_print(args, lambda: run_study(
+        args.out, params=params, strengths=args.strengths, switch_duration=args.switch_duration,
+        progress=not args.quiet, results_dir=args.results, name=args.name), format_study, plot_study)

@@ -95,23 +95,13 @@ def add_parser(ssub) -> None:
 
 
 def command(args) -> int:
-    import sys
-    from .cli import _calibrated
-    from .common import DEFAULT_RESULTS_DIR
+    from .cli import _calibrated, run_and_print
     params = _calibrated(args, summation_only=True)
     if params is None:
         return 2
     protocol = {k: getattr(args, k) for k in PROTOCOL}
-    try:
-        result = run_study(args.out, params=params, patterns=tuple(args.patterns),
-                           grades=tuple(args.grades), ratios=tuple(args.ratios),
-                           lower_from=args.lower_from, lower_to=tuple(args.lower_to),
-                           protocol=protocol, lattice_spacing=params["lattice_spacing"],
-                           progress=not args.quiet, results_dir=args.results, name=args.name)
-    except (ValueError, RuntimeError) as exc:     # CaseError is a ValueError
-        print(f"pfsph: error: {exc}", file=sys.stderr)
-        return 2
-    print(format_study(result))
-    png = plot_study(result, Path(args.results or DEFAULT_RESULTS_DIR) / "figures" / f"{args.name}.png")
-    print(f"figure: {png}")
-    return 0
+    return run_and_print(args, lambda: run_study(
+        args.out, params=params, patterns=tuple(args.patterns), grades=tuple(args.grades),
+        ratios=tuple(args.ratios), lower_from=args.lower_from, lower_to=tuple(args.lower_to),
+        protocol=protocol, lattice_spacing=params["lattice_spacing"], progress=not args.quiet,
+        results_dir=args.results, name=args.name), format_study, plot_study)
