@@ -231,11 +231,22 @@ def passing_pressures(history, start_layers) -> dict:
     it never did).  The pressure falls as liquid enters, so the end's is lower."""
     out = {"past_mouth_pressure": None, "floor_pressure": None}
     for before, h in zip(history, history[1:]):
-        if out["past_mouth_pressure"] is None and h["depth_layers"] >= max(start_layers, 1) + 1 - 1e-9:
+        if out["past_mouth_pressure"] is None and _deeper(h, start_layers):
             out["past_mouth_pressure"] = before["pressure"]
-        if out["floor_pressure"] is None and h["floor_fraction"] >= 0.5 and start_layers < h["pit_layers"]:
+        if out["floor_pressure"] is None and _on_floor(h, start_layers):
             out["floor_pressure"] = before["pressure"]
     return out
+
+
+def _deeper(state, start_layers) -> bool:
+    """At least a layer deeper than the start; the mouth layer counts as the start of
+    empty pits (see :func:`outcome`)."""
+    return state["depth_layers"] >= max(start_layers, 1) + 1 - 1e-9
+
+
+def _on_floor(state, start_layers) -> bool:
+    """A pit floor wet under most of the patch, from a start that did not have it."""
+    return state["floor_fraction"] >= 0.5 and start_layers < state["pit_layers"]
 
 
 def outcome(start_layers, end) -> str:
@@ -243,12 +254,11 @@ def outcome(start_layers, end) -> str:
     deeper than at the start, the mouth layer, level with the tops, counted as the
     start of empty pits: a Cassie meniscus sags into it, see
     :mod:`pfsph.measure.wetting`), 'rises' (at least a layer higher), 'holds'."""
-    if end["floor_fraction"] >= 0.5 and start_layers < end["pit_layers"]:
+    if _on_floor(end, start_layers):
         return "fills"
-    depth = end["depth_layers"]
-    if depth >= max(start_layers, 1) + 1 - 1e-9:
+    if _deeper(end, start_layers):
         return "enters"
-    return "rises" if depth <= start_layers - 1 + 1e-9 else "holds"
+    return "rises" if end["depth_layers"] <= start_layers - 1 + 1e-9 else "holds"
 
 
 def _run_name(pattern, grade, ratio) -> str:
@@ -275,16 +285,22 @@ def _stages(m) -> dict:
             for stage in ("start", "damped", "end")}
 
 
-#: the stored history keeps every HISTORY_EVERY-th snapshot (1 ms) and the last
+#: the stored history keeps every HISTORY_EVERY-th snapshot (1 ms) and the last, as
+#: rows of HISTORY_COLUMNS
 HISTORY_EVERY = 4
+HISTORY_COLUMNS = ("time", "wet_fraction", "depth_layers", "floor_fraction", "pressure")
 
 
-def _history(m) -> list:
+def _measured(m, start_layers) -> dict:
+    """A row's fields from a finished run's measures (:func:`measure_run`)."""
     kept = m["history"][::HISTORY_EVERY]
     if kept[-1] is not m["history"][-1]:
         kept.append(m["history"][-1])
-    return [[h["time"], h["wet_fraction"], h["depth_layers"], h["floor_fraction"], h["pressure"]]
-            for h in kept]
+    return {**_stages(m), "pit_layers": m["end"]["pit_layers"],
+            "history": [[h[k] for k in HISTORY_COLUMNS] for h in kept],
+            "outcome_damped": outcome(start_layers, m["damped"]),
+            "outcome": outcome(start_layers, m["end"]),
+            **passing_pressures(m["history"], start_layers)}
 
 
 def _lowered(trunk_dir, run_dir, ratio, p_c, protocol, progress) -> dict:
@@ -368,11 +384,7 @@ def run_study(out_dir, *, params, patterns=("dual_rectangular",), grades=("fine"
         row = {**meta[key], "run": str(out / "runs" / key), "status": r["status"],
                "wall_time": r.get("wall_time")}
         if r["status"] == "finished":
-            m = r["measure"]
-            row.update(_stages(m), pit_layers=m["end"]["pit_layers"], history=_history(m),
-                       outcome_damped=outcome(m["start"]["depth_layers"], m["damped"]),
-                       outcome=outcome(m["start"]["depth_layers"], m["end"]),
-                       **passing_pressures(m["history"], m["start"]["depth_layers"]))
+            row.update(_measured(r["measure"], r["measure"]["start"]["depth_layers"]))
         else:
             row["message"] = r.get("message")
         rows.append(row)
@@ -385,23 +397,18 @@ def run_study(out_dir, *, params, patterns=("dual_rectangular",), grades=("fine"
                 for ratio in lower_to:
                     low = _lowered(out / "runs" / key, out / "lowered" / f"{key}_to{ratio:g}",
                                    ratio, meta[key]["critical_pressure"], p, progress)
-                    m = low["measure"]
-                    start = low["at_branch"]["depth_layers"]
+                    # damped throughout: its last damped snapshot is its end
                     rows.append({**meta[key], "from_ratio": float(lower_from), "ratio": float(ratio),
                                  "gravity": low["gravity"],
                                  "run": str(out / "lowered" / f"{key}_to{ratio:g}"),
                                  "status": "finished", "wall_time": low["wall_time"],
-                                 **_stages(m), "pit_layers": m["end"]["pit_layers"],
-                                 "history": _history(m), "outcome_damped": outcome(start, m["end"]),
-                                 "outcome": outcome(start, m["end"]),
-                                 **passing_pressures(m["history"], start)})
+                                 **_measured(low["measure"], low["at_branch"]["depth_layers"])})
     if old is not None:
         done = {tuple(r[k] for k in ROW_KEYS) for r in rows}
         rows = [r for r in old["rows"] if tuple(r[k] for k in ROW_KEYS) not in done] + rows
     rows.sort(key=lambda r: (r["pattern"], r["grade"], r["from_ratio"] is not None,
                              r["from_ratio"] or 0.0, r["ratio"]))
-    payload.update(rows=rows, history_columns=["time", "wet_fraction", "depth_layers",
-                                               "floor_fraction", "pressure"],
+    payload.update(rows=rows, history_columns=list(HISTORY_COLUMNS),
                    study_wall_time_s=time.perf_counter() - t0)
     payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
