@@ -40,6 +40,28 @@ def test_layer_particles_fill_the_lattice_above_the_blocks(grade, columns, block
         intrusion.layer_particles(geo, cells=0, layer_thickness=layer, lattice_spacing=DX)
 
 
+def test_deeper_pits_add_solid_layers_to_the_blocks_only_and_name_their_runs(tmp_path):
+    deep = intrusion.layer_surface("dual_rectangular", "fine", DX, pit_depth=8 * DX)
+    fluid, solid = intrusion.layer_particles(deep, cells=2, layer_thickness=5e-4, lattice_spacing=DX)
+    # 6 x 6 block columns of 8 + 1 + SOLID_THICKNESS particles, 14^2 - 36 gap columns
+    assert len(solid) == 36 * (8 + 1 + intrusion.SOLID_THICKNESS) + \
+        (14 ** 2 - 36) * (1 + intrusion.SOLID_THICKNESS)
+    case, p_c = intrusion.intrusion_case("dual_rectangular", "fine", 1.0, PARAMS,
+                                         tmp_path / "s.vtu", protocol={"pit_depth": 8 * DX})
+    assert case.name == "dual_rectangular_fine_H8dx_p1"
+    # Eq. 30 does not depend on the depth; the measured pits are 8 layers deep
+    assert p_c == pytest.approx(intrusion.capillary_pressure(
+        intrusion.layer_surface("dual_rectangular", "fine", DX), PARAMS["surface_tension"],
+        PARAMS["hydrophobic"]["theta"]), rel=1e-12)
+    snap = read_snapshot(tmp_path / "s.vtu")
+    fl = np.asarray(snap.fields["kind"]) == 0
+    assert intrusion.measure_state(snap.positions[fl], snap.positions[~fl], case)["pit_layers"] == 8
+    assert intrusion.intrusion_case("dual_rectangular", "fine", 1.0, PARAMS, tmp_path / "t.vtu")[0] \
+        .name == "dual_rectangular_fine_p1"                   # the paper's depth: the old names
+    with pytest.raises(CaseError, match="whole number of lattice spacings"):
+        intrusion.layer_surface("dual_rectangular", "fine", DX, pit_depth=2.2e-4)
+
+
 def test_the_capillary_pressure_is_eq_30_for_blocks_and_the_groove_balance_for_bars():
     blocks = intrusion.layer_surface("dual_rectangular", "fine", DX)
     bars = intrusion.layer_surface("rectangular", "fine", DX)
@@ -144,6 +166,13 @@ def test_a_short_study_runs_lowers_stores_and_refuses_another_protocol(tmp_path)
     with pytest.raises(CaseError, match="another name"):
         intrusion.run_study(tmp_path / "o2", ratios=(0.5,),
                             **{**kw, "protocol": {**protocol, "end_time": 8e-4}})
+    with pytest.raises(CaseError, match="pit_depth = 0.0002, this call's 0.0004"):
+        intrusion.run_study(tmp_path / "o2", ratios=(0.5,),
+                            **{**kw, "protocol": {**protocol, "pit_depth": 4e-4}})
+    # a study stored before the pit depth was an option had the paper's: the same protocol
+    del stored["protocol"]["pit_depth"]
+    (tmp_path / "intrusion_short.json").write_text(json.dumps(stored))
+    assert len(intrusion.run_study(tmp_path / "out", ratios=(0.5,), **kw)["rows"]) == 2
     with pytest.raises(CaseError, match="lower_from = 0.7: must be one of the ratios"):
         intrusion.run_study(tmp_path / "o3", ratios=(0.5,), lower_from=0.7, lower_to=(0.2,), **kw)
 
@@ -152,6 +181,7 @@ def test_a_short_study_runs_lowers_stores_and_refuses_another_protocol(tmp_path)
     (["--lower-from", "0.7", "--lower-to", "0.2"], "lower_from = 0.7: must be one of the ratios"),
     (["--lower-from", "0.5"], "go together"),
     (["--cells", "1"], "cells = 1"),
+    (["--pit-depth", "2.2e-4"], "pit_depth = 0.00022 m: must be a whole number"),
 ])
 def test_the_cli_refuses_bad_requests_in_one_line_before_running(tmp_path, capsys, options, needle):
     from pfsph.cli import main

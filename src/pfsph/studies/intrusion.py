@@ -32,6 +32,11 @@ with the pits already part filled on the lattice is no substitute: the lattice s
 contracts by about 10 % in each direction as the liquid settles to its density, about
 1300 kg/m^3, and that alone pulls such liquid out of the pits.)
 
+``pit_depth`` sets the blocks' or bars' height H (a whole number of lattice spacings;
+the paper's 0.2 mm by default): the droplets of ``pfsph study table3 --pit-depth`` were
+impaled in 8-layer pits, and a layer on such pits tells whether their statics hold
+impaled liquid at the droplets' pressures.  Eq. 30 does not depend on H.
+
 Per snapshot the wet fraction phi, the reach and the floor fraction of the pits under
 the whole patch (:func:`pfsph.measure.wetting.classify_wetting`) and Delta P.
 
@@ -53,13 +58,15 @@ from ..case import CaseError, case_from_dict
 from ..integrator import sound_speed_limit
 from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, rough_surface_points
 from .common import STUDY_MAX_COMPRESSION, load_result, store_result
+from .rough_paper import PAPER_PIT_DEPTH
 
 PATTERNS = ("dual_rectangular", "rectangular")
 #: the start's Delta P / p_c by default
 RATIOS = (0.5, 0.7, 0.85, 1.0, 1.15, 1.3, 1.5)
-#: the protocol (s, m): see the module doc
+#: the protocol (s, m): see the module doc; ``pit_depth`` is the bars' or blocks' height
+#: H (the paper's 0.2 mm by default; studies stored before it was an option had that)
 PROTOCOL = {"damping_time": 1e-4, "damped_until": 0.02, "end_time": 0.03,
-            "layer_thickness": 1.0e-3, "cells": 2}
+            "layer_thickness": 1.0e-3, "cells": 2, "pit_depth": PAPER_PIT_DEPTH}
 #: solid under the pits' floors (lattice spacings); > h / dx
 SOLID_THICKNESS = 4
 #: the keys of a stored row
@@ -77,15 +84,19 @@ def capillary_pressure(surface: RoughSurface, surface_tension, contact_angle_deg
                     f"{', '.join(PATTERNS)}")
 
 
-def layer_surface(pattern, grade, lattice_spacing=5e-5) -> RoughSurface:
+def layer_surface(pattern, grade, lattice_spacing=5e-5, pit_depth=None) -> RoughSurface:
     """The paper's surface of ``pattern`` and ``grade`` (SPEC S3), top at y = 0, a block
-    centred at x = z = 0; its period must be a whole number of lattice spacings."""
+    centred at x = z = 0, its height H set to ``pit_depth`` (m; None: the paper's
+    0.2 mm); its period and height must be whole numbers of lattice spacings."""
+    from dataclasses import replace
+    from .rough import check_pit_depth
     if pattern not in PATTERNS:
         raise CaseError(f"pattern = {pattern!r}: one of {', '.join(PATTERNS)}")
     key = f"{pattern}_{grade}"
     if key not in PAPER_SURFACES:
         raise CaseError(f"grade = {grade!r}: one of fine, medium, coarse")
-    geo = RoughSurface(**PAPER_SURFACES[key])
+    geo = replace(RoughSurface(**PAPER_SURFACES[key]),
+                  height=check_pit_depth(pit_depth, lattice_spacing))
     for what, value in (("period l + d", geo.spatial_period), ("height H", geo.height)):
         n = value / lattice_spacing
         if abs(n - round(n)) > 1e-6:
@@ -133,7 +144,7 @@ def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5
                         f"end_time = {p['end_time']:g} s")
     if not p["damping_time"] > 0:
         raise CaseError(f"damping_time = {p['damping_time']:g} s: must be > 0")
-    geo = layer_surface(pattern, grade, dx)
+    geo = layer_surface(pattern, grade, dx, p["pit_depth"])
     sigma, theta = params["surface_tension"], params["hydrophobic"]["theta"]
     if sigma is None:
         raise CaseError("the calibration has no surface tension: run 'pfsph calibrate "
@@ -158,7 +169,7 @@ def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5
     every = max(1, int(2.5e-4 / (0.8 * sound_speed_limit(3.42 * dx, 4.5))))
     half = 0.5 * dx
     d = {
-        "case": {"name": name or _run_name(pattern, grade, ratio)},
+        "case": {"name": name or _run_name(pattern, grade, ratio, p["pit_depth"], dx)},
         "resolution": {"lattice_spacing": dx},
         "forces": {"solid_fluid_strength": params["hydrophobic"]["solid_fluid_strength"],
                    "fluid_fluid_strength": params["fluid_fluid_strength"]},
@@ -261,8 +272,12 @@ def outcome(start_layers, end) -> str:
     return "rises" if end["depth_layers"] <= start_layers - 1 + 1e-9 else "holds"
 
 
-def _run_name(pattern, grade, ratio) -> str:
-    return f"{pattern}_{grade}_p{ratio:g}"
+def _run_name(pattern, grade, ratio, pit_depth=PAPER_PIT_DEPTH, lattice_spacing=5e-5) -> str:
+    """``<pattern>_<grade>_p<ratio>``, with ``_H<n>dx`` before the ratio for pits of
+    another depth than the paper's."""
+    depth = "" if math.isclose(pit_depth, PAPER_PIT_DEPTH, rel_tol=1e-9) else \
+        f"_H{round(pit_depth / lattice_spacing)}dx"
+    return f"{pattern}_{grade}{depth}_p{ratio:g}"
 
 
 def _protocol_difference(old, payload) -> str | None:
@@ -273,7 +288,7 @@ def _protocol_difference(old, payload) -> str | None:
         if a is None or not math.isclose(a, b, rel_tol=1e-9):
             return f"{key} = {a!r}, this call's {b!r}"
     for key, value in payload["protocol"].items():
-        have = old.get("protocol", {}).get(key)
+        have = old.get("protocol", {}).get(key, PAPER_PIT_DEPTH if key == "pit_depth" else None)
         if have is None or not math.isclose(have, value, rel_tol=1e-9):
             return f"{key} = {have!r}, this call's {value!r}"
     return None
@@ -370,7 +385,7 @@ def run_study(out_dir, *, params, patterns=("dual_rectangular",), grades=("fine"
     for pattern in patterns:
         for grade in grades:
             for ratio in ratios:
-                key = _run_name(pattern, grade, ratio)
+                key = _run_name(pattern, grade, ratio, p["pit_depth"], lattice_spacing)
                 case, p_c = intrusion_case(pattern, grade, ratio, params,
                                            out / "initial" / f"{key}.vtu",
                                            lattice_spacing=lattice_spacing, protocol=p, name=key)
@@ -391,7 +406,7 @@ def run_study(out_dir, *, params, patterns=("dual_rectangular",), grades=("fine"
     if lower_from is not None:
         for pattern in patterns:
             for grade in grades:
-                key = _run_name(pattern, grade, lower_from)
+                key = _run_name(pattern, grade, lower_from, p["pit_depth"], lattice_spacing)
                 if results[key]["status"] != "finished":
                     continue
                 for ratio in lower_to:

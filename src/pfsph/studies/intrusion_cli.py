@@ -2,17 +2,23 @@
 (:mod:`pfsph.studies.intrusion`)."""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from .common import new_figure, save_figure
 from .intrusion import PATTERNS, PROTOCOL, RATIOS, _label, run_study, thresholds
+from .rough_paper import PAPER_PIT_DEPTH
 
 
 def format_study(result) -> str:
     """The study's table and, per grade, the thresholds (:func:`thresholds`)."""
     p = result["protocol"]
+    depth = p.get("pit_depth", PAPER_PIT_DEPTH)
+    whose = "the paper's" if math.isclose(depth, PAPER_PIT_DEPTH, rel_tol=1e-9) else "not the paper's"
     lines = [f"Capillary intrusion under a set pressure (not in the paper): a liquid layer "
-             f"{p['layer_thickness'] * 1e3:g} mm thick on {p['cells']} x {p['cells']} periods, "
+             f"{p['layer_thickness'] * 1e3:g} mm thick on {p['cells']} x {p['cells']} periods "
+             f"(pits {depth * 1e3:g} mm = {round(depth / result['lattice_spacing'])} lattice "
+             f"layers deep, {whose}), "
              f"periodic; sigma = {result['surface_tension'] * 1e3:.2f} mN/m, theta_0 = "
              f"{result['contact_angle']:.1f} deg, s_sf = {result['solid_fluid_strength']:.4g} N; "
              f"overdamped (tau = {p['damping_time']:g} s) to {p['damped_until'] * 1e3:g} ms, "
@@ -85,7 +91,9 @@ def add_parser(ssub) -> None:
     for key, text in (("damping_time", "tau of -v/tau (s)"),
                       ("damped_until", "end of the damping (s)"),
                       ("end_time", "end of the free run (s)"),
-                      ("layer_thickness", "liquid above the tops at the start (m)")):
+                      ("layer_thickness", "liquid above the tops at the start (m)"),
+                      ("pit_depth", "the blocks' or bars' height H (m; a whole number of "
+                       "lattice spacings; runs named ..._H<n>dx_p<ratio> if not the paper's)")):
         q.add_argument("--" + key.replace("_", "-"), type=float, default=PROTOCOL[key],
                        help=f"{text} (default {PROTOCOL[key]:g})")
     q.add_argument("--cells", type=int, default=PROTOCOL["cells"],

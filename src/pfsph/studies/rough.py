@@ -310,7 +310,7 @@ def _transition_rows(results, keys, params, grade_of):
     return rows
 
 
-def _check_pit_depth(pit_depth, lattice_spacing):
+def check_pit_depth(pit_depth, lattice_spacing):
     """``pit_depth`` of :func:`run_table3`: None (the paper's H) or a positive length
     that is a whole number of lattice spacings (the solid fills y < S on the lattice,
     so any other depth would be rounded by the lattice)."""
@@ -334,7 +334,7 @@ def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], par
     the paper: it tests whether the pits' depth in support radii, which Eq. 30's p_c does
     not contain, decides the state.  Rows stored under ``name`` with another depth are
     refused before anything runs."""
-    depth = _check_pit_depth(pit_depth, lattice_spacing)
+    depth = check_pit_depth(pit_depth, lattice_spacing)
     params = params or calibrated_parameters(results_dir)
     solid_density = case_options.get("solid_density", "summation")
     placement = case_options.get("placement", "contact")
