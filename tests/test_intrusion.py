@@ -94,6 +94,30 @@ def test_the_body_force_gives_the_start_ratio_times_p_c(tmp_path, pattern, ratio
                                  protocol={"cells": 1})
 
 
+@pytest.mark.parametrize("pattern,pit_share", [("dual_rectangular", 1 - (3 / 7) ** 2),
+                                               ("rectangular", 4 / 7)])
+def test_the_meniscus_pressure_adds_the_pits_liquid_over_their_area(tmp_path, pattern, pit_share):
+    case, p_c = intrusion.intrusion_case(pattern, "fine", 1.0, PARAMS, tmp_path / "s.vtu")
+    body = next(b for b in case.bodies if b.kind == "rough_surface")
+    assert intrusion.pit_area_fraction(body) == pytest.approx(pit_share, rel=1e-12)
+    snap = read_snapshot(tmp_path / "s.vtu")
+    is_fluid = np.asarray(snap.fields["kind"]) == 0
+    fluid, solid = snap.positions[is_fluid].copy(), snap.positions[~is_fluid]
+    empty = intrusion.measure_state(fluid, solid, case)
+    assert empty["meniscus_pressure"] == pytest.approx(empty["pressure"], rel=1e-12)
+    # move the top 40 particles into a pit column 1-3 layers under the tops: the mouth
+    # plane carries their weight no more, the pits' liquid does over the pits' area
+    top = np.argsort(fluid[:, 1])[-40:]
+    fluid[top] = [2e-4 + 0.5 * DX, 0.0, 0.0]        # the gap next to the block at x = z = 0
+    fluid[top, 1] = -DX * (1 + np.arange(40) % 3)
+    weight = case.resolution.particle_mass * abs(case.gravity[1])
+    area = (case.domain.upper[0] - case.domain.lower[0]) * (case.domain.upper[2] - case.domain.lower[2])
+    m = intrusion.measure_state(fluid, solid, case)
+    assert empty["pressure"] - m["pressure"] == pytest.approx(40 * weight / area, rel=1e-9)
+    assert m["meniscus_pressure"] - m["pressure"] == pytest.approx(40 * weight / (area * pit_share),
+                                                                   rel=1e-9)
+
+
 def _state(depth, floor=0.0, layers=4):
     return {"depth_layers": depth, "floor_fraction": floor, "pit_layers": layers}
 
@@ -132,6 +156,28 @@ def test_the_passing_pressures_are_those_before_the_liquid_went_on():
     t = intrusion.thresholds({"rows": rows})[("p", "g", "empty")]
     assert t == {"past_mouth_stays_up_to": 0.8, "past_mouth_from": 0.96,
                  "floor_stays_up_to": 0.92, "floor_from": 1.02}
+    assert intrusion.passing_pressures(
+        [{**x, "meniscus_pressure": x["pressure"] + 10} for x in history], 0, "meniscus_pressure") == {
+        "past_mouth_meniscus_pressure": 298, "floor_meniscus_pressure": 272}
+
+
+def test_the_exit_bracket_of_lowered_runs_leaves_full_patches_out():
+    def row(outcome, start, end, start_depth, at_meniscus=0.0):
+        return {"status": "finished", "pattern": "p", "grade": "g", "from_ratio": 1.0,
+                "critical_pressure": 100.0, "outcome": outcome, "pit_layers": 4,
+                "start": {"pressure": start, "meniscus_pressure": start + at_meniscus,
+                          "depth_layers": start_depth},
+                "end": {"pressure": end, "meniscus_pressure": end + at_meniscus},
+                "past_mouth_pressure": None, "past_mouth_meniscus_pressure": None}
+    rows = [row("rises", 50.0, 51.0, 2.0), row("rises", 80.0, 82.0, 2.0),
+            row("holds", 90.0, 91.0, 2.0), row("holds", 95.0, 96.0, 2.0),
+            row("holds", 20.0, 20.0, 4.0)]                      # full: no air reaches it
+    t = intrusion.thresholds({"rows": rows})[("p", "g", "from 1")]
+    assert t == {"out_up_to": 0.8, "held_down_to": 0.91}
+    rows = [row(r["outcome"], r["start"]["pressure"], r["end"]["pressure"],
+                r["start"]["depth_layers"], 9.0) for r in rows]
+    assert intrusion.thresholds({"rows": rows}, "meniscus_pressure")[("p", "g", "from 1")] == \
+        pytest.approx({"out_up_to": 0.89, "held_down_to": 1.0})
 
 
 def test_a_short_study_runs_lowers_stores_and_refuses_another_protocol(tmp_path):

@@ -201,17 +201,37 @@ def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5
     return case_from_dict(d), p_c
 
 
+def pit_area_fraction(surface) -> float:
+    """The pits' share of the patch's area: 1 - (l / (l + d))^2 between square blocks,
+    d / (l + d) between bars."""
+    share = surface.width / (surface.width + surface.gap)
+    return 1.0 - share ** 2 if surface.pattern == "dual_rectangular" else 1.0 - share
+
+
 def measure_state(fluid, solid, case) -> dict:
-    """phi, reach, floor fraction, depth in layers and Delta P (Pa) of one state."""
+    """phi, reach, floor fraction, depth in layers, Delta P (Pa) on the mouth plane and
+    the *meniscus pressure* (Pa) of one state.
+
+    The body force acts on the liquid in the pits too, so under the mouth plane the
+    pressure goes on rising: the meniscus pressure is Delta P plus the weight of the
+    liquid below the mouth plane over the pits' area (``pit_area_fraction``), the
+    pressure under the pits' liquid were it a column of even depth.  With g set by
+    Delta P = M g / A it adds about 10 % of Delta P for a meniscus 2 layers down in the
+    1 mm layer."""
     from ..measure.wetting import classify_wetting
     dx = case.resolution.lattice_spacing
     w = classify_wetting(fluid, solid, dx, rings=0)
     area = (case.domain.upper[0] - case.domain.lower[0]) * (case.domain.upper[2] - case.domain.lower[2])
-    above = np.count_nonzero(fluid[:, 1] > w.roughness_top + mouth_plane(dx))
+    plane = w.roughness_top + mouth_plane(dx)
+    above = np.count_nonzero(fluid[:, 1] > plane)
     layers = round((w.roughness_top - solid[:, 1].min()) / dx) - SOLID_THICKNESS
+    weight = case.resolution.particle_mass * abs(case.gravity[1])
+    body = next(b for b in case.bodies if b.kind == "rough_surface")
+    pits = area * pit_area_fraction(body)
+    pressure = above * weight / area
     return {"wet_fraction": w.wet_fraction, "reach": w.reach, "floor_fraction": w.floor_fraction,
-            "depth_layers": w.reach * layers, "pit_layers": layers,
-            "pressure": above * case.resolution.particle_mass * abs(case.gravity[1]) / area}
+            "depth_layers": w.reach * layers, "pit_layers": layers, "pressure": pressure,
+            "meniscus_pressure": pressure + (len(fluid) - above) * weight / pits}
 
 
 def measure_run(run_dir) -> dict:
@@ -235,17 +255,19 @@ def measure_run(run_dir) -> dict:
     return {"history": history, "start": history[0], "damped": at_damped, "end": history[-1]}
 
 
-def passing_pressures(history, start_layers) -> dict:
-    """Delta P (Pa) at the snapshot before the liquid first went past the mouth layer
-    (or, from a start deeper than that, a layer deeper than the start) and before a pit
-    floor first got wet under most of the patch: the pressure that pushed it on (None:
-    it never did).  The pressure falls as liquid enters, so the end's is lower."""
-    out = {"past_mouth_pressure": None, "floor_pressure": None}
+def passing_pressures(history, start_layers, pressure="pressure") -> dict:
+    """Delta P (Pa; ``pressure="meniscus_pressure"``: the meniscus pressure, keys
+    ``*_meniscus_pressure``) at the snapshot before the liquid first went past the
+    mouth layer (or, from a start deeper than that, a layer deeper than the start) and
+    before a pit floor first got wet under most of the patch: the pressure that pushed
+    it on (None: it never did).  Delta P falls as liquid enters, so the end's is lower."""
+    names = {"past_mouth": f"past_mouth_{pressure}", "floor": f"floor_{pressure}"}
+    out = dict.fromkeys(names.values())
     for before, h in zip(history, history[1:]):
-        if out["past_mouth_pressure"] is None and _deeper(h, start_layers):
-            out["past_mouth_pressure"] = before["pressure"]
-        if out["floor_pressure"] is None and _on_floor(h, start_layers):
-            out["floor_pressure"] = before["pressure"]
+        if out[names["past_mouth"]] is None and _deeper(h, start_layers):
+            out[names["past_mouth"]] = before[pressure]
+        if out[names["floor"]] is None and _on_floor(h, start_layers):
+            out[names["floor"]] = before[pressure]
     return out
 
 
@@ -296,14 +318,15 @@ def _protocol_difference(old, payload) -> str | None:
 
 def _stages(m) -> dict:
     return {stage: {k: m[stage][k] for k in ("time", "wet_fraction", "reach", "floor_fraction",
-                                             "depth_layers", "pressure")}
+                                             "depth_layers", "pressure", "meniscus_pressure")}
             for stage in ("start", "damped", "end")}
 
 
 #: the stored history keeps every HISTORY_EVERY-th snapshot (1 ms) and the last, as
 #: rows of HISTORY_COLUMNS
 HISTORY_EVERY = 4
-HISTORY_COLUMNS = ("time", "wet_fraction", "depth_layers", "floor_fraction", "pressure")
+HISTORY_COLUMNS = ("time", "wet_fraction", "depth_layers", "floor_fraction", "pressure",
+                   "meniscus_pressure")
 
 
 def _measured(m, start_layers) -> dict:
@@ -315,7 +338,8 @@ def _measured(m, start_layers) -> dict:
             "history": [[h[k] for k in HISTORY_COLUMNS] for h in kept],
             "outcome_damped": outcome(start_layers, m["damped"]),
             "outcome": outcome(start_layers, m["end"]),
-            **passing_pressures(m["history"], start_layers)}
+            **passing_pressures(m["history"], start_layers),
+            **passing_pressures(m["history"], start_layers, "meniscus_pressure")}
 
 
 def _lowered(trunk_dir, run_dir, ratio, p_c, protocol, progress) -> dict:
@@ -399,7 +423,10 @@ def run_study(out_dir, *, params, patterns=("dual_rectangular",), grades=("fine"
         row = {**meta[key], "run": str(out / "runs" / key), "status": r["status"],
                "wall_time": r.get("wall_time")}
         if r["status"] == "finished":
-            row.update(_measured(r["measure"], r["measure"]["start"]["depth_layers"]))
+            m = r["measure"]
+            if "meniscus_pressure" not in m["end"]:     # measured before it was recorded
+                m = measure_run(out / "runs" / key)
+            row.update(_measured(m, m["start"]["depth_layers"]))
         else:
             row["message"] = r.get("message")
         rows.append(row)
@@ -433,22 +460,32 @@ def _label(r) -> str:
     return "empty" if r["from_ratio"] is None else f"from {r['from_ratio']:g}"
 
 
-def thresholds(result) -> dict:
-    """Per (pattern, grade, start), in units of p_c, for going past the mouth layer and
-    for wetting the floor: the largest Delta P at the end of a run that did not
-    (``*_stays_up_to``) and the smallest Delta P that pushed one on
-    (``*_from``, :func:`passing_pressures`)."""
+def thresholds(result, pressure="pressure") -> dict:
+    """Per (pattern, grade, start), in units of p_c, of ``pressure`` (Delta P on the
+    mouth plane, or ``"meniscus_pressure"``): for going past the mouth layer and for
+    wetting the floor, the largest at the end of a run that did not
+    (``*_stays_up_to``) and the smallest that pushed one on (``*_from``,
+    :func:`passing_pressures`); of a lowered start, the largest at the start of a run
+    whose liquid rose (``out_up_to``) and the smallest at the end of one whose liquid
+    held (``held_down_to``; runs that started with every pit full are left out: no air
+    can reach them in an endless layer)."""
     out = {}
     for r in result["rows"]:
-        if r["status"] != "finished" or "past_mouth_pressure" not in r:
+        if r["status"] != "finished" or f"past_mouth_{pressure}" not in r:
             continue
         o = out.setdefault((r["pattern"], r["grade"], _label(r)), {})
-        end = r["end"]["pressure"] / r["critical_pressure"]
+        p_c = r["critical_pressure"]
+        end = r["end"][pressure] / p_c
+        if r["from_ratio"] is not None:
+            if r.get("outcome") == "rises":
+                o["out_up_to"] = max(r["start"][pressure] / p_c, o.get("out_up_to", -1.0))
+            elif r.get("outcome") == "holds" and r["start"]["depth_layers"] < r["pit_layers"] - 1e-9:
+                o["held_down_to"] = min(end, o.get("held_down_to", math.inf))
+            continue
         for what in ("past_mouth", "floor"):
-            passed = r[f"{what}_pressure"]
+            passed = r[f"{what}_{pressure}"]
             if passed is None:
                 o[f"{what}_stays_up_to"] = max(end, o.get(f"{what}_stays_up_to") or -1.0)
             else:
-                o[f"{what}_from"] = min(passed / r["critical_pressure"],
-                                        o.get(f"{what}_from") or math.inf)
+                o[f"{what}_from"] = min(passed / p_c, o.get(f"{what}_from") or math.inf)
     return out

@@ -25,30 +25,48 @@ def format_study(result) -> str:
              f"free to {p['end_time'] * 1e3:g} ms; a lowered run (start 'from R1': a branch of "
              f"the run at R1) is overdamped for {p['damped_until'] * 1e3:g} ms",
              "  depth = liquid in the pits in lattice layers (median column; the mouth layer, "
-             "level with the tops, is 1); dP/p_c set at the start, measured at the end",
-             f"  {'surface':24s} {'p_c Pa':>6s} {'start':>8s} {'dP/p_c':>6s} {'depth':>5s} | "
-             f"{'end: dP/p_c':>11s} {'phi':>5s} {'depth':>5s} {'floor':>5s} {'outcome':8s} {'wall s':>6s}"]
+             "level with the tops, is 1); dP/p_c on the mouth plane, set at the start, measured "
+             "at the end; men = the meniscus pressure / p_c (dP plus the weight of the pits' "
+             "liquid over their area: the body force presses that too)",
+             f"  {'surface':24s} {'p_c Pa':>6s} {'start':>8s} {'dP/p_c':>6s} {'depth':>5s} {'men':>5s} | "
+             f"{'end: dP/p_c':>11s} {'men':>5s} {'phi':>5s} {'depth':>5s} {'floor':>5s} {'outcome':8s} "
+             f"{'wall s':>6s}"]
     for r in result["rows"]:
         head = (f"  {r['pattern'] + ' ' + r['grade']:24s} {r['critical_pressure']:6.1f} "
                 f"{_label(r):>8s} {r['ratio']:6.2f} ")
         if r["status"] != "finished":
             lines.append(head + f"{r['status']}: {r.get('message')}")
             continue
-        e = r["end"]
-        lines.append(head + f"{r['start']['depth_layers']:5.1f} | "
-                     f"{e['pressure'] / r['critical_pressure']:11.2f} {e['wet_fraction']:5.2f} "
+        e, p_c = r["end"], r["critical_pressure"]
+        lines.append(head + f"{r['start']['depth_layers']:5.1f} {_men(r['start'], p_c)} | "
+                     f"{e['pressure'] / p_c:11.2f} {_men(e, p_c)} {e['wet_fraction']:5.2f} "
                      f"{e['depth_layers']:5.1f} {e['floor_fraction']:5.2f} {r['outcome']:8s} "
                      f"{r['wall_time'] or 0:6.0f}")
-    for (pattern, grade, start), o in thresholds(result).items():
+    at_meniscus = thresholds(result, "meniscus_pressure")
+    for group, o in thresholds(result).items():
+        pattern, grade, start = group
+        m = at_meniscus.get(group, {})
+
         def txt(key):
-            return "-" if o.get(key) is None else f"{o[key]:.2f} p_c"
-        lines.append(f"  {pattern} {grade}, start {start}: past the mouth layer: not up to "
-                     f"{txt('past_mouth_stays_up_to')}, pushed on from {txt('past_mouth_from')}; "
-                     f"to the floor: not up to {txt('floor_stays_up_to')}, pushed on from "
-                     f"{txt('floor_from')}")
+            both = [f"{t[key]:.2f}" if t.get(key) is not None else "-" for t in (m, o)]
+            return f"{both[0]} p_c at the meniscus ({both[1]} on the mouth plane)"
+        if start == "empty":
+            lines.append(f"  {pattern} {grade}, start {start}: past the mouth layer: not up to "
+                         f"{txt('past_mouth_stays_up_to')}, pushed on from "
+                         f"{txt('past_mouth_from')}; to the floor: not up to "
+                         f"{txt('floor_stays_up_to')}, pushed on from {txt('floor_from')}")
+        else:
+            lines.append(f"  {pattern} {grade}, lowered {start}: back out from up to "
+                         f"{txt('out_up_to')}; held down to {txt('held_down_to')} (full "
+                         "patches left out)")
     total = sum(r.get("wall_time") or 0 for r in result["rows"])
     lines.append(f"  wall time of the runs {total:.0f} s (this call: {result['study_wall_time_s']:.0f} s)")
     return "\n".join(lines)
+
+
+def _men(state, p_c) -> str:
+    """The meniscus pressure / p_c of a state, '-' for rows stored without it."""
+    return f"{state['meniscus_pressure'] / p_c:5.2f}" if "meniscus_pressure" in state else f"{'-':>5s}"
 
 
 def plot_study(result, png) -> Path:
