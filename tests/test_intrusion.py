@@ -171,7 +171,8 @@ def test_the_exit_bracket_of_lowered_runs_leaves_full_patches_out():
                 "past_mouth_pressure": None, "past_mouth_meniscus_pressure": None}
     rows = [row("rises", 50.0, 51.0, 2.0), row("rises", 80.0, 82.0, 2.0),
             row("holds", 90.0, 91.0, 2.0), row("holds", 95.0, 96.0, 2.0),
-            row("holds", 20.0, 20.0, 4.0)]                      # full: no air reaches it
+            row("holds", 20.0, 20.0, 4.0),                      # full: no air reaches it
+            row("holds", 30.0, 30.0, 1.0)]                      # in the mouth layer from the start
     t = intrusion.thresholds({"rows": rows})[("p", "g", "from 1")]
     assert t == {"out_up_to": 0.8, "held_down_to": 0.91}
     rows = [row(r["outcome"], r["start"]["pressure"], r["end"]["pressure"],

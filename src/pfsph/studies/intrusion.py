@@ -467,8 +467,8 @@ def thresholds(result, pressure="pressure") -> dict:
     (``*_stays_up_to``) and the smallest that pushed one on (``*_from``,
     :func:`passing_pressures`); of a lowered start, the largest at the start of a run
     whose liquid rose (``out_up_to``) and the smallest at the end of one whose liquid
-    held (``held_down_to``; runs that started with every pit full are left out: no air
-    can reach them in an endless layer)."""
+    held below the mouth layer (``held_down_to``; runs that started with every pit full
+    are left out: no air can reach them in an endless layer)."""
     out = {}
     for r in result["rows"]:
         if r["status"] != "finished" or f"past_mouth_{pressure}" not in r:
@@ -479,7 +479,8 @@ def thresholds(result, pressure="pressure") -> dict:
         if r["from_ratio"] is not None:
             if r.get("outcome") == "rises":
                 o["out_up_to"] = max(r["start"][pressure] / p_c, o.get("out_up_to", -1.0))
-            elif r.get("outcome") == "holds" and r["start"]["depth_layers"] < r["pit_layers"] - 1e-9:
+            elif (r.get("outcome") == "holds"
+                  and 2 - 1e-9 <= r["start"]["depth_layers"] < r["pit_layers"] - 1e-9):
                 o["held_down_to"] = min(end, o.get("held_down_to", math.inf))
             continue
         for what in ("past_mouth", "floor"):

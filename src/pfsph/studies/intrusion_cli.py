@@ -57,8 +57,8 @@ def format_study(result) -> str:
                          f"{txt('floor_stays_up_to')}, pushed on from {txt('floor_from')}")
         else:
             lines.append(f"  {pattern} {grade}, lowered {start}: back out from up to "
-                         f"{txt('out_up_to')}; held down to {txt('held_down_to')} (full "
-                         "patches left out)")
+                         f"{txt('out_up_to')}; held past the mouth layer down to "
+                         f"{txt('held_down_to')} (full patches left out)")
     total = sum(r.get("wall_time") or 0 for r in result["rows"])
     lines.append(f"  wall time of the runs {total:.0f} s (this call: {result['study_wall_time_s']:.0f} s)")
     return "\n".join(lines)
