@@ -33,12 +33,18 @@ contracts by about 10 % in each direction as the liquid settles to its density, 
 1300 kg/m^3, and that alone pulls such liquid out of the pits.)
 
 ``pit_depth`` sets the blocks' or bars' height H (a whole number of lattice spacings;
-the paper's 0.2 mm by default): the droplets of ``pfsph study table3 --pit-depth`` were
-impaled in 8-layer pits, and a layer on such pits tells whether their statics hold
-impaled liquid at the droplets' pressures.  Eq. 30 does not depend on H.
+the paper's 0.2 mm by default; Eq. 30 does not depend on H).  The body force presses
+the liquid in the pits too: a layer of depth moves liquid of density rho from above
+the mouth plane into the pits, which lowers Delta P by its weight over the whole area
+and raises the pressure under the pits' liquid by its weight over the pits' share f of
+it, so the meniscus pressure rises by g rho dx (1 - f) a layer (1.2 % of the start's
+Delta P on the fine blocks at 1300 kg/m^3 in the 1 mm layer).  A meniscus that has
+left the mouths of straight deep pits therefore goes on to the floor, and deep pits
+cannot be relieved part filled here (8 dx pits: README).
 
 Per snapshot the wet fraction phi, the reach and the floor fraction of the pits under
-the whole patch (:func:`pfsph.measure.wetting.classify_wetting`) and Delta P.
+the whole patch (:func:`pfsph.measure.wetting.classify_wetting`), Delta P on the mouth
+plane and the meniscus pressure under the pits' liquid (:func:`measure_state`).
 
 By Eq. 30 a meniscus in straight-walled pits goes down to the floor when Delta P >
 p_c cos(theta_a) / cos(theta_0) and comes back up to the mouths when Delta P <

@@ -70,7 +70,8 @@ def _men(state, p_c) -> str:
 
 
 def plot_study(result, png) -> Path:
-    """Depth of the liquid in the pits at the end against Delta P / p_c there."""
+    """Depth of the liquid in the pits at the end against the meniscus pressure / p_c
+    there (Delta P on the mouth plane for rows stored without it)."""
     fig = new_figure(5.4, 3.8)
     ax = fig.add_subplot()
     groups = {}
@@ -79,12 +80,13 @@ def plot_study(result, png) -> Path:
             groups.setdefault((r["pattern"], r["grade"], _label(r)), []).append(r)
     for n, ((pattern, grade, start), rows) in enumerate(sorted(groups.items())):
         rows.sort(key=lambda r: r["ratio"])
-        x = [r["end"]["pressure"] / r["critical_pressure"] for r in rows]
+        x = [r["end"].get("meniscus_pressure", r["end"]["pressure"]) / r["critical_pressure"]
+             for r in rows]
         y = [r["end"]["depth_layers"] for r in rows]
         ax.plot(x, y, "o-" if start == "empty" else "s--", color=f"C{n % 10}",
                 label=f"{pattern.replace('_', '-')} {grade}, {start}")
     ax.axvline(1.0, color="0.6", lw=0.8)
-    ax.set_xlabel(r"$\Delta P / p_c$ (Eq. 30) at the end")
+    ax.set_xlabel(r"meniscus pressure / $p_c$ (Eq. 30) at the end")
     ax.set_ylabel("liquid depth in the pits [lattice layers]")
     ax.legend(fontsize=7)
     return save_figure(fig, png)
