@@ -105,6 +105,11 @@ BAD = [
      set_section("relaxation", duration=1e-3, damping_time=1e-5, final_damping_time=1e-3,
                  ramp_time=2e-3), "case",
      ["relaxation.ramp_time", "0.002", "must not exceed", "relaxation.duration = 0.001"]),
+    ("gravity_above_not_a_number", set_section("gravity", above="top"), "case",
+     ["gravity.above", "'top'", "must be a number"]),
+    ("gravity_above_with_extrapolated_walls",
+     lambda d: d.update(gravity={"above": 1e-4}, model={"solid_density": "extrapolated"}), "case",
+     ["gravity.above = 0.0001", "'extrapolated'", "body force on all"]),
     ("periodic_without_bounds", set_section("domain", periodic_x=True), "case",
      ["domain.periodic_x", "domain.lower", "domain.upper"]),
     ("periodic_with_lower_only",
@@ -243,6 +248,8 @@ def _round_trip_cases():
         "gravity": {"vector": [0.0, 0.0, 0.0]},
         "time": {"steps": 3},
     }
+    yield "pressed_from_above", modified(lambda d: d.update(
+        gravity={"vector": [0.0, -200.0, 0.0], "above": 5e-4}))
 
 
 @pytest.mark.parametrize("data", [c[1] for c in _round_trip_cases()],

@@ -39,6 +39,31 @@ def _by_id(sim, array):
     return out
 
 
+def test_gravity_above_a_plane_acts_on_the_fluid_above_it_only():
+    # [gravity] above = y0: the fluid above y0 is accelerated by g on top of the pair
+    # forces, the fluid at or below it is not; the pair forces cancel in the sum, so the
+    # total force is the pressed part's weight (what presses on the plane, M g)
+    bodies = [{"kind": "fluid_sphere", "centre": [0, 0, 0], "radius": 5e-4}]
+    g, y0 = np.array([0.0, -300.0, 0.0]), 1.5e-4
+    free = Simulation.from_case(_case(bodies))
+    pressed = Simulation.from_case(case_from_dict({
+        "resolution": {"lattice_spacing": DX}, "bodies": bodies,
+        "gravity": {"vector": list(g), "above": y0}, "time": {"time_step": 1e-6, "steps": 100}}))
+    assert pressed.case.gravity_above == y0
+    free.compute_rhs(free.fluid_vel)
+    pressed.compute_rhs(pressed.fluid_vel)
+    np.testing.assert_array_equal(pressed.fluid_pos, free.fluid_pos)
+    above = pressed.fluid_pos[:, 1] > y0
+    assert 50 < above.sum() < len(above) - 50
+    scale = np.abs(free.fluid_acc).max()
+    np.testing.assert_allclose(pressed.fluid_acc[above] - free.fluid_acc[above],
+                               np.broadcast_to(g, (above.sum(), 3)), atol=1e-12 * scale)
+    np.testing.assert_allclose(pressed.fluid_acc[~above], free.fluid_acc[~above], atol=1e-12 * scale)
+    total = pressed.mass * pressed.fluid_acc.sum(axis=0)
+    np.testing.assert_allclose(total, pressed.mass * above.sum() * g,
+                               atol=1e-9 * pressed.mass * np.abs(pressed.fluid_acc).sum())
+
+
 # ------------------------------------------------------------------ momentum conservation
 @pytest.mark.parametrize("kernel", ["wendland_c2", "lucy"])
 def test_pair_forces_conserve_momentum(kernel):

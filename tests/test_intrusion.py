@@ -118,6 +118,28 @@ def test_the_meniscus_pressure_adds_the_pits_liquid_over_their_area(tmp_path, pa
                                                                    rel=1e-9)
 
 
+def test_a_piston_presses_the_liquid_above_the_mouth_plane_only(tmp_path):
+    # press = "piston": [gravity] above the mouth plane; Delta P is set as before, and
+    # liquid moved into the pits takes its weight off the mouth plane without adding it
+    # under the pits (their meniscus pressure is Delta P)
+    case, p_c = intrusion.intrusion_case("dual_rectangular", "fine", 1.0, PARAMS, tmp_path / "s.vtu",
+                                         protocol={"press": "piston"})
+    assert case.gravity_above == pytest.approx(intrusion.mouth_plane(DX))
+    assert case.name == "dual_rectangular_fine_piston_p1"
+    snap = read_snapshot(tmp_path / "s.vtu")
+    is_fluid = np.asarray(snap.fields["kind"]) == 0
+    fluid, solid = snap.positions[is_fluid].copy(), snap.positions[~is_fluid]
+    assert intrusion.measure_state(fluid, solid, case)["pressure"] == pytest.approx(p_c, rel=1e-12)
+    top = np.argsort(fluid[:, 1])[-40:]
+    fluid[top] = [2e-4 + 0.5 * DX, 0.0, 0.0]
+    fluid[top, 1] = -DX * (1 + np.arange(40) % 3)
+    m = intrusion.measure_state(fluid, solid, case)
+    assert m["meniscus_pressure"] == m["pressure"] < p_c
+    with pytest.raises(CaseError, match="press = 'spring'"):
+        intrusion.intrusion_case("dual_rectangular", "fine", 1.0, PARAMS, tmp_path / "t.vtu",
+                                 protocol={"press": "spring"})
+
+
 def _state(depth, floor=0.0, layers=4):
     return {"depth_layers": depth, "floor_fraction": floor, "pit_layers": layers}
 
@@ -213,11 +235,15 @@ def test_a_short_study_runs_lowers_stores_and_refuses_another_protocol(tmp_path)
     with pytest.raises(CaseError, match="another name"):
         intrusion.run_study(tmp_path / "o2", ratios=(0.5,),
                             **{**kw, "protocol": {**protocol, "end_time": 8e-4}})
+    with pytest.raises(CaseError, match="press = 'weight', this call's 'piston'"):
+        intrusion.run_study(tmp_path / "o2", ratios=(0.5,),
+                            **{**kw, "protocol": {**protocol, "press": "piston"}})
     with pytest.raises(CaseError, match="pit_depth = 0.0002, this call's 0.0004"):
         intrusion.run_study(tmp_path / "o2", ratios=(0.5,),
                             **{**kw, "protocol": {**protocol, "pit_depth": 4e-4}})
-    # a study stored before the pit depth was an option had the paper's: the same protocol
-    del stored["protocol"]["pit_depth"]
+    # a study stored before the pit depth and the press were options had the paper's
+    # depth and the weight: the same protocol
+    del stored["protocol"]["pit_depth"], stored["protocol"]["press"]
     (tmp_path / "intrusion_short.json").write_text(json.dumps(stored))
     assert len(intrusion.run_study(tmp_path / "out", ratios=(0.5,), **kw)["rows"]) == 2
     with pytest.raises(CaseError, match="lower_from = 0.7: must be one of the ratios"):

@@ -184,6 +184,9 @@ class Case:
     #: ``[initial] snapshot``: start from the particles of a snapshot (.vtu) instead of
     #: the bodies' lattice (the bodies still define the domain); an absolute path
     initial_snapshot: str | None = None
+    #: ``[gravity] above``: the body force acts on the fluid above this y only (m), so
+    #: that it presses on what lies below as a piston would; None: on all of it
+    gravity_above: float | None = None
     source: str = field(default="", compare=False)
 
     def to_dict(self) -> dict:
@@ -196,6 +199,9 @@ class Case:
         # the TOML layout case_from_dict reads: [case] name/seed, [gravity] vector
         d["case"] = {"name": d.pop("name"), "seed": d.pop("seed")}
         d["gravity"] = {"vector": d["gravity"]}
+        above = d.pop("gravity_above")
+        if above is not None:
+            d["gravity"]["above"] = above
         d["bodies"] = [{k: v for k, v in b.items()
                         if v is not None and (k != "velocity" or b["kind"].startswith("fluid")
                                               or any(b["velocity"]))}

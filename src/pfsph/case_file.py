@@ -167,7 +167,7 @@ def case_from_dict(data: dict, default_name: str = "case", base_dir=None) -> Cas
                f"must lie in (0, support_radius = {h:g}) m, below (1 - 1e-6) x support_radius"))
     m_s.finish()
 
-    gravity = _parse_gravity(_Section(data.get("gravity", {}), "gravity"))
+    gravity, gravity_above = _parse_gravity(_Section(data.get("gravity", {}), "gravity"))
     bodies = _parse_bodies(data.get("bodies", []), h)
     domain = _parse_domain(_Section(data.get("domain", {}), "domain"), bodies, h,
                            resolution.lattice_spacing)
@@ -220,11 +220,18 @@ def case_from_dict(data: dict, default_name: str = "case", base_dir=None) -> Cas
             raise CaseError(f"initial.snapshot = {snapshot!r}: no such snapshot file (.vtu)")
         snapshot = str(snap_path)
     top.used.update(data.keys())
+    if gravity_above is not None and model.solid_density == "extrapolated":
+        raise CaseError(f"gravity.above = {gravity_above:g}: not with model.solid_density = "
+                        "'extrapolated', whose wall pressure assumes the body force on all "
+                        "of the fluid")
     return Case(name, resolution, material, forces, model, gravity, domain, bodies, time,
-                output, guard, relaxation, seed, equilibrium, snapshot)
+                output, guard, relaxation, seed, equilibrium, snapshot, gravity_above)
 
 
-def _parse_gravity(s: _Section) -> tuple:
+def _parse_gravity(s: _Section) -> tuple[tuple, float | None]:
+    """(g, above): the body force (m/s^2) and the y above which it acts (m; None: on
+    all of the fluid)."""
+    above = s.get("above", float, None)
     if s.has("vector") and (s.has("magnitude") or s.has("inclination_deg")):
         raise CaseError("gravity: give either vector or magnitude/inclination_deg, not both")
     if s.has("vector"):
@@ -237,7 +244,7 @@ def _parse_gravity(s: _Section) -> tuple:
         # plate tilted by the inclination about z: the droplet runs down along +x
         g = (magnitude * math.sin(a), -magnitude * math.cos(a), 0.0)
     s.finish()
-    return g
+    return g, above
 
 
 BODY_KINDS = ("fluid_sphere", "fluid_box", "solid_plate", "solid_box", "rough_surface")

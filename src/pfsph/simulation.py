@@ -144,6 +144,7 @@ class Simulation:
         self.solid_mode = physics.SOLID_DENSITY_MODES[case.model.solid_density]
         self.skin = case.model.neighbour_skin * self.h
         self.gravity = np.asarray(case.gravity, dtype=np.float64)
+        self.gravity_above = case.gravity_above
         self.rho0, self.c, self.gamma, self.mu = (mat.reference_density, mat.sound_speed,
                                                   mat.eos_exponent, mat.viscosity)
         self.ff_force = (frc.fluid_fluid_strength, frc.fluid_fluid_ratio)
@@ -341,6 +342,8 @@ class Simulation:
             self.mass, self.h, self.kernel, self.mu, *self.ff_force, *self.sf_force,
             self.pair_tables, self.table_consts, self.gravity, self.length, self.inv_length, self._chunk_start,
             self._chunk_reach, self._force_buffer, self.fluid_acc)
+        if self.gravity_above is not None:           # [gravity] above: none at or below it
+            self.fluid_acc[self.fluid_pos[:, 1] <= self.gravity_above] -= self.gravity
         relax = self.case.relaxation
         if self.time < relax.duration:
             integrator.damp(self.fluid_acc, velocity_for_viscosity, 1.0 / relax.tau(self.time))

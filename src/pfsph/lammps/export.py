@@ -93,6 +93,9 @@ def model_differences(case: Case) -> list[str]:
                          "pfsph ramps it to final_damping_time")
     if case.equilibrium.check_every > 0:
         notes.append("[equilibrium]: LAMMPS runs all steps (no early stop when static)")
+    if case.gravity_above is not None:
+        notes.append(f"gravity: case on the fluid above y = {case.gravity_above:g} m only, "
+                     "LAMMPS fix gravity on all of it")
     return notes
 
 

@@ -39,8 +39,10 @@ the mouth plane into the pits, which lowers Delta P by its weight over the whole
 and raises the pressure under the pits' liquid by its weight over the pits' share f of
 it, so the meniscus pressure rises by g rho dx (1 - f) a layer (1.2 % of the start's
 Delta P on the fine blocks at 1300 kg/m^3 in the 1 mm layer).  A meniscus that has
-left the mouths of straight deep pits therefore goes on to the floor, and deep pits
-cannot be relieved part filled here (8 dx pits: README).
+left the mouths of straight deep pits therefore goes on to the floor.  ``press =
+"piston"`` applies the body force to the liquid above the mouth plane only
+(``[gravity] above``): the pits' liquid then weighs nothing, the meniscus pressure is
+Delta P, and it falls as liquid enters, so a meniscus can stop part way down.
 
 Per snapshot the wet fraction phi, the reach and the floor fraction of the pits under
 the whole patch (:func:`pfsph.measure.wetting.classify_wetting`), Delta P on the mouth
@@ -72,7 +74,13 @@ RATIOS = (0.5, 0.7, 0.85, 1.0, 1.15, 1.3, 1.5)
 #: the protocol (s, m): see the module doc; ``pit_depth`` is the bars' or blocks' height
 #: H (the paper's 0.2 mm by default; studies stored before it was an option had that)
 PROTOCOL = {"damping_time": 1e-4, "damped_until": 0.02, "end_time": 0.03,
-            "layer_thickness": 1.0e-3, "cells": 2, "pit_depth": PAPER_PIT_DEPTH}
+            "layer_thickness": 1.0e-3, "cells": 2, "pit_depth": PAPER_PIT_DEPTH,
+            "press": "weight"}
+#: ``press``: "weight", the body force on all of the liquid, or "piston", on the liquid
+#: above the mouth plane only ([gravity] above)
+PRESSES = ("weight", "piston")
+#: what a study stored before a protocol key existed had
+LEGACY_PROTOCOL = {"pit_depth": PAPER_PIT_DEPTH, "press": "weight"}
 #: solid under the pits' floors (lattice spacings); > h / dx
 SOLID_THICKNESS = 4
 #: the keys of a stored row
@@ -150,6 +158,8 @@ def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5
                         f"end_time = {p['end_time']:g} s")
     if not p["damping_time"] > 0:
         raise CaseError(f"damping_time = {p['damping_time']:g} s: must be > 0")
+    if p["press"] not in PRESSES:
+        raise CaseError(f"press = {p['press']!r}: one of {', '.join(PRESSES)}")
     geo = layer_surface(pattern, grade, dx, p["pit_depth"])
     sigma, theta = params["surface_tension"], params["hydrophobic"]["theta"]
     if sigma is None:
@@ -175,11 +185,12 @@ def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5
     every = max(1, int(2.5e-4 / (0.8 * sound_speed_limit(3.42 * dx, 4.5))))
     half = 0.5 * dx
     d = {
-        "case": {"name": name or _run_name(pattern, grade, ratio, p["pit_depth"], dx)},
+        "case": {"name": name or _run_name(pattern, grade, ratio, p, dx)},
         "resolution": {"lattice_spacing": dx},
         "forces": {"solid_fluid_strength": params["hydrophobic"]["solid_fluid_strength"],
                    "fluid_fluid_strength": params["fluid_fluid_strength"]},
-        "gravity": {"vector": [0.0, -gravity, 0.0]},
+        "gravity": {"vector": [0.0, -gravity, 0.0],
+                    **({"above": mouth_plane(dx)} if p["press"] == "piston" else {})},
         "domain": {"lower": [0.0, -geo.depth - (SOLID_THICKNESS + 4) * dx, 0.0],
                    "upper": [length, p["layer_thickness"] + 1e-3, length],
                    "periodic_x": True, "periodic_z": True},
@@ -218,10 +229,11 @@ def measure_state(fluid, solid, case) -> dict:
     """phi, reach, floor fraction, depth in layers, Delta P (Pa) on the mouth plane and
     the *meniscus pressure* (Pa) of one state.
 
-    The body force acts on the liquid in the pits too, so under the mouth plane the
-    pressure goes on rising: the meniscus pressure is Delta P plus the weight of the
-    liquid below the mouth plane over the pits' area (``pit_area_fraction``), the
-    pressure under the pits' liquid were it a column of even depth.  With g set by
+    The body force acts on the liquid in the pits too (unless ``[gravity] above`` keeps
+    it off), so under the mouth plane the pressure goes on rising: the meniscus
+    pressure is Delta P plus the weight of the pressed liquid below the mouth plane over
+    the pits' area (``pit_area_fraction``), the pressure under the pits' liquid were it
+    a column of even depth.  With g set by
     Delta P = M g / A it adds about 10 % of Delta P for a meniscus 2 layers down in the
     1 mm layer."""
     from ..measure.wetting import classify_wetting
@@ -234,10 +246,13 @@ def measure_state(fluid, solid, case) -> dict:
     weight = case.resolution.particle_mass * abs(case.gravity[1])
     body = next(b for b in case.bodies if b.kind == "rough_surface")
     pits = area * pit_area_fraction(body)
-    pressure = above * weight / area
+    pressed = (fluid[:, 1] > case.gravity_above if case.gravity_above is not None
+               else np.ones(len(fluid), bool))
+    high = fluid[:, 1] > plane
+    pressure = np.count_nonzero(pressed & high) * weight / area
     return {"wet_fraction": w.wet_fraction, "reach": w.reach, "floor_fraction": w.floor_fraction,
             "depth_layers": w.reach * layers, "pit_layers": layers, "pressure": pressure,
-            "meniscus_pressure": pressure + (len(fluid) - above) * weight / pits}
+            "meniscus_pressure": pressure + np.count_nonzero(pressed & ~high) * weight / pits}
 
 
 def measure_run(run_dir) -> dict:
@@ -300,12 +315,14 @@ def outcome(start_layers, end) -> str:
     return "rises" if end["depth_layers"] <= start_layers - 1 + 1e-9 else "holds"
 
 
-def _run_name(pattern, grade, ratio, pit_depth=PAPER_PIT_DEPTH, lattice_spacing=5e-5) -> str:
+def _run_name(pattern, grade, ratio, protocol=None, lattice_spacing=5e-5) -> str:
     """``<pattern>_<grade>_p<ratio>``, with ``_H<n>dx`` before the ratio for pits of
-    another depth than the paper's."""
-    depth = "" if math.isclose(pit_depth, PAPER_PIT_DEPTH, rel_tol=1e-9) else \
-        f"_H{round(pit_depth / lattice_spacing)}dx"
-    return f"{pattern}_{grade}{depth}_p{ratio:g}"
+    another depth than the paper's and ``_piston`` for a piston press."""
+    p = {**PROTOCOL, **(protocol or {})}
+    depth = "" if math.isclose(p["pit_depth"], PAPER_PIT_DEPTH, rel_tol=1e-9) else \
+        f"_H{round(p['pit_depth'] / lattice_spacing)}dx"
+    press = "_piston" if p["press"] == "piston" else ""
+    return f"{pattern}_{grade}{depth}{press}_p{ratio:g}"
 
 
 def _protocol_difference(old, payload) -> str | None:
@@ -316,8 +333,11 @@ def _protocol_difference(old, payload) -> str | None:
         if a is None or not math.isclose(a, b, rel_tol=1e-9):
             return f"{key} = {a!r}, this call's {b!r}"
     for key, value in payload["protocol"].items():
-        have = old.get("protocol", {}).get(key, PAPER_PIT_DEPTH if key == "pit_depth" else None)
-        if have is None or not math.isclose(have, value, rel_tol=1e-9):
+        have = old.get("protocol", {}).get(key, LEGACY_PROTOCOL.get(key))
+        if isinstance(value, str) or isinstance(have, str):
+            if have != value:
+                return f"{key} = {have!r}, this call's {value!r}"
+        elif have is None or not math.isclose(have, value, rel_tol=1e-9):
             return f"{key} = {have!r}, this call's {value!r}"
     return None
 
@@ -415,7 +435,7 @@ def run_study(out_dir, *, params, patterns=("dual_rectangular",), grades=("fine"
     for pattern in patterns:
         for grade in grades:
             for ratio in ratios:
-                key = _run_name(pattern, grade, ratio, p["pit_depth"], lattice_spacing)
+                key = _run_name(pattern, grade, ratio, p, lattice_spacing)
                 case, p_c = intrusion_case(pattern, grade, ratio, params,
                                            out / "initial" / f"{key}.vtu",
                                            lattice_spacing=lattice_spacing, protocol=p, name=key)
@@ -439,7 +459,7 @@ def run_study(out_dir, *, params, patterns=("dual_rectangular",), grades=("fine"
     if lower_from is not None:
         for pattern in patterns:
             for grade in grades:
-                key = _run_name(pattern, grade, lower_from, p["pit_depth"], lattice_spacing)
+                key = _run_name(pattern, grade, lower_from, p, lattice_spacing)
                 if results[key]["status"] != "finished":
                     continue
                 for ratio in lower_to:

@@ -6,7 +6,7 @@ import math
 from pathlib import Path
 
 from .common import new_figure, save_figure
-from .intrusion import PATTERNS, PROTOCOL, RATIOS, _label, run_study, thresholds
+from .intrusion import PATTERNS, PRESSES, PROTOCOL, RATIOS, _label, run_study, thresholds
 from .rough_paper import PAPER_PIT_DEPTH
 
 
@@ -15,11 +15,12 @@ def format_study(result) -> str:
     p = result["protocol"]
     depth = p.get("pit_depth", PAPER_PIT_DEPTH)
     whose = "the paper's" if math.isclose(depth, PAPER_PIT_DEPTH, rel_tol=1e-9) else "not the paper's"
+    press = ("a piston (the body force on the liquid above the mouth plane only)"
+             if p.get("press") == "piston" else "its weight (the body force on all of the liquid)")
     lines = [f"Capillary intrusion under a set pressure (not in the paper): a liquid layer "
              f"{p['layer_thickness'] * 1e3:g} mm thick on {p['cells']} x {p['cells']} periods "
              f"(pits {depth * 1e3:g} mm = {round(depth / result['lattice_spacing'])} lattice "
-             f"layers deep, {whose}), "
-             f"periodic; sigma = {result['surface_tension'] * 1e3:.2f} mN/m, theta_0 = "
+             f"layers deep, {whose}), periodic, pressed by {press}; sigma = {result['surface_tension'] * 1e3:.2f} mN/m, theta_0 = "
              f"{result['contact_angle']:.1f} deg, s_sf = {result['solid_fluid_strength']:.4g} N; "
              f"overdamped (tau = {p['damping_time']:g} s) to {p['damped_until'] * 1e3:g} ms, "
              f"free to {p['end_time'] * 1e3:g} ms; a lowered run (start 'from R1': a branch of "
@@ -116,6 +117,10 @@ def add_parser(ssub) -> None:
                        "lattice spacings; runs named ..._H<n>dx_p<ratio> if not the paper's)")):
         q.add_argument("--" + key.replace("_", "-"), type=float, default=PROTOCOL[key],
                        help=f"{text} (default {PROTOCOL[key]:g})")
+    q.add_argument("--press", default=PROTOCOL["press"], choices=PRESSES,
+                   help="weight: the body force on all of the liquid (default); piston: on "
+                   "the liquid above the mouth plane only, so the pits' liquid adds nothing "
+                   "(runs named ..._piston_p<ratio>)")
     q.add_argument("--cells", type=int, default=PROTOCOL["cells"],
                    help=f"periods of the patch in x and in z (default {PROTOCOL['cells']})")
     q.add_argument("--results", default=None, help="results directory (default: results/)")
