@@ -15,20 +15,24 @@ def format_study(result) -> str:
     p = result["protocol"]
     depth = p.get("pit_depth", PAPER_PIT_DEPTH)
     whose = "the paper's" if math.isclose(depth, PAPER_PIT_DEPTH, rel_tol=1e-9) else "not the paper's"
-    press = ("a piston (the body force on the liquid above the mouth plane only)"
-             if p.get("press") == "piston" else "its weight (the body force on all of the liquid)")
+    piston = p.get("press") == "piston"
+    press = ("a piston (the body force on the liquid above the mouth plane only)" if piston
+             else "its weight (the body force on all of the liquid)")
+    men = ("dP: the piston leaves the pits' liquid unpressed" if piston else
+           "dP plus the weight of the pits' liquid over their area: the body force presses "
+           "that too")
     lines = [f"Capillary intrusion under a set pressure (not in the paper): a liquid layer "
              f"{p['layer_thickness'] * 1e3:g} mm thick on {p['cells']} x {p['cells']} periods "
              f"(pits {depth * 1e3:g} mm = {round(depth / result['lattice_spacing'])} lattice "
-             f"layers deep, {whose}), periodic, pressed by {press}; sigma = {result['surface_tension'] * 1e3:.2f} mN/m, theta_0 = "
+             f"layers deep, {whose}), periodic, pressed by {press}; sigma = "
+             f"{result['surface_tension'] * 1e3:.2f} mN/m, theta_0 = "
              f"{result['contact_angle']:.1f} deg, s_sf = {result['solid_fluid_strength']:.4g} N; "
              f"overdamped (tau = {p['damping_time']:g} s) to {p['damped_until'] * 1e3:g} ms, "
              f"free to {p['end_time'] * 1e3:g} ms; a lowered run (start 'from R1': a branch of "
              f"the run at R1) is overdamped for {p['damped_until'] * 1e3:g} ms",
              "  depth = liquid in the pits in lattice layers (median column; the mouth layer, "
              "level with the tops, is 1); dP/p_c on the mouth plane, set at the start, measured "
-             "at the end; men = the meniscus pressure / p_c (dP plus the weight of the pits' "
-             "liquid over their area: the body force presses that too)",
+             f"at the end; men = the meniscus pressure / p_c ({men})",
              f"  {'surface':24s} {'p_c Pa':>6s} {'start':>8s} {'dP/p_c':>6s} {'depth':>5s} {'men':>5s} | "
              f"{'end: dP/p_c':>11s} {'men':>5s} {'phi':>5s} {'depth':>5s} {'floor':>5s} {'outcome':8s} "
              f"{'wall s':>6s}"]
