@@ -71,8 +71,8 @@ from .rough_paper import PAPER_PIT_DEPTH
 PATTERNS = ("dual_rectangular", "rectangular")
 #: the start's Delta P / p_c by default
 RATIOS = (0.5, 0.7, 0.85, 1.0, 1.15, 1.3, 1.5)
-#: the protocol (s, m): see the module doc; ``pit_depth`` is the bars' or blocks' height
-#: H (the paper's 0.2 mm by default; studies stored before it was an option had that)
+#: the protocol (s, m; ``press`` a word): see the module doc; ``pit_depth`` is the height
+#: H of the bars or blocks (the paper's 0.2 mm by default)
 PROTOCOL = {"damping_time": 1e-4, "damped_until": 0.02, "end_time": 0.03,
             "layer_thickness": 1.0e-3, "cells": 2, "pit_depth": PAPER_PIT_DEPTH,
             "press": "weight"}
