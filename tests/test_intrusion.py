@@ -265,3 +265,51 @@ def test_the_cli_refuses_bad_requests_in_one_line_before_running(tmp_path, capsy
     err = capsys.readouterr().err.strip()
     assert status == 2 and "\n" not in err and needle in err
     assert not (tmp_path / "o" / "runs").exists()
+
+
+def test_the_branch_point_at_depth_is_the_first_checkpoint_so_deep(tmp_path):
+    case, _ = intrusion.intrusion_case("dual_rectangular", "fine", 1.0, PARAMS, tmp_path / "s.vtu",
+                                       protocol={"lower_at_depth": 2})
+    assert case.output.keep_checkpoints > 10 ** 5              # the trunk keeps them all
+    snap = read_snapshot(tmp_path / "s.vtu")
+    is_fluid = np.asarray(snap.fields["kind"]) == 0
+    fluid, solid = snap.positions[is_fluid], snap.positions[~is_fluid]
+    # the pit columns: their top solid particle is the floor, 4 layers under the tops
+    cols, inverse = np.unique(np.round(solid[:, [0, 2]] / DX).astype(int), axis=0, return_inverse=True)
+    top = np.full(len(cols), -np.inf)
+    np.maximum.at(top, inverse.ravel(), solid[:, 1])
+    pits = cols[top < -0.5 * DX] * DX
+
+    def filled(layers):                  # the pits wet from the mouth down ``layers`` layers
+        extra = [np.column_stack([pits[:, 0], np.full(len(pits), -k * DX), pits[:, 1]])
+                 for k in range(layers)]
+        return np.concatenate([fluid, *extra])
+    run = tmp_path / "trunk"
+    (run / "checkpoints").mkdir(parents=True)
+    for n, layers in enumerate((0, 1, 3, 2)):
+        np.savez(run / "checkpoints" / f"checkpoint_{100 * n:08d}.npz", fluid_pos=filled(layers),
+                 solid_pos=solid, time=1e-3 * n, step_count=100 * n)
+    depth = [intrusion.measure_state(filled(k), solid, case)["depth_layers"] for k in (1, 2, 3)]
+    assert depth == [1.0, 2.0, 3.0]
+    assert intrusion.branch_point(run, case, 2).name == "checkpoint_00000200.npz"   # 3 >= 2
+    assert intrusion.branch_point(run, case, 1).name == "checkpoint_00000100.npz"
+    assert intrusion.branch_point(run, case, 4) is None
+    assert intrusion.branch_point(run, case, 0).name == "checkpoint_00000300.npz"   # the latest
+    with pytest.raises(CaseError, match="lower_at_depth = -1"):
+        intrusion.intrusion_case("dual_rectangular", "fine", 1.0, PARAMS, tmp_path / "t.vtu",
+                                 protocol={"lower_at_depth": -1})
+
+
+def test_a_lowered_run_at_a_depth_never_reached_is_recorded_as_such(tmp_path):
+    protocol = {"cells": 2, "damped_until": 4e-4, "end_time": 6e-4, "layer_thickness": 4e-4,
+                "lower_at_depth": 4}
+    result = intrusion.run_study(tmp_path / "out", params=PARAMS, protocol=protocol, ratios=(0.5,),
+                                 lower_from=0.5, lower_to=(0.25,), progress=False,
+                                 results_dir=tmp_path, name="at_depth")
+    trunk, low = result["rows"]
+    assert trunk["status"] == "finished" and trunk["end"]["floor_fraction"] < 0.5
+    assert low["status"] == "not reached" and "4 layers down" in low["message"]
+    assert low["run"].endswith("_at4_to0.25")
+    # the trunk kept every checkpoint (one with each snapshot) for the search
+    assert len(list((tmp_path / "out" / "runs" / trunk["run"].split("/")[-1] / "checkpoints").glob("*.npz"))) > 2
+    assert "not reached" in intrusion_cli.format_study(result)

@@ -44,6 +44,11 @@ left the mouths of straight deep pits therefore goes on to the floor.  ``press =
 (``[gravity] above``): the pits' liquid then weighs nothing, the meniscus pressure is
 Delta P, and it falls as liquid enters, so a meniscus can stop part way down.
 
+``lower_at_depth`` N > 0 starts the lowered runs instead from the trunk's first
+checkpoint whose liquid is N layers down (the trunk keeps every checkpoint for it),
+with the flow stopped there: liquid caught on its way down, as a droplet's collapse
+leaves it, relieved.
+
 Per snapshot the wet fraction phi, the reach and the floor fraction of the pits under
 the whole patch (:func:`pfsph.measure.wetting.classify_wetting`), Delta P on the mouth
 plane and the meniscus pressure under the pits' liquid (:func:`measure_state`).
@@ -75,12 +80,12 @@ RATIOS = (0.5, 0.7, 0.85, 1.0, 1.15, 1.3, 1.5)
 #: H of the bars or blocks (the paper's 0.2 mm by default)
 PROTOCOL = {"damping_time": 1e-4, "damped_until": 0.02, "end_time": 0.03,
             "layer_thickness": 1.0e-3, "cells": 2, "pit_depth": PAPER_PIT_DEPTH,
-            "press": "weight"}
+            "press": "weight", "lower_at_depth": 0}
 #: ``press``: "weight", the body force on all of the liquid, or "piston", on the liquid
 #: above the mouth plane only ([gravity] above)
 PRESSES = ("weight", "piston")
 #: what a study stored before a protocol key existed had
-LEGACY_PROTOCOL = {"pit_depth": PAPER_PIT_DEPTH, "press": "weight"}
+LEGACY_PROTOCOL = {"pit_depth": PAPER_PIT_DEPTH, "press": "weight", "lower_at_depth": 0}
 #: solid under the pits' floors (lattice spacings); > h / dx
 SOLID_THICKNESS = 4
 #: the keys of a stored row
@@ -160,6 +165,10 @@ def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5
         raise CaseError(f"damping_time = {p['damping_time']:g} s: must be > 0")
     if p["press"] not in PRESSES:
         raise CaseError(f"press = {p['press']!r}: one of {', '.join(PRESSES)}")
+    at_depth = p["lower_at_depth"]
+    if not (isinstance(at_depth, (int, np.integer)) and not isinstance(at_depth, bool)
+            and at_depth >= 0):
+        raise CaseError(f"lower_at_depth = {at_depth!r}: a whole number of lattice layers >= 0")
     geo = layer_surface(pattern, grade, dx, p["pit_depth"])
     sigma, theta = params["surface_tension"], params["hydrophobic"]["theta"]
     if sigma is None:
@@ -211,7 +220,9 @@ def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5
                        "ramp_time": min(2e-3, p["damped_until"])},
         # a checkpoint with every snapshot (the last two kept): a lowered run branches
         # at most one snapshot interval before the run's end
-        "output": {"snapshot_every": every, "checkpoint_every": every, "keep_checkpoints": 2,
+        "output": {"snapshot_every": every, "checkpoint_every": every,
+                   # every checkpoint where a lowered run starts part way down
+                   "keep_checkpoints": 2 if not at_depth else 10 ** 6,
                    "diagnostics_every": 50},
         "guard": {"max_compression": STUDY_MAX_COMPRESSION},
     }
@@ -368,15 +379,31 @@ def _measured(m, start_layers) -> dict:
             **passing_pressures(m["history"], start_layers, "meniscus_pressure")}
 
 
-def _lowered(trunk_dir, run_dir, ratio, p_c, protocol, progress) -> dict:
+def branch_point(trunk_dir, case, layers=0):
+    """The trunk's checkpoint a lowered run starts from: its latest (``layers`` = 0) or
+    the first whose liquid is at least ``layers`` lattice layers down (None: none is)."""
+    from ..run import latest_checkpoint
+    if not layers:
+        return latest_checkpoint(trunk_dir)
+    for ckpt in sorted((Path(trunk_dir) / "checkpoints").glob("checkpoint_*.npz")):
+        with np.load(ckpt) as c:
+            if measure_state(c["fluid_pos"], c["solid_pos"], case)["depth_layers"] >= layers - 1e-9:
+                return ckpt
+    return None
+
+
+def _lowered(trunk_dir, run_dir, ratio, p_c, protocol, progress) -> dict | None:
     """The lowered branch of the module doc (made once, resumed if interrupted) and its
-    measures."""
+    measures; with ``lower_at_depth`` N, from the trunk's first checkpoint N layers
+    down, the flow stopped there (None: the trunk never got so deep)."""
     from ..branch import branch_run
     from ..case_file import load_case
-    from ..run import latest_checkpoint
     from .common import ensure_branch, run_meta, run_or_resume
     case = load_case(trunk_dir / "case.toml")
-    ckpt = latest_checkpoint(trunk_dir)
+    at_depth = protocol["lower_at_depth"]
+    ckpt = branch_point(trunk_dir, case, at_depth)
+    if ckpt is None:
+        return None
     with np.load(ckpt) as c:
         t0, step = float(c["time"]), int(c["step_count"])
         fluid, solid = c["fluid_pos"], c["solid_pos"]
@@ -384,10 +411,12 @@ def _lowered(trunk_dir, run_dir, ratio, p_c, protocol, progress) -> dict:
     g_trunk = -case.gravity[1]
     gravity = ratio * p_c / at_branch["pressure"] * g_trunk if at_branch["pressure"] > 0 else 0.0
     end = t0 + protocol["damped_until"]
+    stop = {"velocity": "zero", "keep_checkpoints": 2} if at_depth else {}
     ensure_branch(run_dir, lambda: branch_run(trunk_dir, run_dir, step=step,
                                                gravity=(0.0, -gravity, 0.0),
                                                damping_time=protocol["damping_time"],
-                                               end_time=end, run_to_end=True, overwrite=True),
+                                               end_time=end, run_to_end=True, overwrite=True,
+                                               **stop),
                   run=str(trunk_dir.resolve()), step=step, end_time=end,
                   damping_time=protocol["damping_time"])
     run_or_resume(run_dir, None, progress)
@@ -462,14 +491,21 @@ def run_study(out_dir, *, params, patterns=("dual_rectangular",), grades=("fine"
                 key = _run_name(pattern, grade, lower_from, p, lattice_spacing)
                 if results[key]["status"] != "finished":
                     continue
+                at = f"_at{p['lower_at_depth']}" if p["lower_at_depth"] else ""
                 for ratio in lower_to:
-                    low = _lowered(out / "runs" / key, out / "lowered" / f"{key}_to{ratio:g}",
-                                   ratio, meta[key]["critical_pressure"], p, progress)
+                    low_dir = out / "lowered" / f"{key}{at}_to{ratio:g}"
+                    low = _lowered(out / "runs" / key, low_dir, ratio,
+                                   meta[key]["critical_pressure"], p, progress)
+                    row = {**meta[key], "from_ratio": float(lower_from), "ratio": float(ratio),
+                           "run": str(low_dir)}
+                    if low is None:
+                        rows.append({**row, "status": "not reached", "message": (
+                            f"the run at {lower_from:g} never had its liquid "
+                            f"{p['lower_at_depth']} layers down")})
+                        continue
                     # damped throughout: its last damped snapshot is its end
-                    rows.append({**meta[key], "from_ratio": float(lower_from), "ratio": float(ratio),
-                                 "gravity": low["gravity"],
-                                 "run": str(out / "lowered" / f"{key}_to{ratio:g}"),
-                                 "status": "finished", "wall_time": low["wall_time"],
+                    rows.append({**row, "gravity": low["gravity"], "status": "finished",
+                                 "wall_time": low["wall_time"],
                                  **_measured(low["measure"], low["at_branch"]["depth_layers"])})
     if old is not None:
         done = {tuple(r[k] for k in ROW_KEYS) for r in rows}

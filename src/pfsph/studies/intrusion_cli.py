@@ -18,6 +18,8 @@ def format_study(result) -> str:
     piston = p.get("press") == "piston"
     press = ("a piston (the body force on the liquid above the mouth plane only)" if piston
              else "its weight (the body force on all of the liquid)")
+    at = (f", from its first checkpoint {p['lower_at_depth']} layers down, the flow stopped"
+          if p.get("lower_at_depth") else "")
     men = ("dP: the piston leaves the pits' liquid unpressed" if piston else
            "dP plus the weight of the pits' liquid over their area: the body force presses "
            "that too")
@@ -29,7 +31,7 @@ def format_study(result) -> str:
              f"{result['contact_angle']:.1f} deg, s_sf = {result['solid_fluid_strength']:.4g} N; "
              f"overdamped (tau = {p['damping_time']:g} s) to {p['damped_until'] * 1e3:g} ms, "
              f"free to {p['end_time'] * 1e3:g} ms; a lowered run (start 'from R1': a branch of "
-             f"the run at R1) is overdamped for {p['damped_until'] * 1e3:g} ms",
+             f"the run at R1{at}) is overdamped for {p['damped_until'] * 1e3:g} ms",
              "  depth = liquid in the pits in lattice layers (median column; the mouth layer, "
              "level with the tops, is 1); dP/p_c on the mouth plane, set at the start, measured "
              f"at the end; men = the meniscus pressure / p_c ({men})",
@@ -125,6 +127,11 @@ def add_parser(ssub) -> None:
                    help="weight: the body force on all of the liquid (default); piston: on "
                    "the liquid above the mouth plane only, so the pits' liquid adds nothing "
                    "(runs named ..._piston_p<ratio>)")
+    q.add_argument("--lower-at-depth", type=int, default=PROTOCOL["lower_at_depth"],
+                   metavar="N", help="start the lowered runs from the first checkpoint of "
+                   "the run at R1 whose liquid is N lattice layers down, the flow stopped there "
+                   "(default 0: its last checkpoint; N > 0 keeps every checkpoint of the runs: "
+                   "use another -o than for N = 0)")
     q.add_argument("--cells", type=int, default=PROTOCOL["cells"],
                    help=f"periods of the patch in x and in z (default {PROTOCOL['cells']})")
     q.add_argument("--results", default=None, help="results directory (default: results/)")
