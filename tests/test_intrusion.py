@@ -194,13 +194,14 @@ def test_the_exit_bracket_of_lowered_runs_leaves_full_patches_out():
     rows = [row("rises", 50.0, 51.0, 2.0), row("rises", 80.0, 82.0, 2.0),
             row("holds", 90.0, 91.0, 2.0), row("holds", 95.0, 96.0, 2.0),
             row("holds", 20.0, 20.0, 4.0),                      # full: no air reaches it
-            row("holds", 30.0, 30.0, 1.0)]                      # in the mouth layer from the start
+            row("holds", 30.0, 30.0, 1.0),                      # in the mouth layer from the start
+            row("enters", 97.0, 95.0, 2.0), row("fills", 99.0, 90.0, 2.0)]
     t = intrusion.thresholds({"rows": rows})[("p", "g", "from 1")]
-    assert t == {"out_up_to": 0.8, "held_down_to": 0.91}
+    assert t == {"out_up_to": 0.8, "held_down_to": 0.91, "deeper_from": 0.97}
     rows = [row(r["outcome"], r["start"]["pressure"], r["end"]["pressure"],
                 r["start"]["depth_layers"], 9.0) for r in rows]
     assert intrusion.thresholds({"rows": rows}, "meniscus_pressure")[("p", "g", "from 1")] == \
-        pytest.approx({"out_up_to": 0.89, "held_down_to": 1.0})
+        pytest.approx({"out_up_to": 0.89, "held_down_to": 1.0, "deeper_from": 1.06})
 
 
 def test_a_short_study_runs_lowers_stores_and_refuses_another_protocol(tmp_path):

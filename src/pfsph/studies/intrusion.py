@@ -528,9 +528,10 @@ def thresholds(result, pressure="pressure") -> dict:
     wetting the floor, the largest at the end of a run that did not
     (``*_stays_up_to``) and the smallest that pushed one on (``*_from``,
     :func:`passing_pressures`); of a lowered start, the largest at the start of a run
-    whose liquid rose (``out_up_to``) and the smallest at the end of one whose liquid
+    whose liquid rose (``out_up_to``), the smallest at the end of one whose liquid
     held below the mouth layer (``held_down_to``; runs that started with every pit full
-    are left out: no air can reach them in an endless layer)."""
+    are left out: no air can reach them in an endless layer) and the smallest at the
+    start of one whose liquid went deeper (``deeper_from``)."""
     out = {}
     for r in result["rows"]:
         if r["status"] != "finished" or f"past_mouth_{pressure}" not in r:
@@ -544,6 +545,8 @@ def thresholds(result, pressure="pressure") -> dict:
             elif (r.get("outcome") == "holds"
                   and 2 - 1e-9 <= r["start"]["depth_layers"] < r["pit_layers"] - 1e-9):
                 o["held_down_to"] = min(end, o.get("held_down_to", math.inf))
+            elif r.get("outcome") in ("enters", "fills"):
+                o["deeper_from"] = min(r["start"][pressure] / p_c, o.get("deeper_from", math.inf))
             continue
         for what in ("past_mouth", "floor"):
             passed = r[f"{what}_{pressure}"]

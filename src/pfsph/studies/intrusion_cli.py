@@ -65,7 +65,8 @@ def format_study(result) -> str:
         else:
             lines.append(f"  {pattern} {grade}, lowered {start}: back out from up to "
                          f"{txt('out_up_to')}; held past the mouth layer down to "
-                         f"{txt('held_down_to')} (full patches left out)")
+                         f"{txt('held_down_to')} (full patches left out); goes deeper from "
+                         f"{txt('deeper_from')}")
     total = sum(r.get("wall_time") or 0 for r in result["rows"])
     lines.append(f"  wall time of the runs {total:.0f} s (this call: {result['study_wall_time_s']:.0f} s)")
     return "\n".join(lines)
