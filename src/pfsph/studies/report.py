@@ -140,7 +140,7 @@ def _intrusion_section(r, fig_dir) -> list[str]:
     png = intrusion.plot_study(r, fig_dir / f"{r['study']}.png")
     return _text_section(f"Capillary intrusion under a set pressure (not in the paper) — `{r['study']}`",
                          intrusion.format_study(r) + f"\ncommit `{(r.get('git_commit') or 'unknown')[:10]}`, "
-                         f"{r['date']}", [("depth in the pits against Delta P / p_c", png)], fig_dir)
+                         f"{r['date']}", [("depth in the pits against the meniscus pressure / p_c", png)], fig_dir)
 
 
 SECTIONS = (("surface_tension", _surface_tension_section),
