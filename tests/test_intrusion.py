@@ -314,3 +314,29 @@ def test_a_lowered_run_at_a_depth_never_reached_is_recorded_as_such(tmp_path):
     # the trunk kept every checkpoint (one with each snapshot) for the search
     assert len(list((tmp_path / "out" / "runs" / trunk["run"].split("/")[-1] / "checkpoints").glob("*.npz"))) > 2
     assert "not reached" in intrusion_cli.format_study(result)
+
+
+def test_the_layer_runs_with_the_calibrations_solid_density(tmp_path):
+    # a calibration made with the reference solid density gives its layer cases that
+    # mode (its s_sf gives theta_0 only with it), a name that says so, and a store that
+    # another mode may not join
+    reference = {**PARAMS, "solid_density": "reference"}
+    case, p_c = intrusion.intrusion_case("dual_rectangular", "fine", 1.0, reference,
+                                         tmp_path / "s.vtu", protocol={"press": "piston"})
+    assert case.model.solid_density == "reference"
+    assert case.name == "dual_rectangular_fine_piston_reference_p1"
+    plain, p_c_plain = intrusion.intrusion_case("dual_rectangular", "fine", 1.0, PARAMS,
+                                                tmp_path / "t.vtu")
+    assert plain.model.solid_density == "summation" and p_c == pytest.approx(p_c_plain)
+    with pytest.raises(CaseError, match="press = 'piston' needs"):
+        intrusion.intrusion_case("dual_rectangular", "fine", 1.0,
+                                 {**PARAMS, "solid_density": "extrapolated"},
+                                 tmp_path / "u.vtu", protocol={"press": "piston"})
+    protocol = {"cells": 2, "damped_until": 2e-4, "end_time": 2e-4, "layer_thickness": 3e-4}
+    kw = dict(protocol=protocol, progress=False, results_dir=tmp_path, name="intrusion_mode")
+    result = intrusion.run_study(tmp_path / "out", params=reference, ratios=(0.5,), **kw)
+    assert result["solid_density"] == "reference"
+    assert result["rows"][0]["run"].endswith("dual_rectangular_fine_reference_p0.5")
+    assert "reference (rho0, P = 0)" in intrusion_cli.format_study(result)
+    with pytest.raises(CaseError, match="solid_density = 'reference', this call's 'summation'"):
+        intrusion.run_study(tmp_path / "out", params=PARAMS, ratios=(0.5,), **kw)

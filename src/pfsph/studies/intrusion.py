@@ -44,6 +44,11 @@ left the mouths of straight deep pits therefore goes on to the floor.  ``press =
 (``[gravity] above``): the pits' liquid then weighs nothing, the meniscus pressure is
 Delta P, and it falls as liquid enters, so a meniscus can stop part way down.
 
+The solid density (``[model] solid_density``) is the calibration's
+(:func:`pfsph.studies.rough.calibrated_parameters`: that of its Table I study), so that
+s_sf gives the theta_0 p_c is computed with; runs with another mode than the summation
+are named ``..._<mode>_p<ratio>``.
+
 ``lower_at_depth`` N > 0 starts the lowered runs instead from the trunk's first
 checkpoint whose liquid is N layers down (the trunk keeps every checkpoint for it),
 with the flow stopped there: liquid caught on its way down, as a droplet's collapse
@@ -70,7 +75,7 @@ import numpy as np
 from ..case import CaseError, case_from_dict
 from ..integrator import sound_speed_limit
 from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, rough_surface_points
-from .common import STUDY_MAX_COMPRESSION, load_result, store_result
+from .common import STUDY_MAX_COMPRESSION, load_result, solid_density_of, store_result
 from .rough_paper import PAPER_PIT_DEPTH
 
 PATTERNS = ("dual_rectangular", "rectangular")
@@ -88,6 +93,9 @@ PRESSES = ("weight", "piston")
 LEGACY_PROTOCOL = {"pit_depth": PAPER_PIT_DEPTH, "press": "weight", "lower_at_depth": 0}
 #: solid under the pits' floors (lattice spacings); > h / dx
 SOLID_THICKNESS = 4
+#: the solid density modes a layer can be run with (``"extrapolated"`` has no
+#: ``[gravity] above``, see :mod:`pfsph.case`, so no piston)
+SOLID_DENSITIES = ("summation", "reference", "floored", "extrapolated")
 #: the keys of a stored row
 ROW_KEYS = ("pattern", "grade", "from_ratio", "ratio")
 
@@ -169,6 +177,12 @@ def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5
     if not (isinstance(at_depth, (int, np.integer)) and not isinstance(at_depth, bool)
             and at_depth >= 0):
         raise CaseError(f"lower_at_depth = {at_depth!r}: a whole number of lattice layers >= 0")
+    mode = solid_density_of_params(params)
+    if mode not in SOLID_DENSITIES:
+        raise CaseError(f"solid_density = {mode!r}: one of {', '.join(SOLID_DENSITIES)}")
+    if mode == "extrapolated" and p["press"] == "piston":
+        raise CaseError("press = 'piston' needs [gravity] above, which solid_density = "
+                        "'extrapolated' does not have: use press = 'weight'")
     geo = layer_surface(pattern, grade, dx, p["pit_depth"])
     sigma, theta = params["surface_tension"], params["hydrophobic"]["theta"]
     if sigma is None:
@@ -194,7 +208,7 @@ def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5
     every = max(1, int(2.5e-4 / (0.8 * sound_speed_limit(3.42 * dx, 4.5))))
     half = 0.5 * dx
     d = {
-        "case": {"name": name or _run_name(pattern, grade, ratio, p, dx)},
+        "case": {"name": name or _run_name(pattern, grade, ratio, p, dx, mode)},
         "resolution": {"lattice_spacing": dx},
         "forces": {"solid_fluid_strength": params["hydrophobic"]["solid_fluid_strength"],
                    "fluid_fluid_strength": params["fluid_fluid_strength"]},
@@ -226,7 +240,14 @@ def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5
                    "diagnostics_every": 50},
         "guard": {"max_compression": STUDY_MAX_COMPRESSION},
     }
+    if mode != "summation":
+        d["model"] = {"solid_density": mode}
     return case_from_dict(d), p_c
+
+
+def solid_density_of_params(params) -> str:
+    """The solid density of a calibration (``"summation"`` where it does not say)."""
+    return params.get("solid_density") or "summation"
 
 
 def pit_area_fraction(surface) -> float:
@@ -326,14 +347,17 @@ def outcome(start_layers, end) -> str:
     return "rises" if end["depth_layers"] <= start_layers - 1 + 1e-9 else "holds"
 
 
-def _run_name(pattern, grade, ratio, protocol=None, lattice_spacing=5e-5) -> str:
+def _run_name(pattern, grade, ratio, protocol=None, lattice_spacing=5e-5,
+              solid_density="summation") -> str:
     """``<pattern>_<grade>_p<ratio>``, with ``_H<n>dx`` before the ratio for pits of
-    another depth than the paper's and ``_piston`` for a piston press."""
+    another depth than the paper's, ``_piston`` for a piston press and ``_<mode>`` for
+    a solid density other than the summation."""
     p = {**PROTOCOL, **(protocol or {})}
     depth = "" if math.isclose(p["pit_depth"], PAPER_PIT_DEPTH, rel_tol=1e-9) else \
         f"_H{round(p['pit_depth'] / lattice_spacing)}dx"
     press = "_piston" if p["press"] == "piston" else ""
-    return f"{pattern}_{grade}{depth}{press}_p{ratio:g}"
+    mode = "" if solid_density == "summation" else f"_{solid_density}"
+    return f"{pattern}_{grade}{depth}{press}{mode}_p{ratio:g}"
 
 
 def _protocol_difference(old, payload) -> str | None:
@@ -343,6 +367,8 @@ def _protocol_difference(old, payload) -> str | None:
         a, b = old.get(key), payload[key]
         if a is None or not math.isclose(a, b, rel_tol=1e-9):
             return f"{key} = {a!r}, this call's {b!r}"
+    if solid_density_of(old) != payload["solid_density"]:
+        return f"solid_density = {solid_density_of(old)!r}, this call's {payload['solid_density']!r}"
     for key, value in payload["protocol"].items():
         have = old.get("protocol", {}).get(key, LEGACY_PROTOCOL.get(key))
         if isinstance(value, str) or isinstance(have, str):
@@ -451,7 +477,9 @@ def run_study(out_dir, *, params, patterns=("dual_rectangular",), grades=("fine"
                "fluid_fluid_strength": params["fluid_fluid_strength"],
                "solid_fluid_strength": params["hydrophobic"]["solid_fluid_strength"],
                "surface_tension": params["surface_tension"],
-               "contact_angle": params["hydrophobic"]["theta"], "protocol": p, "parameters": params}
+               "contact_angle": params["hydrophobic"]["theta"],
+               "solid_density": solid_density_of_params(params), "protocol": p,
+               "parameters": params}
     old = load_result(name, results_dir)
     if old is not None:
         why = _protocol_difference(old, payload)
@@ -464,7 +492,8 @@ def run_study(out_dir, *, params, patterns=("dual_rectangular",), grades=("fine"
     for pattern in patterns:
         for grade in grades:
             for ratio in ratios:
-                key = _run_name(pattern, grade, ratio, p, lattice_spacing)
+                key = _run_name(pattern, grade, ratio, p, lattice_spacing,
+                                payload["solid_density"])
                 case, p_c = intrusion_case(pattern, grade, ratio, params,
                                            out / "initial" / f"{key}.vtu",
                                            lattice_spacing=lattice_spacing, protocol=p, name=key)
@@ -488,7 +517,8 @@ def run_study(out_dir, *, params, patterns=("dual_rectangular",), grades=("fine"
     if lower_from is not None:
         for pattern in patterns:
             for grade in grades:
-                key = _run_name(pattern, grade, lower_from, p, lattice_spacing)
+                key = _run_name(pattern, grade, lower_from, p, lattice_spacing,
+                                payload["solid_density"])
                 if results[key]["status"] != "finished":
                     continue
                 at = f"_at{p['lower_at_depth']}" if p["lower_at_depth"] else ""

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from .common import new_figure, save_figure
+from .common import new_figure, save_figure, solid_density_label
 from .intrusion import PATTERNS, PRESSES, PROTOCOL, RATIOS, _label, run_study, thresholds
 from .rough_paper import PAPER_PIT_DEPTH
 
@@ -28,7 +28,8 @@ def format_study(result) -> str:
              f"(pits {depth * 1e3:g} mm = {round(depth / result['lattice_spacing'])} lattice "
              f"layers deep, {whose}), periodic, pressed by {press}; sigma = "
              f"{result['surface_tension'] * 1e3:.2f} mN/m, theta_0 = "
-             f"{result['contact_angle']:.1f} deg, s_sf = {result['solid_fluid_strength']:.4g} N; "
+             f"{result['contact_angle']:.1f} deg, s_sf = {result['solid_fluid_strength']:.4g} N, "
+             f"solid density {solid_density_label(result)}; "
              f"overdamped (tau = {p['damping_time']:g} s) to {p['damped_until'] * 1e3:g} ms, "
              f"free to {p['end_time'] * 1e3:g} ms; a lowered run (start 'from R1': a branch of "
              f"the run at R1{at}) is overdamped for {p['damped_until'] * 1e3:g} ms",
@@ -107,7 +108,10 @@ def add_parser(ssub) -> None:
                         "a droplet; not a study of the paper)")
     q.add_argument("-o", "--out", default="studies/intrusion")
     q.add_argument("--name", default="intrusion")
-    q.add_argument("--calibration", default="table1_calibrated_sff")
+    q.add_argument("--calibration", default="table1_calibrated_sff",
+                   help="the stored Table I study whose s_ff, s_sf (122.7 deg) and solid "
+                   "density the layer runs with (default table1_calibrated_sff; "
+                   "table1_solid_reference: the reference solid density)")
     q.add_argument("--patterns", nargs="+", default=["dual_rectangular"], choices=PATTERNS)
     q.add_argument("--grades", nargs="+", default=["fine"], choices=("fine", "medium", "coarse"))
     q.add_argument("--ratios", type=float, nargs="+", default=list(RATIOS),
@@ -141,7 +145,7 @@ def add_parser(ssub) -> None:
 
 def command(args) -> int:
     from .cli import _calibrated, run_and_print
-    params = _calibrated(args, summation_only=True)
+    params = _calibrated(args)
     if params is None:
         return 2
     protocol = {k: getattr(args, k) for k in PROTOCOL}
