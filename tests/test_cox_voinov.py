@@ -241,3 +241,25 @@ def test_immersion_study_shares_one_settled_pool(tmp_path):
     text = cox_voinov.format_study(result)
     assert "advancing angle" in text and "alpha (advancing) = (not enough runs)" in text
     assert "alpha (receding)" not in text            # no receding run in this study
+
+
+def test_the_pool_runs_with_the_calibrations_solid_density(tmp_path):
+    # a calibration made with the reference solid density: its s_sf gives theta_0 only
+    # with that mode, so the plate, the floor and every run of the study take it
+    from pfsph.case import load_case
+    from pfsph.studies import cox_voinov
+    assert withdrawal_case(0.0, 1e-6).model.solid_density == "summation"
+    assert withdrawal_case(0.0, 1e-6, solid_density="reference").model.solid_density == "reference"
+    params = {"fluid_fluid_strength": 7e-6, "surface_tension": 0.072, "lattice_spacing": 1e-4,
+              "solid_density": "reference",
+              "hydrophobic": {"solid_fluid_strength": 2e-6, "theta": 121.6, "verified": True}}
+    result = cox_voinov.run_study(
+        tmp_path / "cv", params=params, capillary_numbers=(0.0, 0.02), wettability="hydrophobic",
+        lattice_spacing=1e-4, progress=False, results_dir=tmp_path, pool_length=1.2e-3,
+        depth_z=1.2e-3, pool_depth=1.5e-3, plate_thickness=4e-4, plate_clearance=4e-4,
+        duration=1e-4, settle_duration=1e-4, settle_time=5e-5)
+    runs = [tmp_path / "cv" / "stage1" / "runs" / "Ca0",
+            *(tmp_path / "cv" / "stage2" / "runs" / k for k in ("Ca0", "Ca0.02"))]
+    assert [load_case(r / "case.toml").model.solid_density for r in runs] == ["reference"] * 3
+    assert result["solid_density"] == "reference"
+    assert "solid density reference (rho0, P = 0)" in cox_voinov.format_study(result)

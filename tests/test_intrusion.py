@@ -13,7 +13,7 @@ from scipy.spatial import cKDTree
 from pfsph.case import CaseError
 from pfsph.io.vtk import read_snapshot
 from pfsph.rough import critical_pressure
-from pfsph.studies import intrusion, intrusion_cli
+from pfsph.studies import intrusion, intrusion_cli, intrusion_measure
 
 DX = 5e-5
 PARAMS = {"fluid_fluid_strength": 5.338e-6, "surface_tension": 0.0759, "lattice_spacing": DX,
@@ -55,7 +55,7 @@ def test_deeper_pits_add_solid_layers_to_the_blocks_only_and_name_their_runs(tmp
         PARAMS["hydrophobic"]["theta"]), rel=1e-12)
     snap = read_snapshot(tmp_path / "s.vtu")
     fl = np.asarray(snap.fields["kind"]) == 0
-    assert intrusion.measure_state(snap.positions[fl], snap.positions[~fl], case)["pit_layers"] == 8
+    assert intrusion_measure.measure_state(snap.positions[fl], snap.positions[~fl], case)["pit_layers"] == 8
     assert intrusion.intrusion_case("dual_rectangular", "fine", 1.0, PARAMS, tmp_path / "t.vtu")[0] \
         .name == "dual_rectangular_fine_p1"                   # the paper's depth: the old names
     with pytest.raises(CaseError, match="whole number of lattice spacings"):
@@ -82,7 +82,7 @@ def test_the_body_force_gives_the_start_ratio_times_p_c(tmp_path, pattern, ratio
     case, p_c = intrusion.intrusion_case(pattern, "fine", ratio, PARAMS, tmp_path / "s.vtu")
     snap = read_snapshot(tmp_path / "s.vtu")
     fluid = np.asarray(snap.fields["kind"]) == 0
-    m = intrusion.measure_state(snap.positions[fluid], snap.positions[~fluid], case)
+    m = intrusion_measure.measure_state(snap.positions[fluid], snap.positions[~fluid], case)
     assert m["pressure"] == pytest.approx(ratio * p_c, rel=1e-12, abs=1e-12)
     assert case.gravity[0] == case.gravity[2] == 0 and case.gravity[1] <= 0
     assert m["depth_layers"] == 0.0 and m["wet_fraction"] == 0.0 and m["floor_fraction"] == 0.0
@@ -99,11 +99,11 @@ def test_the_body_force_gives_the_start_ratio_times_p_c(tmp_path, pattern, ratio
 def test_the_meniscus_pressure_adds_the_pits_liquid_over_their_area(tmp_path, pattern, pit_share):
     case, p_c = intrusion.intrusion_case(pattern, "fine", 1.0, PARAMS, tmp_path / "s.vtu")
     body = next(b for b in case.bodies if b.kind == "rough_surface")
-    assert intrusion.pit_area_fraction(body) == pytest.approx(pit_share, rel=1e-12)
+    assert intrusion_measure.pit_area_fraction(body) == pytest.approx(pit_share, rel=1e-12)
     snap = read_snapshot(tmp_path / "s.vtu")
     is_fluid = np.asarray(snap.fields["kind"]) == 0
     fluid, solid = snap.positions[is_fluid].copy(), snap.positions[~is_fluid]
-    empty = intrusion.measure_state(fluid, solid, case)
+    empty = intrusion_measure.measure_state(fluid, solid, case)
     assert empty["meniscus_pressure"] == pytest.approx(empty["pressure"], rel=1e-12)
     # move the top 40 particles into a pit column 1-3 layers under the tops: the mouth
     # plane carries their weight no more, the pits' liquid does over the pits' area
@@ -112,7 +112,7 @@ def test_the_meniscus_pressure_adds_the_pits_liquid_over_their_area(tmp_path, pa
     fluid[top, 1] = -DX * (1 + np.arange(40) % 3)
     weight = case.resolution.particle_mass * abs(case.gravity[1])
     area = (case.domain.upper[0] - case.domain.lower[0]) * (case.domain.upper[2] - case.domain.lower[2])
-    m = intrusion.measure_state(fluid, solid, case)
+    m = intrusion_measure.measure_state(fluid, solid, case)
     assert empty["pressure"] - m["pressure"] == pytest.approx(40 * weight / area, rel=1e-9)
     assert m["meniscus_pressure"] - m["pressure"] == pytest.approx(40 * weight / (area * pit_share),
                                                                    rel=1e-9)
@@ -124,16 +124,16 @@ def test_a_piston_presses_the_liquid_above_the_mouth_plane_only(tmp_path):
     # under the pits (their meniscus pressure is Delta P)
     case, p_c = intrusion.intrusion_case("dual_rectangular", "fine", 1.0, PARAMS, tmp_path / "s.vtu",
                                          protocol={"press": "piston"})
-    assert case.gravity_above == pytest.approx(intrusion.mouth_plane(DX))
+    assert case.gravity_above == pytest.approx(intrusion_measure.mouth_plane(DX))
     assert case.name == "dual_rectangular_fine_piston_p1"
     snap = read_snapshot(tmp_path / "s.vtu")
     is_fluid = np.asarray(snap.fields["kind"]) == 0
     fluid, solid = snap.positions[is_fluid].copy(), snap.positions[~is_fluid]
-    assert intrusion.measure_state(fluid, solid, case)["pressure"] == pytest.approx(p_c, rel=1e-12)
+    assert intrusion_measure.measure_state(fluid, solid, case)["pressure"] == pytest.approx(p_c, rel=1e-12)
     top = np.argsort(fluid[:, 1])[-40:]
     fluid[top] = [2e-4 + 0.5 * DX, 0.0, 0.0]
     fluid[top, 1] = -DX * (1 + np.arange(40) % 3)
-    m = intrusion.measure_state(fluid, solid, case)
+    m = intrusion_measure.measure_state(fluid, solid, case)
     assert m["meniscus_pressure"] == m["pressure"] < p_c
     with pytest.raises(CaseError, match="press = 'spring'"):
         intrusion.intrusion_case("dual_rectangular", "fine", 1.0, PARAMS, tmp_path / "t.vtu",
@@ -156,7 +156,7 @@ def _state(depth, floor=0.0, layers=4):
     (4, _state(4.0, 1.0), "holds"),      # full from the start
 ])
 def test_the_outcome_compares_the_end_with_the_start(start, end, expected):
-    assert intrusion.outcome(start, end) == expected
+    assert intrusion_measure.outcome(start, end) == expected
 
 
 def test_the_passing_pressures_are_those_before_the_liquid_went_on():
@@ -164,21 +164,21 @@ def test_the_passing_pressures_are_those_before_the_liquid_went_on():
         return {"depth_layers": depth, "floor_fraction": floor, "pressure": pressure, "pit_layers": 4}
     history = [h(0, 0, 300), h(1, 0, 290), h(1, 0, 288), h(2, 0, 280), h(4, 0.3, 262),
                h(4, 0.8, 250), h(4, 0.9, 249)]
-    assert intrusion.passing_pressures(history, 0) == {"past_mouth_pressure": 288,
+    assert intrusion_measure.passing_pressures(history, 0) == {"past_mouth_pressure": 288,
                                                        "floor_pressure": 262}
-    assert intrusion.passing_pressures(history[:3], 0) == {"past_mouth_pressure": None,
+    assert intrusion_measure.passing_pressures(history[:3], 0) == {"past_mouth_pressure": None,
                                                            "floor_pressure": None}
     # from a start two layers deep, "past" means a layer deeper than the start
-    assert intrusion.passing_pressures(history[3:], 2)["past_mouth_pressure"] == 280
+    assert intrusion_measure.passing_pressures(history[3:], 2)["past_mouth_pressure"] == 280
     rows = [{"status": "finished", "pattern": "p", "grade": "g", "from_ratio": None,
              "critical_pressure": 250.0, "end": {"pressure": end}, "past_mouth_pressure": mouth,
              "floor_pressure": floor}
             for end, mouth, floor in ((200.0, None, None), (230.0, 240.0, None),
                                       (240.0, 260.0, 270.0), (245.0, 250.0, 255.0))]
-    t = intrusion.thresholds({"rows": rows})[("p", "g", "empty")]
+    t = intrusion_measure.thresholds({"rows": rows})[("p", "g", "empty")]
     assert t == {"past_mouth_stays_up_to": 0.8, "past_mouth_from": 0.96,
                  "floor_stays_up_to": 0.92, "floor_from": 1.02}
-    assert intrusion.passing_pressures(
+    assert intrusion_measure.passing_pressures(
         [{**x, "meniscus_pressure": x["pressure"] + 10} for x in history], 0, "meniscus_pressure") == {
         "past_mouth_meniscus_pressure": 298, "floor_meniscus_pressure": 272}
 
@@ -196,11 +196,11 @@ def test_the_exit_bracket_of_lowered_runs_leaves_full_patches_out():
             row("holds", 20.0, 20.0, 4.0),                      # full: no air reaches it
             row("holds", 30.0, 30.0, 1.0),                      # in the mouth layer from the start
             row("enters", 97.0, 95.0, 2.0), row("fills", 99.0, 90.0, 2.0)]
-    t = intrusion.thresholds({"rows": rows})[("p", "g", "from 1")]
+    t = intrusion_measure.thresholds({"rows": rows})[("p", "g", "from 1")]
     assert t == {"out_up_to": 0.8, "held_down_to": 0.91, "deeper_from": 0.97}
     rows = [row(r["outcome"], r["start"]["pressure"], r["end"]["pressure"],
                 r["start"]["depth_layers"], 9.0) for r in rows]
-    assert intrusion.thresholds({"rows": rows}, "meniscus_pressure")[("p", "g", "from 1")] == \
+    assert intrusion_measure.thresholds({"rows": rows}, "meniscus_pressure")[("p", "g", "from 1")] == \
         pytest.approx({"out_up_to": 0.89, "held_down_to": 1.0, "deeper_from": 1.06})
 
 
@@ -290,7 +290,7 @@ def test_the_branch_point_at_depth_is_the_first_checkpoint_so_deep(tmp_path):
     for n, layers in enumerate((0, 1, 3, 2)):
         np.savez(run / "checkpoints" / f"checkpoint_{100 * n:08d}.npz", fluid_pos=filled(layers),
                  solid_pos=solid, time=1e-3 * n, step_count=100 * n)
-    depth = [intrusion.measure_state(filled(k), solid, case)["depth_layers"] for k in (1, 2, 3)]
+    depth = [intrusion_measure.measure_state(filled(k), solid, case)["depth_layers"] for k in (1, 2, 3)]
     assert depth == [1.0, 2.0, 3.0]
     assert intrusion.branch_point(run, case, 2).name == "checkpoint_00000200.npz"   # 3 >= 2
     assert intrusion.branch_point(run, case, 1).name == "checkpoint_00000100.npz"

@@ -232,7 +232,7 @@ def main(args) -> int:
     if args.command == "study" and args.which == "cox-voinov":
         from . import cox_voinov
         from .common import DEFAULT_RESULTS_DIR
-        params = _calibrated(args, summation_only=True)
+        params = _calibrated(args)
         if params is None:
             return 2
         kw = {"capillary_numbers": tuple(args.capillary_numbers)} if args.capillary_numbers else {}

@@ -35,7 +35,8 @@ import numpy as np
 
 from ..case import case_from_dict
 from ..integrator import sound_speed_limit
-from .common import STUDY_MAX_COMPRESSION, linear_fit, new_figure, save_figure, store_result
+from .common import (STUDY_MAX_COMPRESSION, linear_fit, new_figure, save_figure, solid_density_label,
+                     solid_density_of, store_result)
 
 PAPER_ALPHA = 0.9469
 # theta_0^3 - theta_r^3 ~ 9 Ca ln(L / l_micro) with ln ~ 3-5 here: below Ca ~ 0.004 the
@@ -55,14 +56,16 @@ IMMERSION_FLOOR_GAP = 6
 def withdrawal_case(speed, solid_fluid_strength, *, fluid_fluid_strength=None, lattice_spacing=5e-5,
                     pool_length=2.4e-3, pool_depth=POOL_DEPTH, depth_z=6e-4, plate_thickness=2e-4,
                     plate_clearance=3e-4, plate_above_pool=1e-3, duration=None, name=None,
-                    initial_snapshot=None, settle_time=4e-3, viscosity=None):
+                    initial_snapshot=None, settle_time=4e-3, viscosity=None,
+                    solid_density="summation"):
     """The plate-withdrawal case at plate speed ``speed`` (m/s, upward; < 0: the plate
     is pushed into the pool).  The plate's lower edge starts ``plate_clearance`` above
     the floor, its top ``plate_above_pool`` above the pool surface.  Default duration:
     6 ms or 1.2 mm of travel, whichever is longer, but at most the travel that keeps
     the lower edge 0.6 mm under the pool surface (withdrawal) or
     ``IMMERSION_FLOOR_GAP`` lattice spacings above the floor (immersion).
-    ``viscosity`` (Pa s): the liquid's, when not the default (see :func:`run_study`)."""
+    ``viscosity`` (Pa s): the liquid's, when not the default (see :func:`run_study`).
+    ``solid_density``: the ``[model]`` solid density of the plate and the floor."""
     dx = lattice_spacing
     if pool_depth - plate_clearance < 6e-4:
         raise ValueError(f"plate_clearance = {plate_clearance:g} m in a pool {pool_depth:g} m deep: "
@@ -122,6 +125,8 @@ def withdrawal_case(speed, solid_fluid_strength, *, fluid_fluid_strength=None, l
         d["forces"]["fluid_fluid_strength"] = fluid_fluid_strength
     if viscosity is not None:
         d["material"] = {"viscosity": viscosity}
+    if solid_density != "summation":
+        d["model"] = {"solid_density": solid_density}
     if initial_snapshot is not None:
         d["initial"] = {"snapshot": str(initial_snapshot)}
     return case_from_dict(d)
@@ -213,7 +218,9 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
     Ca = 0.004-0.032, Re = v L / nu is 10^2-10^3 and the meniscus needs L^2 / nu ~ 0.2 s
     to reach steady state.  A factor of 100 (a glycerol-like liquid) gives the same Ca
     at 100 x lower speeds, Re < 1e-3, and a steady state within ~ 10 ms; sigma and
-    theta_0 do not depend on viscosity."""
+    theta_0 do not depend on viscosity.  The solid density is the calibration's
+    (``params["solid_density"]``, that of its Table I study: its s_sf gives theta_0 with
+    that mode only)."""
     from ..sweep import run_sweep, sweep_from_cases
     from .rough import calibrated_parameters
     params = params or calibrated_parameters(results_dir)
@@ -221,6 +228,9 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
     ssf = params[wettability]["solid_fluid_strength"]
     from ..run import list_snapshots
     sff = params["fluid_fluid_strength"]
+    mode = params.get("solid_density") or "summation"
+    if mode != "summation":
+        case_options["solid_density"] = mode
     out = Path(out_dir)
     t0 = time.perf_counter()
     moving_duration = case_options.pop("duration", None)      # None: per speed (withdrawal_case)
@@ -291,7 +301,7 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
             all(t < sign * static[0]["theta"] for t in thetas)
     payload = {"lattice_spacing": lattice_spacing, "parameters": params, "wettability": wettability,
                "monotonic": monotonic["receding"], "viscosity_factor": viscosity_factor,
-               "viscosity": mu, "rows": rows, "settle": settle_row, "fit": fits["receding"],
+               "viscosity": mu, "solid_density": mode, "rows": rows, "settle": settle_row, "fit": fits["receding"],
                "theta_0_from": "stage-2 control run, plate at rest", "paper_alpha": PAPER_ALPHA,
                "study_wall_time_s": time.perf_counter() - t0}
     if immersion:
@@ -306,7 +316,9 @@ def format_study(result) -> str:
              f"{result['parameters'][result['wettability']]['solid_fluid_strength']:.4g} N, "
              f"viscosity {result['viscosity'] * 1e3:.4g} mPa s"
              + ("" if result.get("viscosity_factor", 1.0) == 1.0 else
-                f" = {result['viscosity_factor']:g} x water's") + ")",
+                f" = {result['viscosity_factor']:g} x water's")
+             + ("" if solid_density_of(result) == "summation" else
+                f", solid density {solid_density_label(result)}") + ")",
              "  Ca        v [m/s]   theta [deg] (std)"]
     for r in result["rows"]:
         th = "failed" if r["theta"] is None else f"{r['theta']:.2f} ({r['theta_std']:.2f})"

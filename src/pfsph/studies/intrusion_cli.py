@@ -6,7 +6,8 @@ import math
 from pathlib import Path
 
 from .common import new_figure, save_figure, solid_density_label
-from .intrusion import PATTERNS, PRESSES, PROTOCOL, RATIOS, _label, run_study, thresholds
+from .intrusion import PATTERNS, PRESSES, PROTOCOL, RATIOS, run_study
+from .intrusion_measure import start_label, thresholds
 from .rough_paper import PAPER_PIT_DEPTH
 
 
@@ -41,7 +42,7 @@ def format_study(result) -> str:
              f"{'wall s':>6s}"]
     for r in result["rows"]:
         head = (f"  {r['pattern'] + ' ' + r['grade']:24s} {r['critical_pressure']:6.1f} "
-                f"{_label(r):>8s} {r['ratio']:6.2f} ")
+                f"{start_label(r):>8s} {r['ratio']:6.2f} ")
         if r["status"] != "finished":
             lines.append(head + f"{r['status']}: {r.get('message')}")
             continue
@@ -86,7 +87,7 @@ def plot_study(result, png) -> Path:
     groups = {}
     for r in result["rows"]:
         if r["status"] == "finished":
-            groups.setdefault((r["pattern"], r["grade"], _label(r)), []).append(r)
+            groups.setdefault((r["pattern"], r["grade"], start_label(r)), []).append(r)
     for n, ((pattern, grade, start), rows) in enumerate(sorted(groups.items())):
         rows.sort(key=lambda r: r["ratio"])
         x = [r["end"].get("meniscus_pressure", r["end"]["pressure"]) / r["critical_pressure"]

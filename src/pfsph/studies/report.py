@@ -82,7 +82,7 @@ def _text_section(title, text, figures, fig_dir) -> list[str]:
 
 
 def _rough_section(r, fig_dir) -> list[str]:
-    from . import resolution, rough, rough_figures, rough_tables
+    from . import resolution, rough_figures, rough_tables
     name = r["study"]
     # the printed tables end with their wall time (rough_tables.wall_time_line)
     head = (f"commit `{(r.get('git_commit') or 'unknown')[:10]}`, {r['date']}; the runs' wall "
