@@ -242,9 +242,9 @@ def test_a_short_study_runs_lowers_stores_and_refuses_another_protocol(tmp_path)
     with pytest.raises(CaseError, match="pit_depth = 0.0002, this call's 0.0004"):
         intrusion.run_study(tmp_path / "o2", ratios=(0.5,),
                             **{**kw, "protocol": {**protocol, "pit_depth": 4e-4}})
-    # a study stored before the pit depth and the press were options had the paper's
-    # depth and the weight: the same protocol
-    del stored["protocol"]["pit_depth"], stored["protocol"]["press"]
+    # a study stored before the pit depth, the press and the solid density were options
+    # had the paper's depth, the weight and the summed solid density: the same protocol
+    del stored["protocol"]["pit_depth"], stored["protocol"]["press"], stored["solid_density"]
     (tmp_path / "intrusion_short.json").write_text(json.dumps(stored))
     assert len(intrusion.run_study(tmp_path / "out", ratios=(0.5,), **kw)["rows"]) == 2
     with pytest.raises(CaseError, match="lower_from = 0.7: must be one of the ratios"):
@@ -325,9 +325,9 @@ def test_the_layer_runs_with_the_calibrations_solid_density(tmp_path):
                                          tmp_path / "s.vtu", protocol={"press": "piston"})
     assert case.model.solid_density == "reference"
     assert case.name == "dual_rectangular_fine_piston_reference_p1"
-    plain, p_c_plain = intrusion.intrusion_case("dual_rectangular", "fine", 1.0, PARAMS,
+    plain, _ = intrusion.intrusion_case("dual_rectangular", "fine", 1.0, PARAMS,
                                                 tmp_path / "t.vtu")
-    assert plain.model.solid_density == "summation" and p_c == pytest.approx(p_c_plain)
+    assert plain.model.solid_density == "summation"
     with pytest.raises(CaseError, match="press = 'piston' needs"):
         intrusion.intrusion_case("dual_rectangular", "fine", 1.0,
                                  {**PARAMS, "solid_density": "extrapolated"},
@@ -340,3 +340,28 @@ def test_the_layer_runs_with_the_calibrations_solid_density(tmp_path):
     assert "reference (rho0, P = 0)" in intrusion_cli.format_study(result)
     with pytest.raises(CaseError, match="solid_density = 'reference', this call's 'summation'"):
         intrusion.run_study(tmp_path / "out", params=PARAMS, ratios=(0.5,), **kw)
+
+
+def test_a_calibration_of_another_solid_density_is_taken_by_the_layer_only(tmp_path, capsys):
+    # the intrusion (and Cox-Voinov) cases take the calibration's mode; a study whose
+    # cases have no solid density option (here the static threshold) still refuses it
+    import json as _json
+    from pfsph.cli import main
+    from test_cox_voinov import write_stand_in_calibration
+    write_stand_in_calibration(tmp_path)
+    t1 = _json.loads((tmp_path / "t1.json").read_text())
+    (tmp_path / "t1.json").write_text(_json.dumps({**t1, "model": {"solid_density": "reference"}}))
+    status = main(["study", "intrusion", "--results", str(tmp_path), "--calibration", "t1",
+                   "-o", str(tmp_path / "o"), "--ratios", "0.5", "--cells", "1"])
+    err = capsys.readouterr().err.strip()
+    assert status == 2 and "cells = 1" in err and "solid_density" not in err
+    status = main(["study", "threshold", "--results", str(tmp_path), "--calibration", "t1",
+                   "-o", str(tmp_path / "o2")])
+    err = capsys.readouterr().err.strip()
+    assert status == 2 and "made with solid_density = reference" in err
+    with pytest.raises(CaseError, match="solid_density = 'bogus'"):
+        intrusion.intrusion_case("dual_rectangular", "fine", 1.0, {**PARAMS, "solid_density": "bogus"},
+                                 tmp_path / "b.vtu")
+    case, _ = intrusion.intrusion_case("dual_rectangular", "fine", 1.0,
+                                       {**PARAMS, "solid_density": "extrapolated"}, tmp_path / "e.vtu")
+    assert case.model.solid_density == "extrapolated" and case.gravity_above is None

@@ -228,7 +228,7 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
     ssf = params[wettability]["solid_fluid_strength"]
     from ..run import list_snapshots
     sff = params["fluid_fluid_strength"]
-    mode = params.get("solid_density") or "summation"
+    mode = solid_density_of(params)
     if mode != "summation":
         case_options["solid_density"] = mode
     out = Path(out_dir)

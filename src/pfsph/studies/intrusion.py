@@ -75,6 +75,7 @@ import numpy as np
 
 from ..case import CaseError, case_from_dict
 from ..integrator import sound_speed_limit
+from ..physics import SOLID_DENSITY_MODES
 from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, rough_surface_points
 from .common import STUDY_MAX_COMPRESSION, load_result, solid_density_of, store_result
 from .intrusion_measure import (SOLID_THICKNESS, measure_run, measure_state, mouth_plane,
@@ -95,8 +96,8 @@ PRESSES = ("weight", "piston")
 #: what a study stored before a protocol key existed had
 LEGACY_PROTOCOL = {"pit_depth": PAPER_PIT_DEPTH, "press": "weight", "lower_at_depth": 0}
 #: the solid density modes a layer can be run with (``"extrapolated"`` has no
-#: ``[gravity] above``, see :mod:`pfsph.case`, so no piston)
-SOLID_DENSITIES = ("summation", "reference", "floored", "extrapolated")
+#: ``[gravity] above``, see :mod:`pfsph.case_file`, so no piston)
+SOLID_DENSITIES = tuple(SOLID_DENSITY_MODES)
 #: the keys of a stored row
 ROW_KEYS = ("pattern", "grade", "from_ratio", "ratio")
 
@@ -173,7 +174,7 @@ def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5
     if not (isinstance(at_depth, (int, np.integer)) and not isinstance(at_depth, bool)
             and at_depth >= 0):
         raise CaseError(f"lower_at_depth = {at_depth!r}: a whole number of lattice layers >= 0")
-    mode = solid_density_of_params(params)
+    mode = solid_density_of(params)
     if mode not in SOLID_DENSITIES:
         raise CaseError(f"solid_density = {mode!r}: one of {', '.join(SOLID_DENSITIES)}")
     if mode == "extrapolated" and p["press"] == "piston":
@@ -241,10 +242,6 @@ def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5
     return case_from_dict(d), p_c
 
 
-def solid_density_of_params(params) -> str:
-    """The solid density of a calibration (``"summation"`` where it does not say)."""
-    return params.get("solid_density") or "summation"
-
 
 def _run_name(pattern, grade, ratio, protocol=None, lattice_spacing=5e-5,
               solid_density="summation") -> str:
@@ -260,14 +257,15 @@ def _run_name(pattern, grade, ratio, protocol=None, lattice_spacing=5e-5,
 
 
 def _protocol_difference(old, payload) -> str | None:
-    """What makes a stored study another experiment than this call (None: the same)."""
+    """What makes a stored study another experiment than this call (None: the same);
+    the solid density first (another mode comes with another calibration's s_sf)."""
+    if solid_density_of(old) != payload["solid_density"]:
+        return f"solid_density = {solid_density_of(old)!r}, this call's {payload['solid_density']!r}"
     for key in ("lattice_spacing", "fluid_fluid_strength", "solid_fluid_strength",
                 "surface_tension", "contact_angle"):
         a, b = old.get(key), payload[key]
         if a is None or not math.isclose(a, b, rel_tol=1e-9):
             return f"{key} = {a!r}, this call's {b!r}"
-    if solid_density_of(old) != payload["solid_density"]:
-        return f"solid_density = {solid_density_of(old)!r}, this call's {payload['solid_density']!r}"
     for key, value in payload["protocol"].items():
         have = old.get("protocol", {}).get(key, LEGACY_PROTOCOL.get(key))
         if isinstance(value, str) or isinstance(have, str):
@@ -377,7 +375,7 @@ def run_study(out_dir, *, params, patterns=("dual_rectangular",), grades=("fine"
                "solid_fluid_strength": params["hydrophobic"]["solid_fluid_strength"],
                "surface_tension": params["surface_tension"],
                "contact_angle": params["hydrophobic"]["theta"],
-               "solid_density": solid_density_of_params(params), "protocol": p,
+               "solid_density": solid_density_of(params), "protocol": p,
                "parameters": params}
     old = load_result(name, results_dir)
     if old is not None:
