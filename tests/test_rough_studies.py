@@ -162,7 +162,7 @@ def test_calibrated_parameters_interpolate_or_take_the_verified_runs(tmp_path):
     assert rough.calibrated_parameters(tmp_path, "t1ref")["solid_density"] == "reference"
 
 
-@pytest.mark.parametrize("study", ["tanner", "cox-voinov", "threshold"])
+@pytest.mark.parametrize("study", ["tanner", "threshold"])
 def test_summation_only_studies_refuse_a_reference_calibration(study, tmp_path, capsys):
     from pfsph.cli import main
     _calibration(tmp_path, "t1ref", surface_tension=False, solid_density="reference")
@@ -170,6 +170,18 @@ def test_summation_only_studies_refuse_a_reference_calibration(study, tmp_path, 
                  "--calibration", "t1ref"]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "solid_density = reference" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_cox_voinov_takes_a_reference_calibration_but_needs_its_surface_tension(tmp_path, capsys):
+    # the pool runs with the calibration's solid density (test_cox_voinov); Ca = mu v /
+    # sigma, so a calibration without sigma is refused in one line before any run
+    from pfsph.cli import main
+    _calibration(tmp_path, "t1ref", surface_tension=False, solid_density="reference")
+    assert main(["study", "cox-voinov", "--results", str(tmp_path), "-o", str(tmp_path / "o"),
+                 "--calibration", "t1ref"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "no surface tension" in err and "solid_density" not in err
     assert not (tmp_path / "o").exists()
 
 

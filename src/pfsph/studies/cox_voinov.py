@@ -225,6 +225,9 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
     from .rough import calibrated_parameters
     params = params or calibrated_parameters(results_dir)
     sigma = params["surface_tension"]
+    if sigma is None:          # Ca = mu v / sigma needs it
+        raise ValueError("the calibration has no surface tension at its s_ff: run 'pfsph "
+                         "calibrate surface-tension --target 73.14' first")
     ssf = params[wettability]["solid_fluid_strength"]
     from ..run import list_snapshots
     sff = params["fluid_fluid_strength"]
