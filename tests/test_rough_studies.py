@@ -160,6 +160,13 @@ def test_calibrated_parameters_interpolate_or_take_the_verified_runs(tmp_path):
     _store(tmp_path, "t1ref", {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows,
                                "model": {"solid_density": "reference"}})
     assert rough.calibrated_parameters(tmp_path, "t1ref")["solid_density"] == "reference"
+    # a target outside the measured curve takes its nearest end, with that end's
+    # measured angle (Eq. 30's p_c uses it), not the target's
+    _store(tmp_path, "t1short", {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6,
+                                 "rows": [{"solid_fluid_strength": 4.6e-7, "theta": 124.9}]})
+    p = rough.calibrated_parameters(tmp_path, "t1short")
+    assert p["hydrophobic"] == {"solid_fluid_strength": 4.6e-7, "theta": 124.9, "verified": False}
+    assert p["hydrophilic"]["theta"] == 124.9
 
 
 @pytest.mark.parametrize("study", ["tanner", "threshold"])

@@ -64,7 +64,8 @@ TARGET_PHOBIC, TARGET_PHILIC = 122.7, 84.7
 def calibrated_parameters(results_dir=None, source="table1_calibrated_sff") -> dict:
     """s_ff, sigma and the hydrophobic / hydrophilic s_sf with their theta_0, from the
     stored studies: the Table I study ``source`` (run at the calibrated s_ff), its
-    interpolated s_sf for 122.7 and 84.7 deg, and the verification runs of
+    interpolated s_sf for 122.7 and 84.7 deg (a target outside its curve: the nearest
+    measured strength with its measured angle), and the verification runs of
     ``pfsph calibrate contact-angle --from SOURCE`` where they exist; also the solid
     density mode the Table I study ran with (``solid_density``)."""
     from .cli import invert_angle
@@ -88,12 +89,14 @@ def calibrated_parameters(results_dir=None, source="table1_calibrated_sff") -> d
             out[label] = {"solid_fluid_strength": row["solid_fluid_strength"],
                           "theta": row["theta"], "verified": True}
         else:
+            theta = target
             try:
                 s = invert_angle(t1["rows"], target)
-            except ValueError:       # target outside the curve: the nearest end
+            except ValueError:       # target outside the curve: the nearest end, its angle
                 rows = [r for r in t1["rows"] if r["theta"] is not None]
-                s = min(rows, key=lambda r: abs(r["theta"] - target))["solid_fluid_strength"]
-            out[label] = {"solid_fluid_strength": s, "theta": target, "verified": False}
+                nearest = min(rows, key=lambda r: abs(r["theta"] - target))
+                s, theta = nearest["solid_fluid_strength"], nearest["theta"]
+            out[label] = {"solid_fluid_strength": s, "theta": theta, "verified": False}
     return out
 
 
