@@ -231,9 +231,7 @@ def run_study(out_dir, *, params=None, capillary_numbers=CAPILLARY_NUMBERS, wett
     ssf = params[wettability]["solid_fluid_strength"]
     from ..run import list_snapshots
     sff = params["fluid_fluid_strength"]
-    mode = solid_density_of(params)
-    if mode != "summation":
-        case_options["solid_density"] = mode
+    mode = case_options["solid_density"] = solid_density_of(params)
     out = Path(out_dir)
     t0 = time.perf_counter()
     moving_duration = case_options.pop("duration", None)      # None: per speed (withdrawal_case)

@@ -75,7 +75,6 @@ import numpy as np
 
 from ..case import CaseError, case_from_dict
 from ..integrator import sound_speed_limit
-from ..physics import SOLID_DENSITY_MODES
 from ..rough import PAPER_SURFACES, RoughSurface, critical_pressure, rough_surface_points
 from .common import STUDY_MAX_COMPRESSION, load_result, solid_density_of, store_result
 from .intrusion_measure import (SOLID_THICKNESS, measure_run, measure_state, mouth_plane,
@@ -95,9 +94,6 @@ PROTOCOL = {"damping_time": 1e-4, "damped_until": 0.02, "end_time": 0.03,
 PRESSES = ("weight", "piston")
 #: what a study stored before a protocol key existed had
 LEGACY_PROTOCOL = {"pit_depth": PAPER_PIT_DEPTH, "press": "weight", "lower_at_depth": 0}
-#: the solid density modes a layer can be run with (``"extrapolated"`` has no
-#: ``[gravity] above``, see :mod:`pfsph.case_file`, so no piston)
-SOLID_DENSITIES = tuple(SOLID_DENSITY_MODES)
 #: the keys of a stored row
 ROW_KEYS = ("pattern", "grade", "from_ratio", "ratio")
 
@@ -174,10 +170,8 @@ def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5
     if not (isinstance(at_depth, (int, np.integer)) and not isinstance(at_depth, bool)
             and at_depth >= 0):
         raise CaseError(f"lower_at_depth = {at_depth!r}: a whole number of lattice layers >= 0")
-    mode = solid_density_of(params)
-    if mode not in SOLID_DENSITIES:
-        raise CaseError(f"solid_density = {mode!r}: one of {', '.join(SOLID_DENSITIES)}")
-    if mode == "extrapolated" and p["press"] == "piston":
+    mode = solid_density_of(params)            # checked with the case (case_file)
+    if mode == "extrapolated" and p["press"] == "piston":      # said in the study's terms
         raise CaseError("press = 'piston' needs [gravity] above, which solid_density = "
                         "'extrapolated' does not have: use press = 'weight'")
     geo = layer_surface(pattern, grade, dx, p["pit_depth"])
