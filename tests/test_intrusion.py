@@ -62,6 +62,35 @@ def test_deeper_pits_add_solid_layers_to_the_blocks_only_and_name_their_runs(tmp
         intrusion.layer_surface("dual_rectangular", "fine", DX, pit_depth=2.2e-4)
 
 
+def test_another_gap_and_block_width_change_the_lattice_p_c_and_the_names(tmp_path):
+    wide = intrusion.layer_surface("dual_rectangular", "fine", DX, gap=8 * DX, block_width=5 * DX)
+    assert (wide.gap, wide.width, wide.height) == pytest.approx((8 * DX, 5 * DX, 4 * DX))
+    fluid, solid = intrusion.layer_particles(wide, cells=2, layer_thickness=4e-4, lattice_spacing=DX)
+    # a period of 13 columns: 2 x 2 blocks of 5 x 5 columns of 4 + 1 + thickness particles
+    n = 2 * 13
+    assert len(fluid) == n * n * 8
+    assert len(solid) == 100 * (4 + 1 + intrusion.SOLID_THICKNESS) + \
+        (n * n - 100) * (1 + intrusion.SOLID_THICKNESS)
+    case, p_c = intrusion.intrusion_case("dual_rectangular", "fine", 1.0, PARAMS, tmp_path / "s.vtu",
+                                         protocol={"gap": 8 * DX, "block_width": 5 * DX})
+    assert case.name == "dual_rectangular_fine_d8dx_l5dx_p1"
+    assert p_c == pytest.approx(critical_pressure(PARAMS["surface_tension"],
+                                                  PARAMS["hydrophobic"]["theta"], 5 * DX, 8 * DX))
+    # the gap alone; the measured pits are the case's, 4 layers deep
+    case, _ = intrusion.intrusion_case("dual_rectangular", "fine", 1.0, PARAMS, tmp_path / "t.vtu",
+                                       protocol={"gap": 6 * DX})
+    assert case.name == "dual_rectangular_fine_d6dx_p1"
+    snap = read_snapshot(tmp_path / "t.vtu")
+    fl = np.asarray(snap.fields["kind"]) == 0
+    state = intrusion_measure.measure_state(snap.positions[fl], snap.positions[~fl], case)
+    assert state["pit_layers"] == 4 and state["wet_fraction"] == 0.0
+    for bad, needle in ((dict(gap=2.2e-4), "gap = 0.00022 m: must be a whole number"),
+                        (dict(block_width=-DX), "block_width = -5e-05: must be a positive"),
+                        (dict(gap=0.2 * DX), "whole number")):
+        with pytest.raises(CaseError, match=needle):
+            intrusion.layer_surface("dual_rectangular", "fine", DX, **bad)
+
+
 def test_the_capillary_pressure_is_eq_30_for_blocks_and_the_groove_balance_for_bars():
     blocks = intrusion.layer_surface("dual_rectangular", "fine", DX)
     bars = intrusion.layer_surface("rectangular", "fine", DX)
@@ -242,9 +271,14 @@ def test_a_short_study_runs_lowers_stores_and_refuses_another_protocol(tmp_path)
     with pytest.raises(CaseError, match="pit_depth = 0.0002, this call's 0.0004"):
         intrusion.run_study(tmp_path / "o2", ratios=(0.5,),
                             **{**kw, "protocol": {**protocol, "pit_depth": 4e-4}})
-    # a study stored before the pit depth, the press and the solid density were options
-    # had the paper's depth, the weight and the summed solid density: the same protocol
+    with pytest.raises(CaseError, match="gap = None, this call's 0.0003"):
+        intrusion.run_study(tmp_path / "o2", ratios=(0.5,),
+                            **{**kw, "protocol": {**protocol, "gap": 3e-4}})
+    # a study stored before the pit depth, the press, the solid density, the gap and the
+    # block width were options had the paper's depth, the weight, the summed solid
+    # density and the grade's shape: the same protocol
     del stored["protocol"]["pit_depth"], stored["protocol"]["press"], stored["solid_density"]
+    del stored["protocol"]["gap"], stored["protocol"]["block_width"]
     (tmp_path / "intrusion_short.json").write_text(json.dumps(stored))
     assert len(intrusion.run_study(tmp_path / "out", ratios=(0.5,), **kw)["rows"]) == 2
     with pytest.raises(CaseError, match="lower_from = 0.7: must be one of the ratios"):
@@ -256,6 +290,7 @@ def test_a_short_study_runs_lowers_stores_and_refuses_another_protocol(tmp_path)
     (["--lower-from", "0.5"], "go together"),
     (["--cells", "1"], "cells = 1"),
     (["--pit-depth", "2.2e-4"], "pit_depth = 0.00022 m: must be a whole number"),
+    (["--gap", "2.2e-4"], "gap = 0.00022 m: must be a whole number"),
 ])
 def test_the_cli_refuses_bad_requests_in_one_line_before_running(tmp_path, capsys, options, needle):
     from pfsph.cli import main

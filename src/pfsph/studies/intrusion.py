@@ -32,6 +32,11 @@ with the pits already part filled on the lattice is no substitute: the lattice s
 contracts by about 10 % in each direction as the liquid settles to its density, about
 1300 kg/m^3, and that alone pulls such liquid out of the pits.)
 
+``gap`` and ``block_width`` set the pits' width d and the blocks' (or bars') width l
+(whole numbers of lattice spacings; None: the grade's), so that the width of the pits
+in support radii, which Eq. 30 does not contain, can be varied at a fixed resolution;
+runs with either set are named ``..._d<n>dx_l<n>dx_p<ratio>``.
+
 ``pit_depth`` sets the blocks' or bars' height H (a whole number of lattice spacings;
 the paper's 0.2 mm by default; Eq. 30 does not depend on H).  The body force presses
 the liquid in the pits too: a layer of depth moves liquid of density rho from above
@@ -88,12 +93,13 @@ RATIOS = (0.5, 0.7, 0.85, 1.0, 1.15, 1.3, 1.5)
 #: H of the bars or blocks (the paper's 0.2 mm by default)
 PROTOCOL = {"damping_time": 1e-4, "damped_until": 0.02, "end_time": 0.03,
             "layer_thickness": 1.0e-3, "cells": 2, "pit_depth": PAPER_PIT_DEPTH,
-            "press": "weight", "lower_at_depth": 0}
+            "press": "weight", "lower_at_depth": 0, "gap": None, "block_width": None}
 #: ``press``: "weight", the body force on all of the liquid, or "piston", on the liquid
 #: above the mouth plane only ([gravity] above)
 PRESSES = ("weight", "piston")
 #: what a study stored before a protocol key existed had
-LEGACY_PROTOCOL = {"pit_depth": PAPER_PIT_DEPTH, "press": "weight", "lower_at_depth": 0}
+LEGACY_PROTOCOL = {"pit_depth": PAPER_PIT_DEPTH, "press": "weight", "lower_at_depth": 0,
+                   "gap": None, "block_width": None}
 #: the keys of a stored row
 ROW_KEYS = ("pattern", "grade", "from_ratio", "ratio")
 
@@ -109,10 +115,12 @@ def capillary_pressure(surface: RoughSurface, surface_tension, contact_angle_deg
                     f"{', '.join(PATTERNS)}")
 
 
-def layer_surface(pattern, grade, lattice_spacing=5e-5, pit_depth=None) -> RoughSurface:
+def layer_surface(pattern, grade, lattice_spacing=5e-5, pit_depth=None, gap=None,
+                  block_width=None) -> RoughSurface:
     """The paper's surface of ``pattern`` and ``grade`` (SPEC S3), top at y = 0, a block
     centred at x = z = 0, its height H set to ``pit_depth`` (m; None: the paper's
-    0.2 mm); its period and height must be whole numbers of lattice spacings."""
+    0.2 mm), its gap d to ``gap`` and its blocks' or bars' width l to ``block_width``
+    (m; None: the grade's); H, d and l must be whole numbers of lattice spacings."""
     from dataclasses import replace
     from .rough import check_pit_depth
     if pattern not in PATTERNS:
@@ -120,14 +128,34 @@ def layer_surface(pattern, grade, lattice_spacing=5e-5, pit_depth=None) -> Rough
     key = f"{pattern}_{grade}"
     if key not in PAPER_SURFACES:
         raise CaseError(f"grade = {grade!r}: one of fine, medium, coarse")
-    geo = replace(RoughSurface(**PAPER_SURFACES[key]),
-                  height=check_pit_depth(pit_depth, lattice_spacing))
+    paper = RoughSurface(**PAPER_SURFACES[key])
+    geo = replace(paper, height=check_pit_depth(pit_depth, lattice_spacing),
+                  gap=_whole_spacings("gap", gap, paper.gap, lattice_spacing),
+                  width=_whole_spacings("block_width", block_width, paper.width,
+                                        lattice_spacing))
     for what, value in (("period l + d", geo.spatial_period), ("height H", geo.height)):
         n = value / lattice_spacing
         if abs(n - round(n)) > 1e-6:
             raise CaseError(f"lattice_spacing = {lattice_spacing:g} m: the {key} surface's "
                             f"{what} = {value:g} m is not a whole number of spacings")
     return geo
+
+
+def _whole_spacings(what, value, default, lattice_spacing) -> float:
+    """``value`` (m) checked to be a positive whole number of lattice spacings (the
+    solid fills y <= S on the lattice, so any other length is rounded by it); None:
+    ``default``."""
+    import numbers
+    if value is None:
+        return default
+    if not (isinstance(value, numbers.Real) and not isinstance(value, bool)
+            and math.isfinite(value) and value > 0):
+        raise CaseError(f"{what} = {value!r}: must be a positive length in m")
+    n = value / lattice_spacing
+    if round(n) < 1 or abs(n - round(n)) > 1e-6 * max(1.0, n):
+        raise CaseError(f"{what} = {value:g} m: must be a whole number of lattice spacings "
+                        f"(dx = {lattice_spacing:g} m; {n:.3g} dx given)")
+    return float(value)
 
 
 def layer_particles(surface: RoughSurface, *, cells, layer_thickness, lattice_spacing):
@@ -174,7 +202,7 @@ def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5
     if mode == "extrapolated" and p["press"] == "piston":      # said in the study's terms
         raise CaseError("press = 'piston' needs [gravity] above, which solid_density = "
                         "'extrapolated' does not have: use press = 'weight'")
-    geo = layer_surface(pattern, grade, dx, p["pit_depth"])
+    geo = layer_surface(pattern, grade, dx, p["pit_depth"], p["gap"], p["block_width"])
     sigma, theta = params["surface_tension"], params["hydrophobic"]["theta"]
     if sigma is None:
         raise CaseError("the calibration has no surface tension: run 'pfsph calibrate "
@@ -239,15 +267,19 @@ def intrusion_case(pattern, grade, ratio, params, snapshot, *, lattice_spacing=5
 
 def _run_name(pattern, grade, ratio, protocol=None, lattice_spacing=5e-5,
               solid_density="summation") -> str:
-    """``<pattern>_<grade>_p<ratio>``, with ``_H<n>dx`` before the ratio for pits of
-    another depth than the paper's, ``_piston`` for a piston press and ``_<mode>`` for
-    a solid density other than the summation."""
+    """``<pattern>_<grade>_p<ratio>``, with ``_d<n>dx`` and ``_l<n>dx`` for a gap and a
+    block width other than the grade's, ``_H<n>dx`` for pits of another depth than the
+    paper's, ``_piston`` for a piston press and ``_<mode>`` for a solid density other
+    than the summation, before the ratio."""
     p = {**PROTOCOL, **(protocol or {})}
+    shape = "".join(f"_{letter}{round(p[key] / lattice_spacing)}dx"
+                    for letter, key in (("d", "gap"), ("l", "block_width"))
+                    if p[key] is not None)
     depth = "" if math.isclose(p["pit_depth"], PAPER_PIT_DEPTH, rel_tol=1e-9) else \
         f"_H{round(p['pit_depth'] / lattice_spacing)}dx"
     press = "_piston" if p["press"] == "piston" else ""
     mode = "" if solid_density == "summation" else f"_{solid_density}"
-    return f"{pattern}_{grade}{depth}{press}{mode}_p{ratio:g}"
+    return f"{pattern}_{grade}{shape}{depth}{press}{mode}_p{ratio:g}"
 
 
 def _protocol_difference(old, payload) -> str | None:
@@ -262,7 +294,7 @@ def _protocol_difference(old, payload) -> str | None:
             return f"{key} = {a!r}, this call's {b!r}"
     for key, value in payload["protocol"].items():
         have = old.get("protocol", {}).get(key, LEGACY_PROTOCOL.get(key))
-        if isinstance(value, str) or isinstance(have, str):
+        if isinstance(value, str) or isinstance(have, str) or value is None:
             if have != value:
                 return f"{key} = {have!r}, this call's {value!r}"
         elif have is None or not math.isclose(have, value, rel_tol=1e-9):

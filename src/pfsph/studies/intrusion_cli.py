@@ -24,10 +24,14 @@ def format_study(result) -> str:
     men = ("dP: the piston leaves the pits' liquid unpressed" if piston else
            "dP plus the weight of the pits' liquid over their area: the body force presses "
            "that too")
+    dx = result["lattice_spacing"]
+    shape = "".join(f", {what} {p[key] * 1e3:g} mm = {round(p[key] / dx)} dx (not the grade's)"
+                    for key, what in (("gap", "gaps d"), ("block_width", "tops l"))
+                    if p.get(key) is not None)
     lines = [f"Capillary intrusion under a set pressure (not in the paper): a liquid layer "
              f"{p['layer_thickness'] * 1e3:g} mm thick on {p['cells']} x {p['cells']} periods "
-             f"(pits {depth * 1e3:g} mm = {round(depth / result['lattice_spacing'])} lattice "
-             f"layers deep, {whose}), periodic, pressed by {press}; sigma = "
+             f"(pits {depth * 1e3:g} mm = {round(depth / dx)} lattice "
+             f"layers deep, {whose}{shape}), periodic, pressed by {press}; sigma = "
              f"{result['surface_tension'] * 1e3:.2f} mN/m, theta_0 = "
              f"{result['contact_angle']:.1f} deg, s_sf = {result['solid_fluid_strength']:.4g} N, "
              f"solid density {solid_density_label(result)}; "
@@ -129,6 +133,11 @@ def add_parser(ssub) -> None:
                        "lattice spacings; runs named ..._H<n>dx_p<ratio> if not the paper's)")):
         q.add_argument("--" + key.replace("_", "-"), type=float, default=PROTOCOL[key],
                        help=f"{text} (default {PROTOCOL[key]:g})")
+    for key, letter, text in (("gap", "d", "the pits' width d"),
+                              ("block_width", "l", "the blocks' or bars' width l")):
+        q.add_argument("--" + key.replace("_", "-"), type=float, default=None,
+                       help=f"{text} (m; a whole number of lattice spacings; default the "
+                       f"grade's; runs named ..._{letter}<n>dx_p<ratio>; not the paper's)")
     q.add_argument("--press", default=PROTOCOL["press"], choices=PRESSES,
                    help="weight: the body force on all of the liquid (default); piston: on "
                    "the liquid above the mouth plane only, so the pits' liquid adds nothing "
