@@ -122,7 +122,7 @@ def layer_surface(pattern, grade, lattice_spacing=5e-5, pit_depth=None, gap=None
     0.2 mm), its gap d to ``gap`` and its blocks' or bars' width l to ``block_width``
     (m; None: the grade's); H, d and l must be whole numbers of lattice spacings."""
     from dataclasses import replace
-    from .rough import check_pit_depth
+    from .rough import check_pit_depth, whole_spacings
     if pattern not in PATTERNS:
         raise CaseError(f"pattern = {pattern!r}: one of {', '.join(PATTERNS)}")
     key = f"{pattern}_{grade}"
@@ -130,32 +130,15 @@ def layer_surface(pattern, grade, lattice_spacing=5e-5, pit_depth=None, gap=None
         raise CaseError(f"grade = {grade!r}: one of fine, medium, coarse")
     paper = RoughSurface(**PAPER_SURFACES[key])
     geo = replace(paper, height=check_pit_depth(pit_depth, lattice_spacing),
-                  gap=_whole_spacings("gap", gap, paper.gap, lattice_spacing),
-                  width=_whole_spacings("block_width", block_width, paper.width,
-                                        lattice_spacing))
+                  gap=paper.gap if gap is None else whole_spacings("gap", gap, lattice_spacing),
+                  width=paper.width if block_width is None else
+                  whole_spacings("block_width", block_width, lattice_spacing))
     for what, value in (("period l + d", geo.spatial_period), ("height H", geo.height)):
         n = value / lattice_spacing
         if abs(n - round(n)) > 1e-6:
             raise CaseError(f"lattice_spacing = {lattice_spacing:g} m: the {key} surface's "
                             f"{what} = {value:g} m is not a whole number of spacings")
     return geo
-
-
-def _whole_spacings(what, value, default, lattice_spacing) -> float:
-    """``value`` (m) checked to be a positive whole number of lattice spacings (the
-    solid fills y <= S on the lattice, so any other length is rounded by it); None:
-    ``default``."""
-    import numbers
-    if value is None:
-        return default
-    if not (isinstance(value, numbers.Real) and not isinstance(value, bool)
-            and math.isfinite(value) and value > 0):
-        raise CaseError(f"{what} = {value!r}: must be a positive length in m")
-    n = value / lattice_spacing
-    if round(n) < 1 or abs(n - round(n)) > 1e-6 * max(1.0, n):
-        raise CaseError(f"{what} = {value:g} m: must be a whole number of lattice spacings "
-                        f"(dx = {lattice_spacing:g} m; {n:.3g} dx given)")
-    return float(value)
 
 
 def layer_particles(surface: RoughSurface, *, cells, layer_thickness, lattice_spacing):

@@ -319,14 +319,20 @@ def check_pit_depth(pit_depth, lattice_spacing):
     so any other depth would be rounded by the lattice)."""
     if pit_depth is None:
         return PAPER_PIT_DEPTH
-    if not (isinstance(pit_depth, numbers.Real) and not isinstance(pit_depth, bool)
-            and pit_depth > 0 and math.isfinite(pit_depth)):
-        raise CaseError(f"pit_depth = {pit_depth!r}: must be a positive length in m")
-    layers = pit_depth / lattice_spacing
-    if abs(layers - round(layers)) > 1e-6 * max(1.0, layers):
-        raise CaseError(f"pit_depth = {pit_depth:g} m: must be a whole number of lattice "
+    return whole_spacings("pit_depth", pit_depth, lattice_spacing)
+
+
+def whole_spacings(what, value, lattice_spacing) -> float:
+    """``value`` (m, named ``what`` in the error) checked to be a positive whole number
+    of lattice spacings, at least one."""
+    if not (isinstance(value, numbers.Real) and not isinstance(value, bool)
+            and value > 0 and math.isfinite(value)):
+        raise CaseError(f"{what} = {value!r}: must be a positive length in m")
+    layers = value / lattice_spacing
+    if round(layers) < 1 or abs(layers - round(layers)) > 1e-6 * max(1.0, layers):
+        raise CaseError(f"{what} = {value:g} m: must be a whole number of lattice "
                         f"spacings (dx = {lattice_spacing:g} m; {layers:.3g} dx given)")
-    return float(pit_depth)
+    return float(value)
 
 
 def run_table3(out_dir, *, grades=GRADES, radii_mm=PAPER_TABLE3["radii_mm"], params=None,
