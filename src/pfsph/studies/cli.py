@@ -55,6 +55,11 @@ def add_cli(sub) -> None:
                     help="name of the stored result (results/NAME.json; default table1)")
     t1.add_argument("--solid-density", default="summation", choices=tuple(SOLID_DENSITY_MODES),
                     help="[model] solid_density of the cases (default summation)")
+    t1.add_argument("--placement", default="contact", choices=("contact", "slow"),
+                    help="contact: released after the 2 ms relaxation (the paper's Table I); "
+                         "slow: brought in with the damping of the rough studies' "
+                         "--placement slow (tau to 3e-3 s over 30 ms, held to 45 ms), a "
+                         "calibration for them (default contact)")
     _model_options(t1)
     _common(t1)
 
@@ -291,7 +296,7 @@ def main(args) -> int:
         result = table1.run_study(args.out, lattice_spacing=args.lattice_spacing,
                                   workers=args.workers, scheduler=args.scheduler,
                                   progress=not args.quiet, results_dir=args.results,
-                                  name=args.name,
+                                  name=args.name, placement=args.placement,
                                   fluid_fluid_strength=args.fluid_fluid_strength, **kw)
         print(table1.format_study(result))
         png = table1.plot_angles(result, Path(args.out) / "fig3_theta_vs_ssf.png")
@@ -389,6 +394,7 @@ def _contact_angle(args) -> int:
     mode = solid_density_of(stored)
     result = table1.run_study(args.out, strengths=(strength,), gaps=(2,),
                               **({} if mode == "summation" else {"solid_density": mode}),
+                              placement=stored.get("placement", "contact"),
                               lattice_spacing=stored["lattice_spacing"], workers=args.workers,
                               scheduler=args.scheduler, progress=not args.quiet,
                               results_dir=args.results, fluid_fluid_strength=sff,

@@ -67,7 +67,9 @@ def calibrated_parameters(results_dir=None, source="table1_calibrated_sff") -> d
     interpolated s_sf for 122.7 and 84.7 deg (a target outside its curve: the nearest
     measured strength with its measured angle), and the verification runs of
     ``pfsph calibrate contact-angle --from SOURCE`` where they exist; also the solid
-    density mode the Table I study ran with (``solid_density``)."""
+    density mode the Table I study ran with (``solid_density``) and how its droplets
+    met the plate (``calibration_placement``: "contact", released 2 dx above it, or
+    "slow", brought in damped as the rough droplets of placement = "slow" are)."""
     from .cli import invert_angle
     t1 = load_result(source, results_dir)
     if t1 is None:
@@ -81,7 +83,8 @@ def calibrated_parameters(results_dir=None, source="table1_calibrated_sff") -> d
             sigma = st["sigma"]
     out = {"fluid_fluid_strength": sff, "surface_tension": sigma, "source": source,
            "lattice_spacing": t1["lattice_spacing"],
-           "solid_density": solid_density_of(t1)}
+           "solid_density": solid_density_of(t1),
+           "calibration_placement": t1.get("placement", "contact")}
     for label, target in (("hydrophobic", TARGET_PHOBIC), ("hydrophilic", TARGET_PHILIC)):
         ver = load_result(f"contact_angle_{target:g}deg_{source}", results_dir)
         if ver is not None:
@@ -139,8 +142,7 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
     relaxation = {"duration": 2e-3, "damping_time": 1e-5, "final_damping_time": 1e-3}
     if placement == "slow":      # the damped approach replaces the free fall
         fall = SLOW_APPROACH
-        relaxation = {"duration": SLOW_APPROACH, "damping_time": SLOW_INITIAL_DAMPING,
-                      "final_damping_time": SLOW_FINAL_DAMPING, "ramp_time": SLOW_RAMP}
+        relaxation = slow_relaxation()
     step_guess = 0.8 * sound_speed_limit(3.42 * dx, 4.5)
     label = surface if isinstance(surface, str) else geo.pattern
     d = {
@@ -268,6 +270,15 @@ def _refuse_stored(name, results_dir, label, keys, params, lattice_spacing, soli
                      solid_density=solid_density, slow_schedule=_slow_schedule(), **position)
     refuse_another_study(name, results_dir, label, **this_call)
     return this_call
+
+
+def slow_relaxation() -> dict:
+    """The ``[relaxation]`` table of placement = "slow" (the rough droplets here, the
+    smooth-plate droplets of ``pfsph study table1 --placement slow``): tau from
+    :data:`SLOW_INITIAL_DAMPING` to :data:`SLOW_FINAL_DAMPING` over :data:`SLOW_RAMP`,
+    held to :data:`SLOW_APPROACH`."""
+    return {"duration": SLOW_APPROACH, "damping_time": SLOW_INITIAL_DAMPING,
+            "final_damping_time": SLOW_FINAL_DAMPING, "ramp_time": SLOW_RAMP}
 
 
 def _slow_schedule() -> dict:

@@ -81,7 +81,8 @@ def _strengths_line(result) -> str:
     line = (f"  s_sf = {ph.get('solid_fluid_strength', float('nan')):.4g} N (hydrophobic), "
             f"{pl.get('solid_fluid_strength', float('nan')):.4g} N (hydrophilic), from "
             f"{p.get('source', 'given parameters')}: theta_0 = {ph.get('theta', float('nan')):.1f} / "
-            f"{pl.get('theta', float('nan')):.1f} deg on the smooth plate")
+            f"{pl.get('theta', float('nan')):.1f} deg on the smooth plate"
+            + (" brought in damped (slow)" if p.get("calibration_placement") == "slow" else ""))
     made_in = p.get("solid_density", "summation")
     if made_in != solid_density_of(result):
         line += (f" with solid density {made_in}; NOT calibrated for this study's "

@@ -8,6 +8,15 @@ contact": the impact speed is sqrt(2 g gap) = 3-7 cm/s for gaps of 1-5 dx) and r
 until it is static (``[equilibrium]``: rms speed and angle drift small) or 40 ms.
 The contact angles are averaged over the snapshots of the last millisecond.  The
 five release heights give the standard error of Eq. 21.
+
+``placement = "slow"`` brings the droplet in as the rough-surface studies' slow
+contact does (:func:`pfsph.studies.rough.slow_relaxation`): the relaxation damping
+-v/tau stays on, tau growing from 1e-5 to 3e-3 s over 30 ms and held to 45 ms, so the
+droplet sinks onto the plate at no more than g tau and spreads from sphere to cap
+damped.  The plate holds a contact line over a range of angles (README, contact-angle
+hysteresis), so this quasi-static advance stops at a larger angle than the released
+droplet's; a calibration made so gives the s_sf whose slow rough droplets compare
+with the same approach on the plate.
 """
 from __future__ import annotations
 
@@ -27,14 +36,31 @@ STRENGTHS = (0.0, 1e-6, 1.3e-6, 1.8e-6, 2.2e-6, 2.8e-6)
 GAPS_IN_SPACINGS = (1, 2, 3, 4, 5)
 
 
+PLACEMENTS = ("contact", "slow")
+
+
 def sessile_case(solid_fluid_strength, gap_spacings=2, *, radius=0.8e-3, lattice_spacing=5e-5,
-                 end_time=0.04, min_time=0.012, plate_half_width=2e-3,
-                 fluid_fluid_strength=None, material=None, **model):
+                 end_time=None, min_time=None, plate_half_width=2e-3,
+                 fluid_fluid_strength=None, material=None, placement="contact", **model):
+    """The Table I droplet ``gap_spacings`` dx above the plate: released after the 2 ms
+    relaxation (``placement="contact"``; ``end_time`` 40 ms, ``min_time`` 12 ms by
+    default) or brought in damped (``"slow"``: the damping of the rough studies' slow
+    contact; the defaults then count from the end of the damping, 45 ms)."""
+    from ..case import CaseError
+    from .rough import SLOW_APPROACH, slow_relaxation
+    if placement not in PLACEMENTS:
+        raise CaseError(f"placement = {placement!r}: one of {', '.join(PLACEMENTS)}")
     dx = lattice_spacing
+    approach = SLOW_APPROACH if placement == "slow" else 0.0
+    end_time = approach + 0.04 if end_time is None else end_time
+    min_time = approach + 0.012 if min_time is None else min_time
+    relaxation = (slow_relaxation() if placement == "slow" else
+                  {"duration": 2e-3, "damping_time": 1e-5, "final_damping_time": 1e-3})
     snapshot_dt = 5e-4
     step_guess = 0.8 * sound_speed_limit(3.42 * dx, 4.5)   # the "auto" step at the start
     d = {
-        "case": {"name": f"sessile_ssf{solid_fluid_strength:g}_gap{gap_spacings}"},
+        "case": {"name": f"sessile_ssf{solid_fluid_strength:g}_gap{gap_spacings}"
+                         + ("_slow" if placement == "slow" else "")},
         "resolution": {"lattice_spacing": dx},
         "forces": {"solid_fluid_strength": solid_fluid_strength},
         "bodies": [
@@ -44,7 +70,7 @@ def sessile_case(solid_fluid_strength, gap_spacings=2, *, radius=0.8e-3, lattice
              "z_range": [-plate_half_width, plate_half_width], "top": 0.0, "thickness": 4 * dx},
         ],
         "time": {"time_step": "auto", "safety": 0.8, "end_time": end_time},
-        "relaxation": {"duration": 2e-3, "damping_time": 1e-5, "final_damping_time": 1e-3},
+        "relaxation": relaxation,
         "output": {"snapshot_every": max(1, int(snapshot_dt / step_guess)),
                    "checkpoint_every": 2000, "diagnostics_every": 50},
         "equilibrium": {"check_every": 1e-3, "max_rms_speed": 5e-3, "max_angle_drift": 0.3,
@@ -102,11 +128,15 @@ def measure_sessile_run(run_dir, window=1e-3) -> dict:
 
 def run_study(out_dir, *, strengths=STRENGTHS, gaps=GAPS_IN_SPACINGS, lattice_spacing=5e-5,
               workers=1, scheduler=None, progress=True, results_dir=None, store=True,
-              name="table1", fluid_fluid_strength=None, material=None, **model) -> dict:
+              name="table1", fluid_fluid_strength=None, material=None, placement="contact",
+              **model) -> dict:
+    """Table I: the droplet at each s_sf of ``strengths``, released from each gap of
+    ``gaps`` (or brought in damped from there: ``placement="slow"``), stored as
+    results/NAME.json."""
     from ..sweep import run_sweep, sweep_from_cases
     cases = {f"ssf{s:g}_gap{g}": sessile_case(s, g, lattice_spacing=lattice_spacing,
                                               fluid_fluid_strength=fluid_fluid_strength,
-                                              material=material, **model)
+                                              material=material, placement=placement, **model)
              for s in strengths for g in gaps}
     t0 = time.perf_counter()
     results = run_sweep(sweep_from_cases(name, cases), out_dir, scheduler=scheduler,
@@ -132,7 +162,10 @@ def run_study(out_dir, *, strengths=STRENGTHS, gaps=GAPS_IN_SPACINGS, lattice_sp
                "fluid_fluid_strength": next(iter(cases.values())).forces.fluid_fluid_strength,
                "model": asdict(next(iter(cases.values())).model),
                "eos_exponent": next(iter(cases.values())).material.eos_exponent,
-               "rows": rows, "study_wall_time_s": wall}
+               "rows": rows, "study_wall_time_s": wall, "placement": placement}
+    if placement == "slow":
+        from .rough import _slow_schedule
+        payload["slow_schedule"] = _slow_schedule()
     if store:
         payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
@@ -142,7 +175,8 @@ def format_study(result: dict) -> str:
     sff = result.get("fluid_fluid_strength")
     lines = [f"Table I: contact angle on a smooth plate, dx = {result['lattice_spacing']:g} m, "
              + (f"s_ff = {sff:.4g} N, " if sff is not None else "")
-             + f"release gaps {result['gaps_in_spacings']} dx"
+             + ("brought in damped (slow) from " if result.get("placement") == "slow" else "release ")
+             + f"gaps {result['gaps_in_spacings']} dx"
              + ("" if solid_density_of(result) == "summation"
                 else f", solid density {solid_density_label(result)}") + model_label(result),
              "  s_sf [N]    theta_0 (SE)        eps    paper theta_0  eps   diff   runs"]
