@@ -72,6 +72,60 @@ def test_slow_placement_touches_the_roughness_while_still_damped():
         rough.rough_case("dual_rectangular_fine", 0.0, placement="gently")
 
 
+def test_slow_table1_droplet_meets_the_plate_as_the_slow_rough_droplets_do():
+    # a calibration for the slow rough studies must bring its smooth-plate droplet in
+    # on the same damping schedule, from the same 2 dx gap
+    from pfsph.studies.table1 import sessile_case
+    released = sessile_case(4.6e-7, 2)
+    slow = sessile_case(4.6e-7, 2, placement="slow")
+    rough_slow = rough.rough_case("dual_rectangular_fine", 4.6e-7, placement="slow")
+    assert slow.bodies[0].centre == released.bodies[0].centre == rough_slow.bodies[0].centre
+    for t in np.linspace(0.0, 0.05, 51):
+        assert slow.relaxation.tau(t) == rough_slow.relaxation.tau(t)
+    assert slow.relaxation.duration == rough.SLOW_APPROACH > released.relaxation.duration
+    # the free run and the earliest equilibrium check count from the end of the damping
+    assert slow.time.end_time == pytest.approx(rough.SLOW_APPROACH + released.time.end_time)
+    assert slow.equilibrium.min_time == pytest.approx(rough.SLOW_APPROACH
+                                                       + released.equilibrium.min_time)
+    assert slow.name.endswith("_slow") and not released.name.endswith("_slow")
+    with pytest.raises(CaseError, match="placement = 'dropped'"):
+        sessile_case(4.6e-7, 2, placement="dropped")
+
+
+def test_a_slow_calibration_is_named_in_the_rough_tables(tmp_path):
+    rows = [{"solid_fluid_strength": s, "theta": t} for s, t in
+            ((1e-6, 123.5), (1.2e-6, 120.0), (2.849e-6, 95.0), (3.6e-6, 80.0))]
+    _store(tmp_path, "t1", {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows})
+    _store(tmp_path, "t1slow", {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6,
+                                "rows": rows, "placement": "slow"})
+    released = rough.calibrated_parameters(tmp_path, "t1")
+    slow = rough.calibrated_parameters(tmp_path, "t1slow")
+    assert released["calibration_placement"] == "contact"
+    assert slow["calibration_placement"] == "slow"
+    assert slow["hydrophobic"]["solid_fluid_strength"] == pytest.approx(1e-6 + 0.8 / 3.5 * 2e-7)
+    line = rough_tables._strengths_line({"parameters": slow})
+    assert "from t1slow" in line and "brought in damped (slow)" in line
+    assert "damped" not in rough_tables._strengths_line({"parameters": released})
+
+
+def test_verifying_a_slow_calibration_brings_its_droplet_in_slowly(tmp_path, monkeypatch):
+    from pfsph import cli
+    from pfsph.studies import table1
+    rows = [{"solid_fluid_strength": s, "theta": t} for s, t in ((1e-6, 123.5), (1.2e-6, 120.0))]
+    _store(tmp_path, "t1slow", {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6,
+                                "rows": rows, "placement": "slow"})
+    seen = {}
+
+    def fake_study(out, **kw):
+        seen.update(kw)
+        return {"rows": [{"theta": 122.9, "solid_fluid_strength": kw["strengths"][0]}]}
+    monkeypatch.setattr(table1, "run_study", fake_study)
+    cli.main(["calibrate", "contact-angle", "--target", "122.7", "--from", "t1slow",
+              "--results", str(tmp_path), "-o", str(tmp_path / "out")])
+    assert seen["placement"] == "slow" and seen["name"] == "contact_angle_122.7deg_t1slow"
+    assert seen["strengths"][0] == pytest.approx(1e-6 + 0.8 / 3.5 * 2e-7)
+
+
 def test_slow_rows_are_compared_with_the_papers_contact_rows(monkeypatch):
     monkeypatch.setattr(rough, "_run", lambda name, cases, *a, **k: (
         {key: {"status": "failed"} for key in cases}, 0.0))

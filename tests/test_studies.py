@@ -191,6 +191,13 @@ def test_table1_text_and_report_handle_strengths_the_paper_lacks(tmp_path):
     report = write_report(tmp_path / "report" / "REPORT.md", tmp_path / "results").read_text()
     assert "`table1_solid_reference`" in report and report.count("| 3.2e-06 | 77.8 |") == 2
     assert report.count("solid density reference (rho0, P = 0)") == 1
+    # one brought in damped says so, in the text and in the report
+    assert "release" in format_study(result)
+    slow = dict(result, placement="slow")
+    assert "brought in damped (slow) from gaps [2] dx" in format_study(slow)
+    store_result("table1_slow", slow, tmp_path / "results")
+    report = write_report(tmp_path / "report" / "REPORT.md", tmp_path / "results").read_text()
+    assert report.count("brought in damped (`--placement slow`) from gaps [2] × dx") == 1
 
 
 def test_model_options_reach_the_study_cases():

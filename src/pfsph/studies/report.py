@@ -43,7 +43,9 @@ def _table1_section(r, fig_dir, results_dir=DEFAULT_RESULTS_DIR) -> list[str]:
     lines = [f"## Contact angle on a smooth plate (Table I, Fig. 3) — `{r['study']}`", "",
              f"dx = {r['lattice_spacing']:g} m, "
              + (f"s_ff = {sff:.4g} N, " if sff is not None else "s_ff = 3.5e-6 N (the paper's), ")
-             + f"release gaps {r['gaps_in_spacings']} × dx, "
+             + ("brought in damped (`--placement slow`) from gaps" if r.get("placement") == "slow"
+                else "release gaps")
+             + f" {r['gaps_in_spacings']} × dx, "
              + ("" if solid_density_of(r) == "summation"
                 else f"solid density {solid_density_label(r)}, ")
              + _model_clause(r)
