@@ -106,6 +106,15 @@ def test_a_slow_calibration_is_named_in_the_rough_tables(tmp_path):
     line = rough_tables._strengths_line({"parameters": slow})
     assert "from t1slow" in line and "brought in damped (slow)" in line
     assert "damped" not in rough_tables._strengths_line({"parameters": released})
+    # the command line says how each strength was found
+    from pfsph.studies.cli import _how_calibrated
+    assert _how_calibrated(slow["hydrophilic"], rough.TARGET_PHILIC) == ", interpolated"
+    assert _how_calibrated({"verified": True, "theta": 84.1}, rough.TARGET_PHILIC) == ""
+    _store(tmp_path, "t1short", {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6,
+                                 "rows": rows[:3], "placement": "slow"})
+    short = rough.calibrated_parameters(tmp_path, "t1short")["hydrophilic"]
+    assert short["solid_fluid_strength"] == 2.849e-6
+    assert "84.7 deg lies outside the stored curve" in _how_calibrated(short, rough.TARGET_PHILIC)
 
 
 def test_verifying_a_slow_calibration_brings_its_droplet_in_slowly(tmp_path, monkeypatch):

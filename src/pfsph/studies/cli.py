@@ -1,6 +1,8 @@
 """``pfsph calibrate surface-tension | contact-angle`` and ``pfsph study table1``."""
 from __future__ import annotations
 
+import math
+
 import sys
 from pathlib import Path
 
@@ -444,6 +446,16 @@ def run_and_print(args, run, format_study, plot_study) -> int:
     return 0
 
 
+def _how_calibrated(entry, target) -> str:
+    """', interpolated' (from the stored Table I curve), '' (a verification run), or
+    the warning that ``target`` lies outside the stored curve (its nearest strength)."""
+    if entry["verified"]:
+        return ""
+    if not math.isclose(entry["theta"], target, abs_tol=1e-6):
+        return f"; {target:g} deg lies outside the stored curve: its nearest strength"
+    return ", interpolated"
+
+
 def _rough(args) -> int:
     from . import resolution, rough, rough_figures, rough_tables
     from .common import DEFAULT_RESULTS_DIR
@@ -456,9 +468,11 @@ def _rough(args) -> int:
               ("not calibrated at this s_ff" if params["surface_tension"] is None
                else f"{params['surface_tension'] * 1e3:.1f} mN/m"),
               params["hydrophobic"]["solid_fluid_strength"], params["hydrophobic"]["theta"],
-              "" if params["hydrophobic"]["verified"] else ", interpolated",
+              _how_calibrated(params["hydrophobic"], rough.TARGET_PHOBIC),
               params["hydrophilic"]["solid_fluid_strength"], params["hydrophilic"]["theta"],
-              "" if params["hydrophilic"]["verified"] else ", interpolated"))
+              _how_calibrated(params["hydrophilic"], rough.TARGET_PHILIC))
+          + (f"; the calibration '{params['source']}' brought its droplets in damped (slow)"
+             if params.get("calibration_placement") == "slow" else ""))
     common = dict(params=params, workers=args.workers, scheduler=args.scheduler,
                   progress=not args.quiet, results_dir=args.results, name=args.name)
     mode = getattr(args, "solid_density", None) or params["solid_density"]
