@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..case import case_from_dict
+from ..case import CaseError, case_from_dict
 from ..integrator import sound_speed_limit
 from ..measure.snapshot import measure_state
 from .common import (PAPER, model_label, new_figure, save_figure, solid_density_label, solid_density_of,
@@ -46,7 +46,6 @@ def sessile_case(solid_fluid_strength, gap_spacings=2, *, radius=0.8e-3, lattice
     relaxation (``placement="contact"``; ``end_time`` 40 ms, ``min_time`` 12 ms by
     default) or brought in damped (``"slow"``: the damping of the rough studies' slow
     contact; the defaults then count from the end of the damping, 45 ms)."""
-    from ..case import CaseError
     from .rough import SLOW_APPROACH, slow_relaxation
     if placement not in PLACEMENTS:
         raise CaseError(f"placement = {placement!r}: one of {', '.join(PLACEMENTS)}")
