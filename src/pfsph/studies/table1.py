@@ -178,15 +178,15 @@ def format_study(result: dict) -> str:
              + f"gaps {result['gaps_in_spacings']} dx"
              + ("" if solid_density_of(result) == "summation"
                 else f", solid density {solid_density_label(result)}") + model_label(result),
-             "  s_sf [N]    theta_0 (SE)        eps    paper theta_0  eps   diff   runs"]
+             "  s_sf [N]     theta_0 (SE)        eps    paper theta_0  eps   diff   runs"]
     for r in result["rows"]:
         if r["theta"] is None:
-            lines.append(f"  {r['solid_fluid_strength']:8.2g}   (all runs failed)")
+            lines.append(f"  {r['solid_fluid_strength']:9.4g}   (all runs failed)")
             continue
         nan = float("nan")
         paper, paper_eps = r["paper_theta"], r["paper_epsilon"]
         diff = r["theta"] - paper if paper is not None else nan
-        lines.append(f"  {r['solid_fluid_strength']:8.2g}   {r['theta']:7.2f} ({r['theta_se']:.2f})   "
+        lines.append(f"  {r['solid_fluid_strength']:9.4g}   {r['theta']:7.2f} ({r['theta_se']:.2f})   "
                      f"{r['epsilon']:5.2f}   {paper if paper is not None else nan:7.1f}       "
                      f"{paper_eps if paper_eps is not None else nan:.1f}   {diff:+6.1f}   {r['n_runs']}")
     total = sum(w or 0.0 for r in result["rows"] for w in r["wall_times"])
