@@ -7,7 +7,7 @@ only if theta_0 < theta_c.  With the reference solid density pfsph follows the r
 (both sides are tested), with the floored one it beads up above theta_c (only that side
 is tested);
 with the summed solid density the uncovered, under-dense solid pulls the liquid along
-the groove whatever s_sf (README, Table II slow).  The flat-plate theta_0 of each s_sf
+the groove whatever s_sf (docs/validation.md, Table II slow).  The flat-plate theta_0 of each s_sf
 is the one stored by the smooth-plate calibrations (results/table1_*.json, the same
 s_ff and dx as the example).  The summed-density test states the continuum result and
 is a strict xfail: it records the known artefact, and a change of the solid model that
@@ -101,7 +101,7 @@ def test_reference_solid_wicks_only_below_the_hemiwicking_angle(tmp_path, solid_
 
 @pytest.mark.xfail(strict=True, raises=AssertionError,
                    reason="summed solid density: the under-dense uncovered solid pulls the "
-                   "liquid along sub-kernel grooves at any s_sf (README, Table II slow)")
+                   "liquid along sub-kernel grooves at any s_sf (docs/validation.md, Table II slow)")
 def test_summed_solid_density_follows_the_hemiwicking_rule(tmp_path):
     # a continuum liquid beads up; pfsph's filament runs along the groove (2.7 mm from
     # 0.9 mm).  Only the last line may fail as expected (raises=AssertionError): a broken

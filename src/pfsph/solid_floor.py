@@ -15,7 +15,7 @@ no harder than a flat wall.  A flat plate at least 2 floor(h/dx) + 1 layers thic
 its summed values away from its own edges; in a thinner one (Table I's and the rough
 bases' 5 layers) the middle layer, which misses sites below the bottom face, is raised
 too, by about 1e-4 of its value.  The Table I calibration thus nearly carries over
-(measured: README, "Solid density").
+(measured: docs/validation.md, "Solid density, Table I").
 
 Depth.  Each solid particle's depth layer n (0 = the surface layer) is
 floor(d / dx) - 1, with d the distance from its lattice site to the nearest lattice

@@ -151,12 +151,12 @@ def slab_pressure(sim, centre_xz, bottom, top, radius, rings=4, virial=None,
     across a region (a spreading droplet) leaves its variance in the kinetic part;
     during the collapse of a 0.8–1.4 mm droplet on the fine dual-rectangular surface
     the kinetic part is 3–9 Pa a ring, and subtracting instead the mean velocity of
-    each particle's neighbours within h changes it by less than 1.5 Pa (README, Rough
-    surfaces).  In a uniform liquid P is its EOS pressure whatever its uniform flow;
+    each particle's neighbours within h changes it by less than 1.5 Pa (docs/validation.md,
+    Rough surfaces).  In a uniform liquid P is its EOS pressure whatever its uniform flow;
     in a droplet at rest, the pressure that the Young-Laplace measurement reads
     (2 sigma / R, R the radius of curvature, plus the intercept of the free-droplet
     fit, see :mod:`pfsph.studies.surface_tension`) and the hydrostatic rho g H of the
-    liquid above the slab (within +13 .. +23 Pa on two droplets; README).  A slab that
+    liquid above the slab (within +13 .. +23 Pa on two droplets; docs/validation.md).  A slab that
     begins one support radius above the roughness tops holds no solid-fluid pair: it
     is the liquid's pressure over the pit mouths, the one Eq. 30's p_c is to be
     compared with.  ``virial``:

@@ -2,7 +2,7 @@
 it tests Eq. 30 in the model without a droplet).
 
 A droplet's Laplace pressure (Eq. 31) is not the only thing that acts on its pit
-mouths: the collapse from sphere to cap drives liquid in too (README, rough surfaces),
+mouths: the collapse from sphere to cap drives liquid in too (docs/validation.md, Rough surfaces),
 and where a droplet's liquid stops is a matter of both.  Here the pressure is set and
 nothing else moves: a liquid layer ``layer_thickness`` thick lies on
 ``cells`` x ``cells`` periods of a rough surface, periodic in x and z (an endless

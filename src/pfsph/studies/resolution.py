@@ -46,7 +46,7 @@ def run_resolution(out_dir, *, spacings=(5e-5, 2.5e-5), params=None, workers=1, 
     control that separates the effect of c from that of dx.
     ``solid_fluid_strengths``: {dx: s_sf in N} in place of the scaled s_sf at those
     spacings, e.g. a value that restores the dx0 flat-plate theta0 on the finer lattice
-    (the strengths ~ dx keep sigma, not theta0; README, "Resolution").  Such a run is
+    (the strengths ~ dx keep sigma, not theta0; docs/validation.md, "Resolution").  Such a run is
     named with ``_ssf<value>`` and its row says ``solid_fluid_strength_given``."""
     bad = [dx for dx in spacings if not (dx > 0 and math.isfinite(dx))]
     if bad:

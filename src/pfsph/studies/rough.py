@@ -17,7 +17,7 @@ sphere to cap damped too (the hold: a first version without it, damped for 30 ms
 only, let droplets that touch late collapse undamped); the free run follows.
 Like the relaxation itself it is a numerical device, not part of the model: it
 removes the inertia of the undamped collapse from sphere to cap, which is what fills
-the pits in the undamped contact (README, rough surfaces).  The effective angles are
+the pits in the undamped contact (docs/validation.md, Rough surfaces).  The effective angles are
 measured relative to the top of the roughness (the nominal surface), the state from
 the liquid fraction of the depressions under the contact area
 (:mod:`pfsph.measure.wetting`).  The tables are printed by

@@ -13,8 +13,8 @@ five release heights give the standard error of Eq. 21.
 contact does (:func:`pfsph.studies.rough.slow_relaxation`): the relaxation damping
 -v/tau stays on, tau growing from 1e-5 to 3e-3 s over 30 ms and held to 45 ms, so the
 droplet sinks onto the plate at no more than g tau and spreads from sphere to cap
-damped.  The plate holds a contact line over a range of angles (README, contact-angle
-hysteresis), so this quasi-static advance stops at a larger angle than the released
+damped.  The plate holds a contact line over a range of angles (docs/validation.md,
+contact-angle hysteresis), so this quasi-static advance stops at a larger angle than the released
 droplet's; a calibration made so gives the s_sf whose slow rough droplets compare
 with the same approach on the plate.
 """

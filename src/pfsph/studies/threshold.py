@@ -2,7 +2,7 @@
 study of the paper; it tests Eq. 30 in the model).
 
 After the undamped contact of Table III the pits fill during the droplet's collapse
-from sphere to cap, also far below p_c (README, rough surfaces), so Table III does not
+from sphere to cap, also far below p_c (docs/validation.md, Rough surfaces), so Table III does not
 show where the model's *static* threshold lies.  Here each droplet (the Table III case
 of :func:`pfsph.studies.rough.rough_case`, undamped contact, over a block) is run for
 ``trunk_until`` (10 ms) with a checkpoint every :data:`CHECKPOINT_EVERY` steps.  At the first
