@@ -9,7 +9,7 @@ import pytest
 
 from pfsph.case import case_from_dict
 from pfsph.run import run_case
-from pfsph.studies.cli import invert_angle
+from pfsph.studies.calibrate_cli import invert_angle
 from pfsph.studies.common import linear_fit, standard_error
 from pfsph.studies.surface_tension import fit_surface_tension
 

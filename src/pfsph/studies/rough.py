@@ -70,7 +70,7 @@ def calibrated_parameters(results_dir=None, source="table1_calibrated_sff") -> d
     density mode the Table I study ran with (``solid_density``) and how its droplets
     met the plate (``calibration_placement``: "contact", released 2 dx above it, or
     "slow", brought in damped as the rough droplets of placement = "slow" are)."""
-    from .cli import invert_angle
+    from .calibrate_cli import invert_angle
     t1 = load_result(source, results_dir)
     if t1 is None:
         raise FileNotFoundError(f"no stored Table I study results/{source}.json: run "
