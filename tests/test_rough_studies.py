@@ -135,6 +135,97 @@ def test_verifying_a_slow_calibration_brings_its_droplet_in_slowly(tmp_path, mon
     assert seen["strengths"][0] == pytest.approx(1e-6 + 0.8 / 3.5 * 2e-7)
 
 
+def _curved_angle(s):
+    """A smooth, monotone, curved theta_0(s_sf) (degrees) standing in for the droplet."""
+    return 140.0 - 9e6 * s - 1.2e12 * s ** 2
+
+
+def _fake_verification(seen):
+    def fake_study(out, **kw):
+        seen.append(kw)
+        s = kw["strengths"][0]
+        return {"lattice_spacing": kw["lattice_spacing"], "placement": kw["placement"],
+                "fluid_fluid_strength": kw["fluid_fluid_strength"],
+                "model": {"kernel": kw.get("kernel"), "density_kernel": kw.get("density_kernel")},
+                "eos_exponent": kw.get("material", {}).get("eos_exponent"),
+                "rows": [{"theta": _curved_angle(s), "solid_fluid_strength": s}]}
+    return fake_study
+
+
+def _curved_table1(tmp_path, name="t1c", **extra):
+    rows = [{"solid_fluid_strength": s, "theta": _curved_angle(s)} for s in (1e-6, 2e-6, 4e-6)]
+    _store(tmp_path, name, {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows,
+                            "placement": "slow", "eos_exponent": 3.0,
+                            "model": {"kernel": "wendland_c2", "density_kernel": "wendland_c2"},
+                            **extra})
+
+
+def test_contact_angle_calibration_iterates_to_the_target(tmp_path, monkeypatch):
+    from pfsph import cli
+    from pfsph.studies import table1
+    _curved_table1(tmp_path)
+    seen = []
+    monkeypatch.setattr(table1, "run_study", _fake_verification(seen))
+    argv = ["calibrate", "contact-angle", "--target", "122.7", "--from", "t1c", "--results",
+            str(tmp_path), "-o", str(tmp_path / "out"), "--quiet"]
+    assert cli.main(argv + ["--iterations", "6", "--tolerance", "0.05"]) == 0
+    # the root of 140 - 9e6 s - 1.2e12 s^2 = 122.7
+    root = (-9e6 + math.sqrt(81e12 + 4 * 1.2e12 * 17.3)) / (2 * 1.2e12)
+    strengths = [kw["strengths"][0] for kw in seen]
+    # linear interpolation between 1e-6 and 2e-6 falls short on a curve that bends down;
+    # each step then interpolates between the measured points that bracket the target
+    assert strengths[0] == pytest.approx(1e-6 + (_curved_angle(1e-6) - 122.7)
+                                         / (_curved_angle(1e-6) - _curved_angle(2e-6)) * 1e-6)
+    assert 2 <= len(strengths) <= 6
+    assert abs(strengths[-1] - root) < abs(strengths[0] - root) / 10
+    assert abs(_curved_angle(strengths[-1]) - 122.7) <= 0.05
+    assert seen[0]["kernel"] == "wendland_c2" and seen[0]["material"] == {"eos_exponent": 3.0}
+    stored = json.loads((tmp_path / "contact_angle_122.7deg_t1c.json").read_text())
+    assert [p[0] for p in stored["calibration_history"]] == strengths
+    # the rough studies take the last verified strength
+    phobic = rough.calibrated_parameters(tmp_path, "t1c")["hydrophobic"]
+    assert phobic["verified"] and phobic["solid_fluid_strength"] == strengths[-1]
+    # a second call finds the stored run within tolerance and runs nothing
+    seen.clear()
+    assert cli.main(argv + ["--tolerance", "0.05"]) == 0 and seen == []
+
+
+def test_contact_angle_calibration_goes_on_from_a_stored_run(tmp_path, monkeypatch, capsys):
+    from pfsph import cli
+    from pfsph.studies import table1
+    _curved_table1(tmp_path)
+    seen = []
+    monkeypatch.setattr(table1, "run_study", _fake_verification(seen))
+    argv = ["calibrate", "contact-angle", "--target", "100", "--from", "t1c", "--results",
+            str(tmp_path), "-o", str(tmp_path / "out"), "--quiet", "--tolerance", "0.01"]
+    assert cli.main(argv) == 0                       # one run (the default), not converged
+    assert "not converged" in capsys.readouterr().out
+    first = seen[0]["strengths"][0]
+    assert cli.main(argv) == 0
+    second = seen[1]["strengths"][0]
+    # the first run's point joined the curve: the bracket is now (first, 4e-6)
+    t_first = _curved_angle(first)
+    assert t_first > 100
+    assert second == pytest.approx(first + (t_first - 100) / (t_first - _curved_angle(4e-6))
+                                   * (4e-6 - first))
+    stored = json.loads((tmp_path / "contact_angle_100deg_t1c.json").read_text())
+    assert [p[0] for p in stored["calibration_history"]] == [first, second]
+    # a stored run made at another lattice spacing does not join the curve
+    _curved_table1(tmp_path, lattice_spacing=DX / 2)
+    assert cli.main(argv) == 0
+    assert seen[2]["strengths"][0] == pytest.approx(first)
+    assert seen[2]["lattice_spacing"] == DX / 2
+
+
+def test_contact_angle_calibration_checks_its_options(tmp_path, capsys):
+    from pfsph import cli
+    _curved_table1(tmp_path)
+    for extra in (["--iterations", "0"], ["--tolerance", "0"]):
+        assert cli.main(["calibrate", "contact-angle", "--target", "100", "--from", "t1c",
+                         "--results", str(tmp_path)] + extra) == 2
+        assert "--iterations must be >= 1" in capsys.readouterr().err
+
+
 def test_slow_rows_are_compared_with_the_papers_contact_rows(monkeypatch):
     monkeypatch.setattr(rough, "_run", lambda name, cases, *a, **k: (
         {key: {"status": "failed"} for key in cases}, 0.0))

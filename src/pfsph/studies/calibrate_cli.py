@@ -70,39 +70,112 @@ def invert_angle(rows, target):
     return float(np.interp(target, th[order], s[order]))
 
 
+def _same_setting(verification, source) -> bool:
+    """Whether a stored verification run was made with the stored Table I study's
+    lattice spacing, s_ff, placement and solid density (only then may its point join
+    that study's curve)."""
+    from .common import solid_density_of
+    sff_v, sff_s = verification.get("fluid_fluid_strength"), source.get("fluid_fluid_strength")
+    return (verification.get("lattice_spacing") == source.get("lattice_spacing")
+            and (sff_v == sff_s or (sff_v is not None and sff_s is not None
+                                    and abs(sff_v - sff_s) <= 1e-9 * abs(sff_s)))
+            and verification.get("placement", "contact") == source.get("placement", "contact")
+            and solid_density_of(verification) == solid_density_of(source)
+            and all(verification.get("model", {}).get(k) == source.get("model", {}).get(k)
+                    for k in ("kernel", "density_kernel"))
+            and verification.get("eos_exponent") == source.get("eos_exponent"))
+
+
+def _model_of(source) -> dict:
+    """The stored Table I study's kernel, density kernel, solid density and EOS exponent
+    as :func:`table1.run_study` keywords, so a verification run repeats its model."""
+    from .common import solid_density_of
+    kw = {k: source["model"][k] for k in ("kernel", "density_kernel")
+          if source.get("model", {}).get(k)}
+    if solid_density_of(source) != "summation":
+        kw["solid_density"] = solid_density_of(source)
+    if source.get("eos_exponent") is not None:
+        kw["material"] = {"eos_exponent": source["eos_exponent"]}
+    return kw
+
+
 def contact_angle_command(args) -> int:
+    """s_sf for ``--target`` degrees: linear interpolation of the stored Table I curve
+    (paper Table I, Fig. 3), then up to ``--iterations`` verification runs.  Each run's
+    (s_sf, theta_0) joins the curve and the next strength is interpolated on it again
+    (regula falsi between the two measured points that bracket the target), until a
+    run lands within ``--tolerance`` degrees.  Runs stored earlier under the same name
+    with the same setting join the curve too, so a second call goes on from the first.
+    The last run is stored as results/contact_angle_<T>deg[_<source>].json with every
+    step in ``calibration_history``; the rough studies take its strength."""
     from . import table1
+    from .common import store_result
+    if args.iterations < 1 or not args.tolerance > 0:
+        print("pfsph: error: --iterations must be >= 1 and --tolerance > 0 deg", file=sys.stderr)
+        return 2
     stored = load_result(args.source, args.results)
     if stored is None:
         print(f"pfsph: error: no stored Table I study (results/{args.source}.json); run "
               f"'pfsph study table1 --name {args.source}' first", file=sys.stderr)
         return 2
+    name = f"contact_angle_{args.target:g}deg" + ("" if args.source == "table1" else f"_{args.source}")
+    curve = [r for r in stored["rows"] if r["theta"] is not None]
+    history = []
+    earlier = load_result(name, args.results)
+    if earlier is not None and _same_setting(earlier, stored):
+        history = [tuple(p) for p in earlier.get("calibration_history", [])] or [
+            (earlier["rows"][0]["solid_fluid_strength"], earlier["rows"][0]["theta"])]
+        history = [(s, t) for s, t in history if t is not None]
+
+    def points():
+        return curve + [{"solid_fluid_strength": s, "theta": t} for s, t in history]
     try:
-        strength = invert_angle(stored["rows"], args.target)
+        strength = invert_angle(points(), args.target)
     except ValueError as exc:
         print(f"pfsph: error: {exc}", file=sys.stderr)
         return 2
     sff = stored.get("fluid_fluid_strength")
     print(f"s_sf = {strength:.4g} N for theta_0 = {args.target:g} deg (interpolated from the "
           f"stored Table I study '{args.source}' at dx = {stored['lattice_spacing']:g} m"
-          + (f", s_ff = {sff:.4g} N)" if sff is not None else ")"))
+          + (f", s_ff = {sff:.4g} N" if sff is not None else "")
+          + (f", and {len(history)} earlier verification run(s) stored as {name}" if history else "")
+          + ")")
     if args.no_verify:
         return 0
-    from .common import solid_density_of
-    mode = solid_density_of(stored)
-    result = table1.run_study(args.out, strengths=(strength,), gaps=(2,),
-                              **({} if mode == "summation" else {"solid_density": mode}),
-                              placement=stored.get("placement", "contact"),
-                              lattice_spacing=stored["lattice_spacing"], workers=args.workers,
-                              scheduler=args.scheduler, progress=not args.quiet,
-                              results_dir=args.results, fluid_fluid_strength=sff,
-                              name=f"contact_angle_{args.target:g}deg"
-                              + ("" if args.source == "table1" else f"_{args.source}"))
-    theta = result["rows"][0]["theta"]
-    if theta is None:
-        print("pfsph: error: the verification run failed (see its meta.json in "
-              f"{args.out}/runs)", file=sys.stderr)
-        return 1
-    print(f"verification run: theta_0 = {theta:.2f} deg (target {args.target:g} deg, "
-          f"difference {theta - args.target:+.2f} deg)")
-    return 0
+    if history and abs(history[-1][1] - args.target) <= args.tolerance:
+        print(f"the stored verification run is within {args.tolerance:g} deg already: s_sf = "
+              f"{history[-1][0]:.4g} N gives {history[-1][1]:.2f} deg")
+        return 0
+    for it in range(1, args.iterations + 1):
+        if any(abs(strength - s) <= 1e-6 * s for s, _ in history):
+            print(f"pfsph: error: the next strength {strength:.4g} N was measured already; the "
+                  "curve is too noisy here to go on", file=sys.stderr)
+            return 1
+        result = table1.run_study(Path(args.out), strengths=(strength,), gaps=(2,),
+                                  **_model_of(stored),
+                                  placement=stored.get("placement", "contact"),
+                                  lattice_spacing=stored["lattice_spacing"], workers=args.workers,
+                                  scheduler=args.scheduler, progress=not args.quiet,
+                                  results_dir=args.results, fluid_fluid_strength=sff, name=name)
+        theta = result["rows"][0]["theta"]
+        if theta is None:
+            print("pfsph: error: the verification run failed (see its meta.json in "
+                  f"{args.out}/runs)", file=sys.stderr)
+            return 1
+        history.append((strength, theta))
+        record = {k: v for k, v in result.items()
+                  if k not in ("study", "pfsph_version", "git_commit", "date", "stored_as")}
+        record["calibration_history"] = [list(p) for p in history]
+        store_result(name, record, args.results)
+        print(f"verification run {it}: theta_0 = {theta:.2f} deg at s_sf = {strength:.4g} N "
+              f"(target {args.target:g} deg, difference {theta - args.target:+.2f} deg)")
+        if abs(theta - args.target) <= args.tolerance:
+            return 0
+        try:
+            strength = invert_angle(points(), args.target)
+        except ValueError as exc:     # cannot happen while the curve brackets the target
+            print(f"pfsph: error: {exc}", file=sys.stderr)
+            return 1
+    print(f"not converged within {args.tolerance:g} deg after {args.iterations} run(s); "
+          f"next guess s_sf = {strength:.4g} N (run the command again to go on)")
+    return 0 if args.iterations == 1 else 1

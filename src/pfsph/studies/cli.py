@@ -37,6 +37,11 @@ def add_cli(sub) -> None:
     ca.add_argument("--target", type=float, required=True, help="contact angle in degrees")
     ca.add_argument("-o", "--out", default="studies/contact_angle")
     ca.add_argument("--no-verify", action="store_true", help="skip the verification run")
+    ca.add_argument("--iterations", type=int, default=1,
+                    help="verification runs at most; after each, the next s_sf is "
+                         "interpolated on the curve with the measured point added (default 1)")
+    ca.add_argument("--tolerance", type=float, default=1.0,
+                    help="stop when a run is within this many degrees of --target (default 1)")
     ca.add_argument("--from", dest="source", default="table1",
                     help="stored Table I study to interpolate (results/NAME.json; default "
                          "table1); its s_ff and dx are used for the verification run")
