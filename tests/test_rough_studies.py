@@ -374,6 +374,9 @@ def test_table2_pipeline_on_a_tiny_run(tmp_path):
     assert stored["summary"]["finished"] == 1 and stored["rows"][0]["paper_theta_x"] == 130.3
     text = rough_tables.format_table2(result)
     assert "rectangular_coarse" in text and "130.3" in text
+    assert "angles within 5 deg: 0 of 2 (0 droplets with both)" in text
+    one = {**result, "summary": {**result["summary"], "droplets_both_within_5deg": 1}}
+    assert "(1 droplet with both)" in rough_tables.format_table2(one)
     assert "s_sf = 0 N (hydrophobic), 2e-06 N (hydrophilic)" in text and "NOT calibrated" not in text
     # a calibration made in another solid-density mode is flagged in the heading
     mixed = {**result, "solid_density": "reference"}

@@ -154,7 +154,7 @@ def format_table2(result) -> str:
     s = result["summary"]
     lines.append(f"  states matching the paper: {s['state_matches']} of {s['finished']}; angles within "
                  f"5 deg: {s['angles_within_5deg']} of {s['angles']} ({s['droplets_both_within_5deg']} "
-                 f"droplets with both)")
+                 f"droplet{'' if s['droplets_both_within_5deg'] == 1 else 's'} with both)")
     lines.append(wall_time_line(result))
     return "\n".join(lines)
 
