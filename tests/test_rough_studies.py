@@ -182,7 +182,7 @@ def test_contact_angle_calibration_iterates_to_the_target(tmp_path, monkeypatch)
     assert seen[0]["kernel"] == "wendland_c2" and seen[0]["material"] == {"eos_exponent": 3.0}
     stored = json.loads((tmp_path / "contact_angle_122.7deg_t1c.json").read_text())
     assert [p[0] for p in stored["calibration_history"]] == strengths
-    # the rough studies take the last verified strength
+    # the rough studies take the verified strength nearest the target (here the last)
     phobic = rough.calibrated_parameters(tmp_path, "t1c")["hydrophobic"]
     assert phobic["verified"] and phobic["solid_fluid_strength"] == strengths[-1]
     # a second call finds the stored run within tolerance and runs nothing
@@ -307,6 +307,12 @@ def test_calibrated_parameters_interpolate_or_take_the_verified_runs(tmp_path):
            {"rows": [{"solid_fluid_strength": 1.9e-6, "theta": 85.3}]})
     p = rough.calibrated_parameters(tmp_path, "t1")
     assert p["hydrophilic"] == {"solid_fluid_strength": 1.9e-6, "theta": 85.3, "verified": True}
+    # of an iterated calibration's runs the one nearest the target, not the last
+    _store(tmp_path, "contact_angle_122.7deg_t1",
+           {"rows": [{"solid_fluid_strength": 1.2e-6, "theta": 120.9}],
+            "calibration_history": [[1.0e-6, 123.1], [1.2e-6, 120.9]]})
+    assert rough.calibrated_parameters(tmp_path, "t1")["hydrophobic"] == {
+        "solid_fluid_strength": 1.0e-6, "theta": 123.1, "verified": True}
     with pytest.raises(FileNotFoundError, match="study table1"):
         rough.calibrated_parameters(tmp_path, "missing")
     # the solid density mode comes with the calibration (summation when not recorded)

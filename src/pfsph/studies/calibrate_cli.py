@@ -107,7 +107,7 @@ def contact_angle_command(args) -> int:
     run lands within ``--tolerance`` degrees.  Runs stored earlier under the same name
     with the same setting join the curve too, so a second call goes on from the first.
     The last run is stored as results/contact_angle_<T>deg[_<source>].json with every
-    step in ``calibration_history``; the rough studies take its strength."""
+    step in ``calibration_history``; the rough studies take the step nearest the target."""
     from . import table1
     from .common import store_result
     if args.iterations < 1 or not args.tolerance > 0:
@@ -142,9 +142,10 @@ def contact_angle_command(args) -> int:
           + ")")
     if args.no_verify:
         return 0
-    if history and abs(history[-1][1] - args.target) <= args.tolerance:
-        print(f"the stored verification run is within {args.tolerance:g} deg already: s_sf = "
-              f"{history[-1][0]:.4g} N gives {history[-1][1]:.2f} deg")
+    best = min(history, key=lambda p: abs(p[1] - args.target), default=None)
+    if best is not None and abs(best[1] - args.target) <= args.tolerance:
+        print(f"a stored verification run is within {args.tolerance:g} deg already: s_sf = "
+              f"{best[0]:.4g} N gives {best[1]:.2f} deg")
         return 0
     for it in range(1, args.iterations + 1):
         if any(abs(strength - s) <= 1e-6 * s for s, _ in history):

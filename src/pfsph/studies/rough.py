@@ -66,7 +66,8 @@ def calibrated_parameters(results_dir=None, source="table1_calibrated_sff") -> d
     stored studies: the Table I study ``source`` (run at the calibrated s_ff), its
     interpolated s_sf for 122.7 and 84.7 deg (a target outside its curve: the nearest
     measured strength with its measured angle), and the verification runs of
-    ``pfsph calibrate contact-angle --from SOURCE`` where they exist; also the solid
+    ``pfsph calibrate contact-angle --from SOURCE`` where they exist (of an iterated
+    calibration the run nearest the target); also the solid
     density mode the Table I study ran with (``solid_density``) and how its droplets
     met the plate (``calibration_placement``: "contact", released 2 dx above it, or
     "slow", brought in damped as the rough droplets of placement = "slow" are)."""
@@ -88,9 +89,13 @@ def calibrated_parameters(results_dir=None, source="table1_calibrated_sff") -> d
     for label, target in (("hydrophobic", TARGET_PHOBIC), ("hydrophilic", TARGET_PHILIC)):
         ver = load_result(f"contact_angle_{target:g}deg_{source}", results_dir)
         if ver is not None:
+            # of the verification runs (calibration_history: every step of an
+            # iterated calibration), the one nearest the target
             row = ver["rows"][0]
-            out[label] = {"solid_fluid_strength": row["solid_fluid_strength"],
-                          "theta": row["theta"], "verified": True}
+            runs = [(s, t) for s, t in ver.get("calibration_history", []) if t is not None]
+            s, theta = min(runs or [(row["solid_fluid_strength"], row["theta"])],
+                           key=lambda p: abs(p[1] - target))
+            out[label] = {"solid_fluid_strength": s, "theta": theta, "verified": True}
         else:
             theta = target
             try:
