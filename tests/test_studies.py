@@ -198,6 +198,12 @@ def test_table1_text_and_report_handle_strengths_the_paper_lacks(tmp_path):
     assert "release" in format_study(result)
     slow = dict(result, placement="slow")
     assert "brought in damped (slow) from gaps [2] dx" in format_study(slow)
+    # an iterated calibration lists its steps and the one the rough studies take
+    store_result("contact_angle_84.7deg_t1", dict(result, rows=rows[:1], calibration_history=[
+        [2.8e-6, 87.5], [2.9e-6, 84.1], [2.95e-6, 85.7]]), tmp_path / "results")
+    report = write_report(tmp_path / "report" / "REPORT.md", tmp_path / "results").read_text()
+    assert ("Calibration steps (s_sf → θ0): 2.8e-06 N → 87.50°, 2.9e-06 N → 84.10°, "
+            "2.95e-06 N → 85.70°; the rough studies take 2.9e-06 N (84.10°)") in report
     store_result("table1_slow", slow, tmp_path / "results")
     report = write_report(tmp_path / "report" / "REPORT.md", tmp_path / "results").read_text()
     assert report.count("brought in damped (`--placement slow`) from gaps [2] × dx") == 1

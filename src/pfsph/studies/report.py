@@ -66,6 +66,14 @@ def _table1_section(r, fig_dir, results_dir=DEFAULT_RESULTS_DIR) -> list[str]:
                      f"{row['epsilon']:.1f} | {paper if paper is not None else ''} | "
                      f"{row['paper_epsilon'] if paper is not None else ''} | {diff} | "
                      f"{row['n_runs']} | {static}/{row['n_runs']} |")
+    steps = [(st, t) for st, t in r.get("calibration_history", []) if t is not None]
+    if len(steps) > 1:            # an iterated calibration (pfsph calibrate contact-angle)
+        target = float(r["study"].split("_")[2].removesuffix("deg"))
+        best = min(steps, key=lambda p: abs(p[1] - target))
+        lines += ["", "Calibration steps (s_sf → θ0): "
+                  + ", ".join(f"{st:.4g} N → {t:.2f}°" for st, t in steps)
+                  + f"; the rough studies take {best[0]:.4g} N ({best[1]:.2f}°), the step "
+                  f"nearest {target:g}°; the table shows the last step."]
     lines += ["", f"![Fig. 3]({png.relative_to(fig_dir.parent)})", ""]
     if r["study"].startswith("table1"):
         prefix = "fig2" if r["study"] == "table1" else f"fig2_{r['study']}"
