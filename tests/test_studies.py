@@ -46,6 +46,16 @@ def test_invert_angle_interpolates_and_refuses_extrapolation():
     assert invert_angle(rows, 92.8) == pytest.approx(1.15e-6)
     with pytest.raises(ValueError, match="outside the measured range"):
         invert_angle(rows, 60.0)
+    # angles not monotonic in s_sf (the damped advance scatters): interpolate between
+    # neighbouring strengths that bracket the target, not across the curve
+    noisy = [{"solid_fluid_strength": s, "theta": t}
+             for s, t in [(1.0e-6, 124.0), (1.076e-6, 123.84), (1.12e-6, 118.83), (1.2e-6, 120.6)]]
+    assert invert_angle(noisy, 122.7) == pytest.approx(
+        1.076e-6 + (123.84 - 122.7) / (123.84 - 118.83) * 0.044e-6)
+    # 120 deg is bracketed by (1.076, 1.12) and by (1.12, 1.2) e-6 N: the pair closer
+    # together in s_sf (0.044e-6 against 0.08e-6 N) is taken
+    assert invert_angle(noisy, 120.0) == pytest.approx(
+        1.076e-6 + (123.84 - 120.0) / (123.84 - 118.83) * 0.044e-6)
 
 
 def _free_droplet(tmp_path, overwrite=False, **equilibrium):

@@ -57,17 +57,21 @@ def surface_tension_command(args) -> int:
 
 def invert_angle(rows, target):
     """s_sf giving ``target`` degrees by linear interpolation of the stored Table I
-    curve (theta falls with s_sf; outside the measured range: an error)."""
+    curve (theta falls with s_sf; outside the measured range: an error) between two
+    neighbouring strengths whose angles bracket the target.  Where the measured angles
+    are not monotonic in s_sf (the damped advance scatters by a few degrees) and several
+    neighbouring pairs bracket it, the pair closest together in s_sf."""
     pts = sorted((r["solid_fluid_strength"], r["theta"]) for r in rows if r["theta"] is not None)
     if len(pts) < 2:
         raise ValueError("the stored Table I study has fewer than two finished strengths")
-    s = np.array([p[0] for p in pts])
-    th = np.array([p[1] for p in pts])
-    if not th.min() <= target <= th.max():
+    th = [p[1] for p in pts]
+    if not min(th) <= target <= max(th):
         raise ValueError(f"target {target:g} deg lies outside the measured range "
-                         f"{th.min():.1f} - {th.max():.1f} deg (s_sf {s.min():g} - {s.max():g} N)")
-    order = np.argsort(th)
-    return float(np.interp(target, th[order], s[order]))
+                         f"{min(th):.1f} - {max(th):.1f} deg (s_sf {pts[0][0]:g} - {pts[-1][0]:g} N)")
+    brackets = [(s1 - s0, s0, t0, s1, t1) for (s0, t0), (s1, t1) in zip(pts, pts[1:])
+                if min(t0, t1) <= target <= max(t0, t1)]
+    _, s0, t0, s1, t1 = min(brackets)
+    return float(s0) if t1 == t0 else float(s0 + (target - t0) / (t1 - t0) * (s1 - s0))
 
 
 def _same_setting(verification, source) -> bool:
