@@ -7,8 +7,6 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from .cli import _model_kwargs
 from .common import STUDY_MAX_COMPRESSION, load_result
 
@@ -72,6 +70,14 @@ def invert_angle(rows, target):
                 if min(t0, t1) <= target <= max(t0, t1)]
     _, s0, t0, s1, t1 = min(brackets)
     return float(s0) if t1 == t0 else float(s0 + (target - t0) / (t1 - t0) * (s1 - s0))
+
+
+def nearest_step(steps, target):
+    """The (s_sf, theta_0) of the verification steps ``steps`` (a stored
+    ``calibration_history``; unfinished steps, theta None, skipped) nearest ``target``
+    degrees: the strength an iterated calibration gives (None: no finished step)."""
+    done = [(s, t) for s, t in steps if t is not None]
+    return min(done, key=lambda p: abs(p[1] - target)) if done else None
 
 
 def _same_setting(verification, source) -> bool:
@@ -146,7 +152,7 @@ def contact_angle_command(args) -> int:
           + ")")
     if args.no_verify:
         return 0
-    best = min(history, key=lambda p: abs(p[1] - args.target), default=None)
+    best = nearest_step(history, args.target)
     if best is not None and abs(best[1] - args.target) <= args.tolerance:
         print(f"a stored verification run is within {args.tolerance:g} deg already: s_sf = "
               f"{best[0]:.4g} N gives {best[1]:.2f} deg")

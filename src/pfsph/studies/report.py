@@ -68,8 +68,9 @@ def _table1_section(r, fig_dir, results_dir=DEFAULT_RESULTS_DIR) -> list[str]:
                      f"{row['n_runs']} | {static}/{row['n_runs']} |")
     steps = [(st, t) for st, t in r.get("calibration_history", []) if t is not None]
     if len(steps) > 1:            # an iterated calibration (pfsph calibrate contact-angle)
+        from .calibrate_cli import nearest_step
         target = float(r["study"].split("_")[2].removesuffix("deg"))
-        best = min(steps, key=lambda p: abs(p[1] - target))
+        best = nearest_step(steps, target)
         lines += ["", "Calibration steps (s_sf → θ0): "
                   + ", ".join(f"{st:.4g} N → {t:.2f}°" for st, t in steps)
                   + f"; the rough studies take {best[0]:.4g} N ({best[1]:.2f}°), the step "

@@ -71,7 +71,7 @@ def calibrated_parameters(results_dir=None, source="table1_calibrated_sff") -> d
     density mode the Table I study ran with (``solid_density``) and how its droplets
     met the plate (``calibration_placement``: "contact", released 2 dx above it, or
     "slow", brought in damped as the rough droplets of placement = "slow" are)."""
-    from .calibrate_cli import invert_angle
+    from .calibrate_cli import invert_angle, nearest_step
     t1 = load_result(source, results_dir)
     if t1 is None:
         raise FileNotFoundError(f"no stored Table I study results/{source}.json: run "
@@ -92,9 +92,8 @@ def calibrated_parameters(results_dir=None, source="table1_calibrated_sff") -> d
             # of the verification runs (calibration_history: every step of an
             # iterated calibration), the one nearest the target
             row = ver["rows"][0]
-            runs = [(s, t) for s, t in ver.get("calibration_history", []) if t is not None]
-            s, theta = min(runs or [(row["solid_fluid_strength"], row["theta"])],
-                           key=lambda p: abs(p[1] - target))
+            s, theta = nearest_step(ver.get("calibration_history", []), target) or (
+                row["solid_fluid_strength"], row["theta"])
             out[label] = {"solid_fluid_strength": s, "theta": theta, "verified": True}
         else:
             theta = target
