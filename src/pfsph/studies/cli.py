@@ -187,6 +187,8 @@ def add_cli(sub) -> None:
     add_hysteresis(ssub)
     from .intrusion_cli import add_parser as add_intrusion
     add_intrusion(ssub)
+    from .edge import add_parser as add_edge
+    add_edge(ssub)
 
     r = sub.add_parser("report", help="Markdown page of every stored study beside the paper")
     r.add_argument("-o", "--out", default="report/REPORT.md")
@@ -238,6 +240,9 @@ def main(args) -> int:
         return command(args)
     if args.command == "study" and args.which == "hysteresis":
         from .hysteresis import command
+        return command(args)
+    if args.command == "study" and args.which == "edge":
+        from .edge import command
         return command(args)
     if args.command == "study" and args.which == "intrusion":
         from .intrusion_cli import command

@@ -154,6 +154,14 @@ def _intrusion_section(r, fig_dir) -> list[str]:
                          f"{r['date']}", [("depth in the pits against the meniscus pressure / p_c", png)], fig_dir)
 
 
+def _edge_section(r, fig_dir) -> list[str]:
+    from . import edge
+    png = edge.plot_study(r, fig_dir / f"{r['study']}.png")
+    return _text_section(f"The block edge's wettability, mean-field estimate (not in the paper) — `{r['study']}`",
+                         edge.format_study(r) + f"\ncommit `{(r.get('git_commit') or 'unknown')[:10]}`, "
+                         f"{r['date']}", [("solid seen at the edge's sites", png)], fig_dir)
+
+
 SECTIONS = (("surface_tension", _surface_tension_section),
             ("surface_tension_before_calibration", _surface_tension_section),
             ("table1", _table1_section),
@@ -162,7 +170,7 @@ SECTIONS = (("surface_tension", _surface_tension_section),
 LATER = (("table2*", _rough_section), ("table3*", _rough_section), ("table4*", _rough_section),
          ("resolution*", _rough_section), ("tanner*", _tanner_section),
          ("cox_voinov*", _cox_voinov_section), ("static_threshold*", _threshold_section),
-         ("hysteresis*", _hysteresis_section), ("intrusion*", _intrusion_section))
+         ("hysteresis*", _hysteresis_section), ("intrusion*", _intrusion_section), ("edge_*", _edge_section))
 
 
 def write_report(path="report/REPORT.md", results_dir=None) -> Path:
