@@ -45,6 +45,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from ..case import SUPPORT_RADIUS_FACTOR
 from ..forces import pair_energy_curve
@@ -60,6 +61,15 @@ SITES = {"flat": (-10, 1), "top_edge": (0, 1), "corner": (1, 1), "wall_top": (1,
 _WIDTH, _GAP, _HEIGHT, _HALF_LENGTH = 20, 20, 8, 6
 #: Table I rows used for the adhesion line: 10 deg < theta_0 < 170 deg
 ANGLE_RANGE = (10.0, 170.0)
+
+
+@njit(cache=True)
+def _kernel_sum(distances, support_radius, kind):
+    """sum_j W(r_j) over the distances ``distances`` (1/m^3)."""
+    total = 0.0
+    for r in distances:
+        total += kernel_value(r, support_radius, kind)
+    return total
 
 
 def _edge_solid(dx):
@@ -83,7 +93,7 @@ def site_sums(dx, *, support_radius=None, ratio=24.0, kernel="wendland_c2") -> d
         r = np.linalg.norm(solid - site, axis=1)
         r = r[r < h]
         out[name] = {"pair_energy": float(pair_energy_curve(r, h, 1.0, ratio).sum()),
-                     "kernel_sum": float(sum(kernel_value(x, h, kid) for x in r))}
+                     "kernel_sum": float(_kernel_sum(r, h, kid))}
     return out
 
 
@@ -148,7 +158,7 @@ def solid_pressures(dx, *, support_radius=None, kernel="wendland_c2", sound_spee
     for name, (x, y) in {"covered_top": (x_edge - 10 * dx, 0.0), "corner": (x_edge, 0.0),
                          "dry_wall": (x_edge, -4 * dx), "deep": (x_edge - 10 * dx, -4 * dx)}.items():
         r = np.linalg.norm(every - np.array([x, y, 0.0]), axis=1)
-        rho = mass * sum(kernel_value(v, h, kid) for v in r[r < h])
+        rho = mass * _kernel_sum(r[r < h], h, kid)
         out[name] = {"density": rho, "pressure": p0 * ((rho / reference_density) ** eos_exponent - 1.0)}
     return out
 
