@@ -96,6 +96,8 @@ def test_edge_study_stores_the_estimate_for_a_reference_calibration(tmp_path, ca
     assert stored["line_theta"] == pytest.approx(math.degrees(math.acos(a + b * s - 1.0)), abs=1e-6)
     assert stored["angles"]["flat"]["hold"] == pytest.approx(1.0)
     assert stored["angles"]["corner"]["theta"] > stored["angles"]["top_edge"]["theta"] > 122.7
+    mouth = stored["pits"]["fine"]["layers"][0]
+    assert mouth["theta"] > stored["line_theta"] and mouth["hold"] > 1.0
     assert "corner" in capsys.readouterr().out
     # a summed-mode calibration gets no angle, only the solid pressures
     (tmp_path / "t1sum.json").write_text(json.dumps(
@@ -104,3 +106,28 @@ def test_edge_study_stores_the_estimate_for_a_reference_calibration(tmp_path, ca
     stored = json.loads((tmp_path / "edge_t1sum.json").read_text())
     assert "angles" not in stored and stored["solid_pressures"]["corner"]["pressure"] < 0
     assert main(["study", "edge", "--calibration", "missing", "--results", str(tmp_path)]) == 2
+
+
+def test_pit_layers_count_the_solid_per_block_perimeter():
+    fine = edge.pit_layers(DX, 3 * DX, 4 * DX, 8 * DX)
+    assert [row["layer"] for row in fine] == list(range(8))
+    assert all(row["sites"] == 7 * 7 - 3 * 3 for row in fine)      # one period, blocks out
+    # the floor lies within h = 3.42 dx of the lowest three layers only
+    assert [row["near_floor"] for row in fine] == [False] * 5 + [True] * 3
+    # away from the mouth and the floor the layers are alike (the wall is uniform in y)
+    for key in ("f_pair", "f_kernel"):
+        assert fine[3][key] == pytest.approx(fine[4][key], rel=1e-12)
+        # the mouth layer sees least; below it the blocks' vertical edges still take a
+        # part of a flat wall's solid
+        assert 0.0 < fine[0][key] < fine[1][key] < fine[3][key] < 1.0
+    # every solid particle's pull on a layer lands on that layer's free sites however
+    # wide the gap, so the ratio per perimeter does not depend on the gap (nor, at the
+    # mouth, on the depth), as Eq. 30's contact-line force does not
+    wide_gap = edge.pit_layers(DX, 3 * DX, 8 * DX, 4 * DX)
+    shallow = edge.pit_layers(DX, 3 * DX, 4 * DX, 4 * DX)
+    for key in ("f_pair", "f_kernel"):
+        assert wide_gap[0][key] == pytest.approx(fine[0][key], rel=1e-9)
+        assert shallow[0][key] == pytest.approx(fine[0][key], rel=1e-9)
+    # wider blocks: the corners' share of the perimeter is smaller
+    wide_top = edge.pit_layers(DX, 8 * DX, 4 * DX, 8 * DX)
+    assert wide_top[3]["f_pair"] > fine[3]["f_pair"]

@@ -59,6 +59,10 @@ SITES = {"flat": (-10, 1), "top_edge": (0, 1), "corner": (1, 1), "wall_top": (1,
          "wall_second": (1, -1), "wall_deep": (1, -4)}
 #: the bar's width and gap, its height and the extent along it, in lattice spacings
 _WIDTH, _GAP, _HEIGHT, _HALF_LENGTH = 20, 20, 8, 6
+#: the pits of the paper's dual-rectangular surfaces (SPEC.md S3; width l, gap d, height
+#: H in m), and the fine blocks 8 dx deep (``pfsph study intrusion --pit-depth 4e-4``)
+PITS = {"fine": (1.5e-4, 2e-4, 2e-4), "medium": (2e-4, 2.5e-4, 2e-4),
+        "coarse": (2.5e-4, 2.5e-4, 2e-4), "fine_8dx_deep": (1.5e-4, 2e-4, 4e-4)}
 #: Table I rows used for the adhesion line: 10 deg < theta_0 < 170 deg
 ANGLE_RANGE = (10.0, 170.0)
 
@@ -72,6 +76,27 @@ def _kernel_sum(distances, support_radius, kind):
     return total
 
 
+@njit(cache=True)
+def _kernel_values(distances, support_radius, kind):
+    out = np.empty(distances.size)
+    for k in range(distances.size):
+        out[k] = kernel_value(distances[k], support_radius, kind)
+    return out
+
+
+def _sums_at(sites, solid, support_radius, ratio, kind):
+    """E_sf (J at s_sf = 1 N) and K (1/m^3) at each of ``sites`` (n, 3) over the solid
+    particles ``solid`` within the support radius."""
+    from scipy.spatial import cKDTree
+    lists = cKDTree(solid).query_ball_point(sites, support_radius)
+    owner = np.repeat(np.arange(len(sites)), [len(x) for x in lists])
+    nb = np.fromiter((j for x in lists for j in x), dtype=np.int64, count=owner.size)
+    r = np.linalg.norm(solid[nb] - sites[owner], axis=1)
+    energy = np.bincount(owner, pair_energy_curve(r, support_radius, 1.0, ratio), len(sites))
+    kernel = np.bincount(owner, _kernel_values(r, support_radius, kind), len(sites))
+    return energy, kernel
+
+
 def _edge_solid(dx):
     """Solid particles of the bar, and the x of its last column (the top is y = 0)."""
     surface = RoughSurface("rectangular", height=_HEIGHT * dx, width=_WIDTH * dx,
@@ -83,17 +108,53 @@ def _edge_solid(dx):
 
 
 def site_sums(dx, *, support_radius=None, ratio=24.0, kernel="wendland_c2") -> dict:
-    """Per probe site: E_sf (J, at s_sf = 1 N) and K (1/m^3) of the module doc."""
+    """Per probe site: E_sf (J, at s_sf = 1 N) and K (1/m^3) of the module doc; also
+    ``flat_column``: both summed over the sites 1-4 spacings above the flat plate (what
+    one lattice column of a flat wall holds, the unit of :func:`pit_layers`)."""
     h = SUPPORT_RADIUS_FACTOR * dx if support_radius is None else float(support_radius)
     solid, x_edge = _edge_solid(dx)
-    kid = kernel_id(kernel)
-    out = {}
-    for name, (col, layer) in SITES.items():
-        site = np.array([x_edge + col * dx, layer * dx, 0.0])
-        r = np.linalg.norm(solid - site, axis=1)
-        r = r[r < h]
-        out[name] = {"pair_energy": float(pair_energy_curve(r, h, 1.0, ratio).sum()),
-                     "kernel_sum": float(_kernel_sum(r, h, kid))}
+    names = list(SITES)
+    sites = np.array([[x_edge + SITES[n][0] * dx, SITES[n][1] * dx, 0.0] for n in names]
+                     + [[x_edge + SITES["flat"][0] * dx, k * dx, 0.0] for k in (1, 2, 3, 4)])
+    energy, ksum = _sums_at(sites, solid, h, ratio, kernel_id(kernel))
+    out = {n: {"pair_energy": float(energy[i]), "kernel_sum": float(ksum[i])}
+           for i, n in enumerate(names)}
+    out["flat_column"] = {"pair_energy": float(energy[len(names):].sum()),
+                          "kernel_sum": float(ksum[len(names):].sum())}
+    return out
+
+
+def pit_layers(dx, width, gap, height, *, support_radius=None, ratio=24.0,
+               kernel="wendland_c2") -> list[dict]:
+    """The pits between the square blocks of a dual-rectangular surface (widths in m,
+    whole numbers of dx), layer by layer from the mouth (layer 0, level with the blocks'
+    top layer) down: the layer's E_sf and K summed over its lattice sites in one period,
+    over what the block's perimeter would hold as flat wall (4 l / dx columns of the
+    flat plate, ``flat_column`` of :func:`site_sums`): ``f_pair``, ``f_kernel``.
+    ``near_floor``: the pit floor lies within h of the layer (its pull is then counted
+    too, and the ratio is not the wall's)."""
+    h = SUPPORT_RADIUS_FACTOR * dx if support_radius is None else float(support_radius)
+    n_l, n_d, n_h = (int(round(v / dx)) for v in (width, gap, height))
+    period = n_l + n_d
+    surface = RoughSurface("dual_rectangular", height=n_h * dx, width=n_l * dx, gap=n_d * dx,
+                           centre=(0.0, 0.0), top=0.0)
+    reach = period * (1 + int(math.ceil(h / (period * dx))))
+    solid = rough_surface_points(surface, (-reach * dx, reach * dx), (-reach * dx, reach * dx),
+                                 6 * dx, dx)
+    cols = (np.arange(period) - period // 2) * dx
+    gx, gz = (a.ravel() for a in np.meshgrid(cols, cols, indexing="ij"))
+    column = site_sums(dx, support_radius=h, ratio=ratio, kernel=kernel)["flat_column"]
+    out = []
+    for layer in range(n_h):
+        y = -layer * dx
+        free = y > surface.surface(gx, gz) + 1e-9 * dx
+        sites = np.stack([gx[free], np.full(int(free.sum()), y), gz[free]], axis=1)
+        energy, ksum = _sums_at(sites, solid, h, ratio, kernel_id(kernel))
+        wall = 4 * n_l
+        out.append({"layer": layer, "sites": int(free.sum()),
+                    "f_pair": float(energy.sum() / (wall * column["pair_energy"])),
+                    "f_kernel": float(ksum.sum() / (wall * column["kernel_sum"])),
+                    "near_floor": (n_h - layer) * dx < h})
     return out
 
 
@@ -102,7 +163,8 @@ def site_fractions(dx, **options) -> dict:
     sums = site_sums(dx, **options)
     flat = sums["flat"]
     return {name: {"f_pair": s["pair_energy"] / flat["pair_energy"],
-                   "f_kernel": s["kernel_sum"] / flat["kernel_sum"]} for name, s in sums.items()}
+                   "f_kernel": s["kernel_sum"] / flat["kernel_sum"]}
+            for name, s in sums.items() if name in SITES}
 
 
 def adhesion_line(rows, angle_range=ANGLE_RANGE) -> dict:
@@ -182,11 +244,18 @@ def run_study(calibration="table1_solid_reference", *, results_dir=None, name=No
               "solid_density": mode, "lattice_spacing": dx, "solid_fluid_strength": strength,
               "calibration_theta": params["hydrophobic"]["theta"], "sites": SITES,
               "fractions": fractions, "solid_pressures": solid_pressures(dx, kernel=kernel)}
+    result["pits"] = {name: {"width": w, "gap": d, "height": hgt,
+                             "layers": pit_layers(dx, w, d, hgt, kernel=kernel)}
+                      for name, (w, d, hgt) in PITS.items()}
     if mode == "reference":
         line = adhesion_line(table1["rows"])
         result["adhesion_line"] = line
         result["line_theta"] = math.degrees(math.acos(line["intercept"] + line["slope"] * strength - 1.0))
         result["angles"] = site_angles(fractions, line, strength)
+        for pit in result["pits"].values():
+            angles = site_angles({row["layer"]: row for row in pit["layers"]}, line, strength)
+            for row in pit["layers"]:
+                row.update(angles[row["layer"]])
     store_result(result["study"], result, results_dir)
     return result
 
@@ -207,6 +276,16 @@ def format_study(r) -> str:
         a = r.get("angles", {}).get(site)
         tail = f"{a['theta']:8.1f}    {a['hold']:6.2f}" if a else "       -         -"
         lines.append(f"{site:12s}  {f['f_pair']:6.3f}  {f['f_kernel']:8.3f}  {tail}")
+    lines.append("the pits between the blocks, layer by layer from the mouth (layer 0 level "
+                 "with the tops' top layer); the layer's solid over its blocks' perimeter as "
+                 "flat wall:")
+    for name, pit in r.get("pits", {}).items():
+        lines.append(f"  {name} (l {pit['width'] * 1e3:g} mm, d {pit['gap'] * 1e3:g} mm, "
+                     f"H {pit['height'] * 1e3:g} mm):")
+        for row in pit["layers"]:
+            tail = (f"  theta {row['theta']:6.1f}  hold {row['hold']:5.2f}" if "theta" in row else "")
+            lines.append(f"    layer {row['layer']}: f_pair {row['f_pair']:.3f}  f_kernel "
+                         f"{row['f_kernel']:.3f}{tail}" + ("  (floor within h)" if row["near_floor"] else ""))
     if not line:
         lines.append("(no angle: with the summed solid density the SPH part of the adhesion "
                      "comes from the solid particles' own pressures; see below)")
