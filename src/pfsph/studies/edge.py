@@ -29,6 +29,11 @@ that is, is estimated here from the lattice alone, with nothing simulated:
    Eq. 30 the edge then holds up to ``hold`` = cos theta_site / cos theta_0 times
    p_c (theta_0 the line's own at the calibration's s_sf), if the contact line must
    pass the site as it goes down the wall.
+4. *The paper's pits* (:func:`pit_layers`, ``PITS``).  The same sums over every
+   lattice site of one layer of the pits between dual-rectangular blocks, per period,
+   over what the blocks' perimeter (4 l / dx columns) would hold as flat wall: the
+   mouth layer, level with the tops' top layer, and the layers below it, whose walls
+   the blocks' vertical edges make weaker than a flat wall too.
 
 With the summed solid density the SPH part comes from the solid particles' own
 pressures, which this estimate does not scale, so no angle is given there; instead
