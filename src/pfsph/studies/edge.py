@@ -243,15 +243,16 @@ def run_study(calibration="table1_solid_reference", *, results_dir=None, name=No
     strength = params["hydrophobic"]["solid_fluid_strength"]
     mode = solid_density_of(table1)
     model = table1.get("model", {})
-    kernel = model.get("density_kernel") or model.get("kernel", "wendland_c2")
+    kernel = model.get("kernel") or "wendland_c2"          # of the pressure term (Eq. 9)
+    density_kernel = model.get("density_kernel") or kernel  # of the density sum (Eq. 13)
     fractions = site_fractions(dx, kernel=kernel)
     result = {"study": name or f"edge_{calibration}", "calibration": calibration,
               "solid_density": mode, "lattice_spacing": dx, "solid_fluid_strength": strength,
               "calibration_theta": params["hydrophobic"]["theta"], "sites": SITES,
-              "fractions": fractions, "solid_pressures": solid_pressures(dx, kernel=kernel)}
-    result["pits"] = {name: {"width": w, "gap": d, "height": hgt,
-                             "layers": pit_layers(dx, w, d, hgt, kernel=kernel)}
-                      for name, (w, d, hgt) in PITS.items()}
+              "fractions": fractions, "solid_pressures": solid_pressures(dx, kernel=density_kernel)}
+    result["pits"] = {grade: {"width": w, "gap": d, "height": hgt,
+                              "layers": pit_layers(dx, w, d, hgt, kernel=kernel)}
+                      for grade, (w, d, hgt) in PITS.items()}
     if mode == "reference":
         line = adhesion_line(table1["rows"])
         result["adhesion_line"] = line
