@@ -148,6 +148,7 @@ def _fake_verification(seen):
                 "fluid_fluid_strength": kw["fluid_fluid_strength"],
                 "model": {"kernel": kw.get("kernel"), "density_kernel": kw.get("density_kernel")},
                 "eos_exponent": kw.get("material", {}).get("eos_exponent"),
+                "gaps_in_spacings": list(kw["gaps"]),
                 "rows": [{"theta": _curved_angle(s), "solid_fluid_strength": s}]}
     return fake_study
 
@@ -215,6 +216,28 @@ def test_contact_angle_calibration_goes_on_from_a_stored_run(tmp_path, monkeypat
     assert cli.main(argv) == 0
     assert seen[2]["strengths"][0] == pytest.approx(first)
     assert seen[2]["lattice_spacing"] == DX / 2
+
+
+def test_contact_angle_calibration_verifies_at_the_curves_gaps(tmp_path, monkeypatch, capsys):
+    """A curve of five-height means is verified with five heights (theta_0 of Eq. 21),
+    unless --gaps says otherwise; runs at other gaps do not join the curve."""
+    from pfsph import cli
+    from pfsph.studies import table1
+    _curved_table1(tmp_path, name="t1five", gaps_in_spacings=[1, 2, 3, 4, 5])
+    seen = []
+    monkeypatch.setattr(table1, "run_study", _fake_verification(seen))
+    argv = ["calibrate", "contact-angle", "--target", "100", "--from", "t1five", "--results",
+            str(tmp_path), "-o", str(tmp_path / "out"), "--quiet", "--tolerance", "0.01"]
+    assert cli.main(argv) == 0
+    assert seen[0]["gaps"] == (1, 2, 3, 4, 5)
+    stored = json.loads((tmp_path / "contact_angle_100deg_t1five.json").read_text())
+    assert stored["gaps_in_spacings"] == [1, 2, 3, 4, 5]
+    # the same call goes on from that run; one at 2 dx only starts afresh
+    assert cli.main(argv) == 0 and seen[1]["strengths"][0] != seen[0]["strengths"][0]
+    assert cli.main(argv + ["--gaps", "2"]) == 0
+    assert seen[2]["gaps"] == (2,) and seen[2]["strengths"][0] == pytest.approx(seen[0]["strengths"][0])
+    assert cli.main(argv + ["--gaps", "2", "2"]) == 2
+    assert "--gaps must be distinct" in capsys.readouterr().err
 
 
 def test_contact_angle_calibration_checks_its_options(tmp_path, capsys):

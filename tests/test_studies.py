@@ -243,3 +243,69 @@ def test_model_options_reach_the_study_cases():
     assert model_label({"model": {"kernel": "lucy", "density_kernel": "quartic"},
                         "eos_exponent": 7.0}) == ", kernel lucy (density sum: quartic), gamma = 7"
     assert model_label({"model": {"kernel": "wendland_c2"}, "eos_exponent": 3.0}) == ""
+
+
+def _table1_part(tmp_path, name, rows, gaps, **setting):
+    study = {"lattice_spacing": 5e-5, "fluid_fluid_strength": 5.338e-6, "placement": "slow",
+             "eos_exponent": 3.0, "model": {"kernel": "wendland_c2", "density_kernel": "wendland_c2"},
+             "gaps_in_spacings": gaps, "rows": rows, "study_wall_time_s": 1.0}
+    study.update(setting)
+    (tmp_path / f"{name}.json").write_text(json.dumps(study))
+
+
+def _t1_row(s, thetas, gaps=None, eps=1.0):
+    row = {"solid_fluid_strength": s, "theta": sum(thetas) / len(thetas), "theta_se": 0.0,
+           "epsilon": eps, "thetas": thetas, "n_runs": len(thetas), "n_failed": 0,
+           "equilibrium_reached": [True] * len(thetas), "simulated_times": [0.05] * len(thetas),
+           "cap_angles": thetas, "paper_theta": None, "paper_epsilon": None,
+           "wall_times": [100.0] * len(thetas)}
+    if gaps is not None:
+        row["gaps"] = gaps
+    return row
+
+
+def test_table1_merge_pools_the_release_heights_of_several_calls(tmp_path, capsys):
+    from pfsph.cli import main
+    from pfsph.studies import table1
+    from pfsph.studies.common import standard_error
+    # the 2 dx run in one call (a row stored before rows had "gaps"), the other four
+    # heights of the same s_sf (given to 1e-5 relative less precisely) in another
+    _table1_part(tmp_path, "a", [_t1_row(1.0762739e-6, [123.8], eps=0.5),
+                                 _t1_row(2e-6, [100.0], eps=0.7)], [2])
+    _table1_part(tmp_path, "b", [_t1_row(1.0763e-6, [124.2, 119.9, 119.3, 118.0], gaps=[1, 3, 4, 5],
+                                         eps=1.0)], [1, 3, 4, 5])
+    out = table1.merge_studies(["a", "b"], name="five", results_dir=tmp_path)
+    row = out["rows"][0]
+    assert row["gaps"] == [1, 2, 3, 4, 5] and row["thetas"] == [124.2, 123.8, 119.9, 119.3, 118.0]
+    assert row["theta"] == pytest.approx(121.04)
+    assert row["theta_se"] == pytest.approx(standard_error(row["thetas"]))
+    assert row["epsilon"] == pytest.approx((0.5 + 4 * 1.0) / 5)
+    assert row["sources"] == ["b", "a", "b", "b", "b"] and row["n_runs"] == 5
+    assert row["solid_fluid_strength"] == 1.0762739e-6            # the first study's value
+    assert [r["solid_fluid_strength"] for r in out["rows"]] == [1.0762739e-6, 2e-6]
+    stored = json.loads((tmp_path / "five.json").read_text())
+    assert stored["merged_from"] == ["a", "b"] and stored["gaps_in_spacings"] == [1, 2, 3, 4, 5]
+    assert stored["placement"] == "slow"
+    # only some strengths
+    only = table1.merge_studies(["a", "b"], name="five2", results_dir=tmp_path, strengths=[2e-6])
+    assert [r["solid_fluid_strength"] for r in only["rows"]] == [2e-6]
+    # one run per gap; one setting; a row with failed runs and no gap record
+    _table1_part(tmp_path, "c", [_t1_row(1.0763e-6, [120.0], gaps=[3])], [3])
+    with pytest.raises(ValueError, match="gap 3 dx: in both"):
+        table1.merge_studies(["a", "b", "c"], name="x", results_dir=tmp_path)
+    _table1_part(tmp_path, "d", [_t1_row(1.0763e-6, [120.0], gaps=[6])], [6], placement="contact")
+    with pytest.raises(ValueError, match="another setting"):
+        table1.merge_studies(["a", "d"], name="x", results_dir=tmp_path)
+    failed = _t1_row(3e-6, [90.0])
+    failed["n_failed"] = 1
+    _table1_part(tmp_path, "e", [failed], [1, 2])
+    with pytest.raises(ValueError, match="no record"):
+        table1.merge_studies(["e"], name="x", results_dir=tmp_path)
+    # from the command line: its own name, a one-line error otherwise
+    assert main(["study", "table1", "--merge", "a", "b", "--name", "five3", "--results",
+                 str(tmp_path)]) == 0
+    assert "121.04" in capsys.readouterr().out
+    assert main(["study", "table1", "--merge", "a", "b", "--results", str(tmp_path)]) == 2
+    assert main(["study", "table1", "--merge", "a", "missing", "--name", "y", "--results",
+                 str(tmp_path)]) == 2
+    assert "missing.json" in capsys.readouterr().err

@@ -130,9 +130,14 @@ def contact_angle_command(args) -> int:
         return 2
     name = f"contact_angle_{args.target:g}deg" + ("" if args.source == "table1" else f"_{args.source}")
     curve = [r for r in stored["rows"] if r["theta"] is not None]
+    gaps = tuple(args.gaps) if args.gaps else tuple(stored.get("gaps_in_spacings") or (2,))
+    if min(gaps) < 0 or len(set(gaps)) != len(gaps):
+        print("pfsph: error: --gaps must be distinct whole numbers of spacings >= 0", file=sys.stderr)
+        return 2
     history = []
     earlier = load_result(name, args.results)
-    if earlier is not None and _same_setting(earlier, stored):
+    if (earlier is not None and _same_setting(earlier, stored)
+            and tuple(earlier.get("gaps_in_spacings") or (2,)) == gaps):
         history = [tuple(p) for p in earlier.get("calibration_history", [])] or [
             (earlier["rows"][0]["solid_fluid_strength"], earlier["rows"][0]["theta"])]
         history = [(s, t) for s, t in history if t is not None]
@@ -162,7 +167,7 @@ def contact_angle_command(args) -> int:
             print(f"pfsph: error: the next strength {strength:.4g} N was measured already; the "
                   "curve is too noisy here to go on", file=sys.stderr)
             return 1
-        result = table1.run_study(Path(args.out), strengths=(strength,), gaps=(2,),
+        result = table1.run_study(Path(args.out), strengths=(strength,), gaps=gaps,
                                   **_model_of(stored),
                                   placement=stored.get("placement", "contact"),
                                   lattice_spacing=stored["lattice_spacing"], workers=args.workers,

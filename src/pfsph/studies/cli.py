@@ -45,6 +45,10 @@ def add_cli(sub) -> None:
     ca.add_argument("--from", dest="source", default="table1",
                     help="stored Table I study to interpolate (results/NAME.json; default "
                          "table1); its s_ff and dx are used for the verification run")
+    ca.add_argument("--gaps", type=int, nargs="+", default=None,
+                    help="release gaps (lattice spacings) of each verification, whose theta_0 "
+                         "is their mean (default: the --from study's gaps, so that the "
+                         "verification measures theta_0 as its curve did)")
     _common(ca)
 
     s = sub.add_parser("study", help="the paper's studies")
@@ -66,6 +70,11 @@ def add_cli(sub) -> None:
                          "slow: brought in with the damping of the rough studies' "
                          "--placement slow (tau to 3e-3 s over 30 ms, held to 45 ms), a "
                          "calibration for them (default contact)")
+    t1.add_argument("--merge", nargs="+", default=None, metavar="STUDY",
+                    help="run nothing: store the stored Table I studies STUDY ... (made with "
+                         "the same setting) as one under --name, their runs pooled per s_sf "
+                         "(e.g. release heights run in several calls; with --strengths, only "
+                         "those)")
     _model_options(t1)
     _common(t1)
 
@@ -298,6 +307,19 @@ def main(args) -> int:
         return _rough(args)
     if args.command == "study" and args.which == "table1":
         from . import table1
+        if args.merge:
+            if args.name == "table1" or args.name in args.merge:
+                print("pfsph: error: --merge needs its own --name (not table1 nor one of the "
+                      "merged studies)", file=sys.stderr)
+                return 2
+            try:
+                result = table1.merge_studies(args.merge, name=args.name, results_dir=args.results,
+                                              strengths=args.strengths)
+            except ValueError as exc:
+                print(f"pfsph: error: {exc}", file=sys.stderr)
+                return 2
+            print(table1.format_study(result))
+            return 0
         kw = {}
         if args.strengths:
             kw["strengths"] = tuple(args.strengths)

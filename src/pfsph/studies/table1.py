@@ -150,7 +150,8 @@ def run_study(out_dir, *, strengths=STRENGTHS, gaps=GAPS_IN_SPACINGS, lattice_sp
         paper = PAPER["table1"].get(s)
         rows.append({"solid_fluid_strength": s, "theta": float(np.mean(thetas)) if thetas else None,
                      "theta_se": standard_error(thetas), "epsilon": float(np.mean(eps)) if eps else None,
-                     "thetas": thetas, "n_runs": len(ok), "n_failed": len(runs) - len(ok),
+                     "thetas": thetas, "gaps": [g for g, r in zip(gaps, runs) if r["status"] == "finished"],
+                     "n_runs": len(ok), "n_failed": len(runs) - len(ok),
                      "equilibrium_reached": [r["measure"]["equilibrium_reached"] for r in ok],
                      "simulated_times": [r["measure"]["time"] for r in ok],
                      "cap_angles": [r["measure"]["cap_angle"] for r in ok],
@@ -167,6 +168,89 @@ def run_study(out_dir, *, strengths=STRENGTHS, gaps=GAPS_IN_SPACINGS, lattice_sp
         payload["slow_schedule"] = _slow_schedule()
     if store:
         payload["stored_as"] = str(store_result(name, payload, results_dir))
+    return payload
+
+
+def _row_gaps(row, study) -> list:
+    """The release gap of each of a stored row's angles (rows stored before the
+    ``gaps`` field: the study's gaps, which is only known when no run failed)."""
+    if "gaps" in row:
+        return list(row["gaps"])
+    if row.get("n_failed", 0):
+        raise ValueError(f"study {study['study']!r}: the row at s_sf = "
+                         f"{row['solid_fluid_strength']:g} N has failed runs and no record "
+                         "of which gaps finished")
+    return list(study["gaps_in_spacings"])
+
+
+def merge_studies(names, *, name, results_dir=None, strengths=None, rel_tol=1e-4) -> dict:
+    """One Table I study from stored ones (``names``) made with the same setting
+    (:func:`pfsph.studies.calibrate_cli._same_setting`: dx, s_ff, placement, solid
+    density, kernels, EOS exponent), e.g. the release heights of one s_sf run in
+    several calls.  Runs nothing.  Per s_sf (strengths within ``rel_tol`` of each
+    other are one; the first study's value is kept), every study's runs pooled, each
+    gap at most once; theta_0 and its SE (Eq. 21) over the pooled runs, epsilon the
+    run-weighted mean.  ``strengths``: only these (matched within ``rel_tol``).
+    Stored as results/NAME.json with ``merged_from`` (and ``sources`` per row)."""
+    from .calibrate_cli import _same_setting
+    from .common import load_result
+    studies = []
+    for n in names:
+        st = load_result(n, results_dir)
+        if st is None:
+            raise ValueError(f"no stored Table I study results/{n}.json")
+        st.setdefault("study", n)
+        if studies and not _same_setting(st, studies[0]):
+            raise ValueError(f"{n!r} was made with another setting than {names[0]!r} (dx, s_ff, "
+                             "placement, solid density, kernels or EOS exponent)")
+        studies.append(st)
+    merged = []                                  # [strength, {gap: (theta, source, ...)}, rows]
+    for st in studies:
+        for row in st["rows"]:
+            s = row["solid_fluid_strength"]
+            if strengths is not None and not any(abs(s - x) <= rel_tol * abs(x) for x in strengths):
+                continue
+            entry = next((e for e in merged if abs(e[0] - s) <= rel_tol * max(abs(s), 1e-300)
+                          or e[0] == s), None)
+            if entry is None:
+                entry = [s, {}, []]
+                merged.append(entry)
+            entry[2].append((st["study"], row))
+            for k, g in enumerate(_row_gaps(row, st)):
+                if g in entry[1]:
+                    raise ValueError(f"s_sf = {s:g} N, gap {g} dx: in both {entry[1][g]['source']!r} "
+                                     f"and {st['study']!r}; merge one run per gap")
+                entry[1][g] = {"source": st["study"], "theta": row["thetas"][k],
+                               "equilibrium_reached": row["equilibrium_reached"][k],
+                               "simulated_time": row["simulated_times"][k],
+                               "cap_angle": row["cap_angles"][k]}
+    if not merged:
+        raise ValueError("no rows to merge" + (" at the strengths asked for" if strengths else ""))
+    rows = []
+    for s, by_gap, sources in sorted(merged, key=lambda e: e[0]):
+        gaps = sorted(by_gap)
+        thetas = [by_gap[g]["theta"] for g in gaps]
+        n_runs = sum(r["n_runs"] for _, r in sources)
+        eps = [(r["epsilon"], r["n_runs"]) for _, r in sources if r["epsilon"] is not None]
+        paper = PAPER["table1"].get(s)
+        rows.append({"solid_fluid_strength": s, "theta": float(np.mean(thetas)),
+                     "theta_se": standard_error(thetas),
+                     "epsilon": sum(e * n for e, n in eps) / sum(n for _, n in eps) if eps else None,
+                     "thetas": thetas, "gaps": gaps, "n_runs": n_runs,
+                     "n_failed": sum(r.get("n_failed", 0) for _, r in sources),
+                     "equilibrium_reached": [by_gap[g]["equilibrium_reached"] for g in gaps],
+                     "simulated_times": [by_gap[g]["simulated_time"] for g in gaps],
+                     "cap_angles": [by_gap[g]["cap_angle"] for g in gaps],
+                     "paper_theta": paper[0] if paper else None,
+                     "paper_epsilon": paper[1] if paper else None,
+                     "wall_times": [w for _, r in sources for w in r["wall_times"]],
+                     "sources": [by_gap[g]["source"] for g in gaps]})
+    first = studies[0]
+    payload = {k: first[k] for k in ("lattice_spacing", "fluid_fluid_strength", "model",
+                                     "eos_exponent", "placement", "slow_schedule") if k in first}
+    payload.update(gaps_in_spacings=sorted({g for r in rows for g in r["gaps"]}), rows=rows,
+                   study_wall_time_s=0.0, merged_from=list(names))
+    payload["stored_as"] = str(store_result(name, payload, results_dir))
     return payload
 
 
