@@ -308,18 +308,7 @@ def main(args) -> int:
     if args.command == "study" and args.which == "table1":
         from . import table1
         if args.merge:
-            if args.name == "table1" or args.name in args.merge:
-                print("pfsph: error: --merge needs its own --name (not table1 nor one of the "
-                      "merged studies)", file=sys.stderr)
-                return 2
-            try:
-                result = table1.merge_studies(args.merge, name=args.name, results_dir=args.results,
-                                              strengths=args.strengths)
-            except ValueError as exc:
-                print(f"pfsph: error: {exc}", file=sys.stderr)
-                return 2
-            print(table1.format_study(result))
-            return 0
+            return table1.merge_command(args)
         kw = {}
         if args.strengths:
             kw["strengths"] = tuple(args.strengths)

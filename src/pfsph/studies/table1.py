@@ -254,6 +254,23 @@ def merge_studies(names, *, name, results_dir=None, strengths=None, rel_tol=1e-4
     return payload
 
 
+def merge_command(args) -> int:
+    """``pfsph study table1 --merge STUDY ... --name N`` (see :func:`merge_studies`)."""
+    import sys
+    if args.name == "table1" or args.name in args.merge:
+        print("pfsph: error: --merge needs its own --name (not table1 nor one of the "
+              "merged studies)", file=sys.stderr)
+        return 2
+    try:
+        result = merge_studies(args.merge, name=args.name, results_dir=args.results,
+                               strengths=args.strengths)
+    except ValueError as exc:
+        print(f"pfsph: error: {exc}", file=sys.stderr)
+        return 2
+    print(format_study(result))
+    return 0
+
+
 def format_study(result: dict) -> str:
     sff = result.get("fluid_fluid_strength")
     lines = [f"Table I: contact angle on a smooth plate, dx = {result['lattice_spacing']:g} m, "
