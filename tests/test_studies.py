@@ -306,6 +306,8 @@ def test_table1_merge_pools_the_release_heights_of_several_calls(tmp_path, capsy
                  str(tmp_path)]) == 0
     assert "121.04" in capsys.readouterr().out
     assert main(["study", "table1", "--merge", "a", "b", "--results", str(tmp_path)]) == 2
+    assert main(["study", "table1", "--merge", "a", "b", "--name", "z", "--gaps", "2",
+                 "--results", str(tmp_path)]) == 2
     assert main(["study", "table1", "--merge", "a", "missing", "--name", "y", "--results",
                  str(tmp_path)]) == 2
     assert "missing.json" in capsys.readouterr().err

@@ -261,6 +261,10 @@ def merge_command(args) -> int:
         print("pfsph: error: --merge needs its own --name (not table1 nor one of the "
               "merged studies)", file=sys.stderr)
         return 2
+    if args.gaps:
+        print("pfsph: error: --merge keeps every stored gap; --gaps does not apply",
+              file=sys.stderr)
+        return 2
     try:
         result = merge_studies(args.merge, name=args.name, results_dir=args.results,
                                strengths=args.strengths)
