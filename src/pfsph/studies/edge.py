@@ -73,16 +73,8 @@ ANGLE_RANGE = (10.0, 170.0)
 
 
 @njit(cache=True)
-def _kernel_sum(distances, support_radius, kind):
-    """sum_j W(r_j) over the distances ``distances`` (1/m^3)."""
-    total = 0.0
-    for r in distances:
-        total += kernel_value(r, support_radius, kind)
-    return total
-
-
-@njit(cache=True)
 def _kernel_values(distances, support_radius, kind):
+    """W(r) (1/m^3) at each of the distances ``distances``."""
     out = np.empty(distances.size)
     for k in range(distances.size):
         out[k] = kernel_value(distances[k], support_radius, kind)
@@ -225,7 +217,7 @@ def solid_pressures(dx, *, support_radius=None, kernel="wendland_c2", sound_spee
     for name, (x, y) in {"covered_top": (x_edge - 10 * dx, 0.0), "corner": (x_edge, 0.0),
                          "dry_wall": (x_edge, -4 * dx), "deep": (x_edge - 10 * dx, -4 * dx)}.items():
         r = np.linalg.norm(every - np.array([x, y, 0.0]), axis=1)
-        rho = mass * _kernel_sum(r[r < h], h, kid)
+        rho = mass * float(_kernel_values(r[r < h], h, kid).sum())
         out[name] = {"density": rho, "pressure": p0 * ((rho / reference_density) ** eos_exponent - 1.0)}
     return out
 
