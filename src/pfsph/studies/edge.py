@@ -307,7 +307,8 @@ def plot_study(r, png):
         ax2 = ax.twinx()
         ax2.plot(x, [r["angles"][n]["theta"] for n in names], "ko-", label="theta_site")
         ax2.set_ylabel("theta_site (deg)")
-    ax.legend(loc="lower left", fontsize=8)
+    ax.set_ylim(0.0, 1.35)                  # room above the bars for the legend
+    ax.legend(loc="upper left", fontsize=8, ncol=2)
     ax.set_title(f"edge wettability, {r['calibration']}", fontsize=9)
     return save_figure(fig, png)
 
