@@ -308,7 +308,7 @@ def plot_study(r, png):
         ax2.plot(x, [r["angles"][n]["theta"] for n in names], "ko-", label="theta_site")
         ax2.set_ylabel("theta_site (deg)")
     ax.set_ylim(0.0, 1.35)                  # room above the bars for the legend
-    ax.legend(loc="upper left", fontsize=8, ncol=2)
+    ax.legend(loc="upper right", fontsize=8, ncol=2)
     ax.set_title(f"edge wettability, {r['calibration']}", fontsize=9)
     return save_figure(fig, png)
 
