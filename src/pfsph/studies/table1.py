@@ -210,8 +210,7 @@ def merge_studies(names, *, name, results_dir=None, strengths=None, rel_tol=1e-4
             s = row["solid_fluid_strength"]
             if strengths is not None and not any(abs(s - x) <= rel_tol * abs(x) for x in strengths):
                 continue
-            entry = next((e for e in merged if abs(e[0] - s) <= rel_tol * max(abs(s), 1e-300)
-                          or e[0] == s), None)
+            entry = next((e for e in merged if abs(e[0] - s) <= rel_tol * abs(s)), None)
             if entry is None:
                 entry = [s, {}, []]
                 merged.append(entry)
