@@ -213,12 +213,16 @@ def _checkpoint_steps(run_dir: Path) -> list[int]:
 
 
 def test_sigkill_mid_sweep_then_resume_redoes_nothing_finished(tmp_path):
-    steps, gravities = 1500, [0.0, 500.0, 1000.0, 2000.0]
-    base = tiny_case(steps)
+    # two short runs, then two four times longer: the kill comes once the short ones are
+    # done and a long one has checkpointed, a window of about 3 s (about 0.7 s when all
+    # four were short, too little for the polling on a busy 2-core machine)
+    gravities, lengths = [0.0, 1000.0, 0.0, 250.0], [1500, 1500, 6000, 6000]
+    base = tiny_case(1500)
     base["output"] = {"snapshot_every": 500, "checkpoint_every": 100}
-    write_sweep(tmp_path, {"sweep": {"name": "g", "base": "base.toml",
-                                     "grid": {"gravity.magnitude": gravities}}}, base)
-    names = [f"magnitude_{g!r}" for g in gravities]
+    names = [f"g{i}" for i in range(len(gravities))]
+    write_sweep(tmp_path, {"sweep": {"name": "g", "base": "base.toml"},
+                           "run": [{"name": n, "set": {"gravity.magnitude": g, "time.steps": k}}
+                                   for n, g, k in zip(names, gravities, lengths)]}, base)
     out = tmp_path / "OUT"
     cmd = [sys.executable, "-m", "pfsph.sweep", "sweep.toml", "-o", "OUT", "--workers", "2",
            "--threads-per-worker", "1", "--quiet"]
@@ -227,10 +231,11 @@ def test_sigkill_mid_sweep_then_resume_redoes_nothing_finished(tmp_path):
         deadline = time.monotonic() + TIMEOUT
         try:
             while True:
-                assert proc.poll() is None, (tmp_path / "log").read_text()
-                assert time.monotonic() < deadline, "the sweep made no progress"
+                log_text = (tmp_path / "log").read_text
+                assert proc.poll() is None, f"the sweep ended before the kill:\n{log_text()}"
+                assert time.monotonic() < deadline, f"no progress:\n{log_text()}"
                 done = {p.stem for p in out.glob("results/*.json")}
-                assert len(done) < len(names), "the sweep finished before the kill"
+                assert len(done) < len(names), f"all done before the kill:\n{log_text()}"
                 midway = [n for n in names if n not in done
                           and max(_checkpoint_steps(out / "runs" / n), default=0) >= 100]
                 if len(done) >= 2 and midway:
@@ -254,14 +259,15 @@ def test_sigkill_mid_sweep_then_resume_redoes_nothing_finished(tmp_path):
 
     proc = sweep_cli(*cmd[3:], cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    assert "Traceback" not in proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stdout + proc.stderr, proc.stdout + proc.stderr
     after = file_state(out / "results" / f"{n}.json" for n in names)
     for name, state in before.items():
         assert after[name] == state, f"{name} was redone"
     results = {n: json.loads((out / "results" / f"{n}.json").read_text()) for n in names}
     for name, res in results.items():
-        assert res["status"] == "finished" and res["steps"] == steps, res
-        assert res["overrides"] == {"gravity.magnitude": gravities[names.index(name)]}
+        i = names.index(name)
+        assert res["status"] == "finished" and res["steps"] == lengths[i], res
+        assert res["overrides"] == {"gravity.magnitude": gravities[i], "time.steps": lengths[i]}
         assert res["git_commit"] is None or len(res["git_commit"]) == 40
         assert json.loads((out / "runs" / name / "meta.json").read_text())["status"] == "finished"
     for name in interrupted:
@@ -277,11 +283,11 @@ def test_sigkill_mid_sweep_then_resume_redoes_nothing_finished(tmp_path):
     sweep_json = json.loads((out / "sweep.json").read_text())
     assert [r["name"] for r in sweep_json["runs"]] == names
 
-    # physics: damped sinking at g TAU over the run: lower centre of mass with more gravity
+    # physics: damped sinking at g TAU over the run, against the run of the same length
+    # without gravity (the plate's pull, acting from the start, cancels): 30 um each
     com_y = np.array([results[n]["measure"]["centre_of_mass"][1] for n in names])
-    assert np.all(np.diff(com_y) < 0), com_y
-    drop = com_y[0] - com_y[1:]
-    expected = np.array(gravities[1:]) * TAU * steps * DT
+    drop = np.array([com_y[0] - com_y[1], com_y[2] - com_y[3]])
+    expected = np.array([gravities[1] * lengths[1], gravities[3] * lengths[3]]) * TAU * DT
     np.testing.assert_allclose(drop, expected, rtol=0.15)
 
 

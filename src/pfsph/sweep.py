@@ -287,11 +287,43 @@ def run_sweep(sweep: Sweep, out_dir, *, scheduler=None, n_workers: int = 1,
                 f"ETA {_clock(eta)}  | {spec['name']}: {res['status']}, {res['steps']} steps, "
                 f"{res['wall_time']:.1f} s")
     finally:
+        _disconnect(client, cluster, owned)
+    return {r.name: stored.get(r.name) or computed[r.name] for r in sweep.runs}
+
+
+def _quiet_dask_logs() -> int:
+    """Raise the level of Dask's logger to CRITICAL; return the old level."""
+    import logging
+    logger = logging.getLogger("distributed")
+    old = logger.level
+    logger.setLevel(logging.CRITICAL)
+    return old
+
+
+def _disconnect(client, cluster, owned: bool) -> None:
+    """Close the client (if this sweep opened it) and the local cluster (if any).
+
+    A local cluster's workers and scheduler are first made quiet: as they shut down, a
+    heartbeat caught on a closing connection is logged with a traceback
+    (``CommClosedError``), which is noise once every result is in.  A remote
+    scheduler's workers keep their logging.
+    """
+    import logging
+    old = None
+    if cluster is not None:
+        try:
+            client.run(_quiet_dask_logs)
+        except Exception:                   # noqa: BLE001 - workers already gone
+            pass
+        old = _quiet_dask_logs()
+    try:
         if client is not None and owned:
             client.close()
         if cluster is not None:
             cluster.close()
-    return {r.name: stored.get(r.name) or computed[r.name] for r in sweep.runs}
+    finally:
+        if old is not None:
+            logging.getLogger("distributed").setLevel(old)
 
 
 # ------------------------------------------------------------------ command line
