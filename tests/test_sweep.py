@@ -4,6 +4,7 @@ the others go on, and changed cases refused unless restarted."""
 from __future__ import annotations
 
 import json
+import logging
 import os
 import signal
 import subprocess
@@ -307,8 +308,12 @@ def test_failed_run_is_recorded_others_go_on_and_changed_cases(tmp_path, capsys)
     bad = load_case(tmp_path / "bad.toml")
     sweep = sweep_from_cases("f", {"a": good, "bad": bad, "c": good})
     out = tmp_path / "OUT"
+    dask_logger = logging.getLogger("distributed")
+    dask_logger.setLevel(logging.INFO)
     results = run_sweep(sweep, out, n_workers=1, threads_per_worker=1, progress=False,
                         measure=measure_fluid_height)
+    # the local cluster is made quiet for its shutdown only: the caller's level is back
+    assert dask_logger.level == logging.INFO
     assert {n: r["status"] for n, r in results.items()} == {"a": "finished", "bad": "failed",
                                                             "c": "finished"}
     assert "guard.max_speed" in results["bad"]["message"] and results["bad"]["measure"] is None
