@@ -216,7 +216,7 @@ def _checkpoint_steps(run_dir: Path) -> list[int]:
 def test_sigkill_mid_sweep_then_resume_redoes_nothing_finished(tmp_path):
     # two short runs, then two four times longer: the kill comes once the short ones are
     # done and a long one has checkpointed, a window of about 3 s (about 0.7 s when all
-    # four were short, too little for the polling on a busy 2-core machine)
+    # four were short: one suspect of a rare failure of this test on the 2-core CI)
     gravities, lengths = [0.0, 1000.0, 0.0, 250.0], [1500, 1500, 6000, 6000]
     base = tiny_case(1500)
     base["output"] = {"snapshot_every": 500, "checkpoint_every": 100}
