@@ -65,6 +65,7 @@ import argparse
 import functools
 import importlib
 import json
+import logging
 import math
 import os
 import socket
@@ -184,8 +185,6 @@ def _write_result(spec: dict, **fields) -> dict:
 
 # ------------------------------------------------------------------ client side
 def _connect(scheduler, n_workers: int):
-    import logging
-
     from distributed import Client, LocalCluster
     if isinstance(scheduler, Client):
         return scheduler, None, False
@@ -293,7 +292,6 @@ def run_sweep(sweep: Sweep, out_dir, *, scheduler=None, n_workers: int = 1,
 
 def _quiet_dask_logs() -> int:
     """Raise the level of Dask's logger to CRITICAL; return the old level."""
-    import logging
     logger = logging.getLogger("distributed")
     old = logger.level
     logger.setLevel(logging.CRITICAL)
@@ -308,7 +306,6 @@ def _disconnect(client, cluster, owned: bool) -> None:
     (``CommClosedError``), which is noise once every result is in.  A remote
     scheduler's workers keep their logging.
     """
-    import logging
     old = None
     if cluster is not None:
         try:
