@@ -9,7 +9,7 @@ import pytest
 
 from pfsph.case import case_from_dict
 from pfsph.geometry import lattice_points
-from pfsph.measure import slab_pressure
+from pfsph.measure import particle_virial, slab_pressure
 from pfsph.measure.snapshot import (CONTACT_LINE_COLUMNS, PRESSURE_COLUMNS, history_csv,
                                     measure_state)
 from pfsph.particles import ParticleSet
@@ -60,6 +60,15 @@ def test_compressed_liquid_over_the_pits_reads_its_eos_pressure_in_every_ring():
     # estimate of sum_j (m / rho) r_ij . grad W_ij = -3 (0.8 % here, 3 % in test_measure)
     assert sp.pressure == pytest.approx(p_eos, rel=0.02)
     assert np.allclose(sp.ring_pressure, sp.pressure, rtol=1e-3)
+    # a cubic lattice at rest is isotropic: the vertical component alone reads the same,
+    # to the 0.6 % that the pairs reaching down into the layer next to the tops (whose
+    # pressure the solid changes) add to it
+    assert sp.normal_pressure == pytest.approx(sp.pressure, rel=0.01)
+    assert np.allclose(sp.ring_normal_pressure, sp.normal_pressure, rtol=1e-3)
+    # given the trace only, the normal component is not known
+    trace_only = slab_pressure(sim, (0.0, 0.0), h, 2 * h, 5e-4, virial=particle_virial(sim))
+    assert trace_only.pressure == pytest.approx(sp.pressure, rel=1e-12)
+    assert np.isnan(trace_only.normal_pressure)
     assert sum(sp.ring_particles) == int(inside.sum())
     assert sp.kinetic == 0.0 and sp.ring_kinetic == (0.0,) * 4      # at rest
     # a bulk flow is not pressure: the same liquid moving at 0.2 m/s reads the same
@@ -104,7 +113,7 @@ def test_bad_slabs_are_refused():
         slab_pressure(sim, (0.0, 0.0), 1e-4, 2e-4, 0.0)
     with pytest.raises(ValueError, match="rings"):
         slab_pressure(sim, (0.0, 0.0), 1e-4, 2e-4, 5e-4, rings=0)
-    with pytest.raises(ValueError, match="one value per fluid particle"):
+    with pytest.raises(ValueError, match="one value or one 3 x 3 tensor per fluid particle"):
         slab_pressure(sim, (0.0, 0.0), 1e-4, 2e-4, 5e-4, virial=np.zeros(3))
 
 

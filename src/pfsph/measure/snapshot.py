@@ -6,7 +6,10 @@ output alike: both hold ``case.toml`` and ``snapshots/``): ``pfsph measure OUT``
 * on a solid: contact angles theta_x, theta_z (Eq. 20), theta_0, epsilon (Eq. 22),
   fitted circle radii, contact radius, the spherical-cap cross-check;
 * without a solid (a free droplet): the virial pressure P_T over r_v = R_eq - h
-  (Eq. 19), and 2 sigma = P_T R_eq (Young-Laplace, Eq. 18) for a quick look;
+  (Eq. 19), and 2 sigma = P_T R_eq (Young-Laplace, Eq. 18) for a quick look; the
+  interior pressure within R_eq - 2h, which holds none of the surface's tension
+  (:func:`pfsph.measure.virial.interior_pressure`; NaN, stored as None, in a droplet
+  too small for it);
 * on a rough surface, with ``pressure=True`` (``pfsph measure --pressure``): the
   liquid's virial pressure in the slab h .. 2h above the tops of the roughness, over
   the contact area and in the rings of the wet fractions (``slab_pressure``,
@@ -22,7 +25,7 @@ from ..case import load_case
 from ..particles import ParticleSet
 from .droplet import (droplet_members, edge_clearance, equivalent_radius, inside_solid_lattice,
                       plate_reference_plane, contact_angle, sph_volume)
-from .virial import slab_pressure, virial_pressure
+from .virial import interior_pressure, slab_pressure, virial_pressure
 from .wetting import RINGS
 
 
@@ -84,8 +87,11 @@ def measure_state(case, positions, velocities, density, kind, *, pressure=False)
         r_v = out["equivalent_radius"] - h
         vp = virial_pressure(sim, np.asarray(out["centre"]), r_v)
         literal = virial_pressure(sim, np.asarray(out["centre"]), r_v, pairs="both_inside")
+        inner = out["equivalent_radius"] - 2 * h
+        p_in = interior_pressure(sim, np.asarray(out["centre"]), inner) if inner > 0 else float("nan")
         out.update(virial_pressure=vp.pressure, virial_kinetic=vp.kinetic, virial_radius=r_v,
                    virial_pressure_both_inside=literal.pressure,
+                   interior_pressure=_number(p_in), interior_radius=inner,
                    virial_particles=vp.n_particles,
                    laplace_two_sigma=vp.pressure * out["equivalent_radius"])
     return out
@@ -111,11 +117,13 @@ def _contact_line(droplet_positions, solid_positions, dx) -> dict:
 
 
 def _slab_pressures(case, fluid_pos, fluid_vel, solid_pos, centre, wetting) -> dict:
-    """slab_pressure and slab_pressure_ring1..RINGS (None where not measured): the
-    slab h .. 2h above the roughness tops, out to the contact area's equivalent radius."""
+    """slab_pressure, slab_pressure_ring1..RINGS and slab_normal_pressure (P_yy over
+    the whole disc; None where not measured): the slab h .. 2h above the roughness
+    tops, out to the contact area's equivalent radius."""
     from ..simulation import Simulation
     h = case.resolution.support_radius
-    out = {"slab_pressure": None, **{f"slab_pressure_ring{i}": None for i in range(1, RINGS + 1)}}
+    out = {"slab_pressure": None, **{f"slab_pressure_ring{i}": None for i in range(1, RINGS + 1)},
+           "slab_normal_pressure": None}
     radius = wetting.contact_radius
     if radius > 0:
         sim = Simulation(case, ParticleSet(fluid_pos, fluid_vel, solid_pos))
@@ -123,6 +131,7 @@ def _slab_pressures(case, fluid_pos, fluid_vel, solid_pos, centre, wetting) -> d
                            wetting.roughness_top + 2 * h, radius, rings=RINGS)
         out["slab_pressure"] = _number(sp.pressure)
         out.update(_by_ring("slab_pressure_ring", sp.ring_pressure))
+        out["slab_normal_pressure"] = _number(sp.normal_pressure)
     return out
 
 
@@ -144,7 +153,8 @@ HISTORY_COLUMNS = ("step", "time", "theta_x", "theta_z", "height", "equivalent_r
                    "floor_fraction", "n_stray", "n_in_solid", "contact_area") + tuple(
                        f"wet_fraction_ring{i}" for i in range(1, RINGS + 1))
 #: the columns added with ``pressure`` (Pa)
-PRESSURE_COLUMNS = ("slab_pressure",) + tuple(f"slab_pressure_ring{i}" for i in range(1, RINGS + 1))
+PRESSURE_COLUMNS = (("slab_pressure",) + tuple(f"slab_pressure_ring{i}" for i in range(1, RINGS + 1))
+                    + ("slab_normal_pressure",))
 #: the columns added on bars and blocks (m; pinned_*: ends at a top's edge, 0-2)
 CONTACT_LINE_COLUMNS = tuple(f"{q}_{a}_{e}" for q in ("contact_line", "edge_offset")
                              for a in "xz" for e in ("minus", "plus")) + ("pinned_x", "pinned_z")

@@ -53,6 +53,26 @@ def surface_tension_command(args) -> int:
     return 0 if ok else 1
 
 
+def film_tension_command(args) -> int:
+    from . import film
+    sizes = film.SIZES
+    if args.sizes:
+        try:
+            sizes = tuple(tuple(int(v) for v in size.lower().split("x")) for size in args.sizes)
+        except ValueError:
+            sizes = ()
+        if not sizes or any(len(s) != 2 or min(s) < 1 for s in sizes):
+            print(f"error: --sizes {' '.join(args.sizes)}: each must read CELLSxLAYERS, "
+                  "two positive whole numbers (e.g. 16x20)", file=sys.stderr)
+            return 2
+    result = film.run_study(args.out, sizes=sizes, lattice_spacing=args.lattice_spacing,
+                            fluid_fluid_strength=args.strength, workers=args.workers,
+                            scheduler=args.scheduler, progress=not args.quiet,
+                            results_dir=args.results, name=args.name, **_model_kwargs(args))
+    print(film.format_study(result))
+    return 0
+
+
 def invert_angle(rows, target):
     """s_sf giving ``target`` degrees by linear interpolation of the stored Table I
     curve (theta falls with s_sf; outside the measured range: an error) between two

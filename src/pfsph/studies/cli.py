@@ -33,6 +33,18 @@ def add_cli(sub) -> None:
                          "surface_tension_before_calibration with --target)")
     _model_options(st)
     _common(st)
+    ft = csub.add_parser("film-tension", help="sigma of planar films, mechanically "
+                         "(Kirkwood-Buff): the check of the Young-Laplace fit")
+    ft.add_argument("-o", "--out", default="studies/film_tension", help="run directory")
+    ft.add_argument("--lattice-spacing", type=float, default=5e-5)
+    ft.add_argument("--strength", type=float, default=None,
+                    help="s_ff in N (default: 3.5e-6 x dx / 5e-5)")
+    ft.add_argument("--sizes", nargs="+", default=None, metavar="CELLSxLAYERS",
+                    help="films as periodic cells x layers, e.g. 16x20 24x30 (default: "
+                         "16x20 24x20 16x30 24x30)")
+    ft.add_argument("--name", default="surface_tension_film", help="stored result name")
+    _model_options(ft)
+    _common(ft)
     ca = csub.add_parser("contact-angle", help="s_sf for a target static contact angle")
     ca.add_argument("--target", type=float, required=True, help="contact angle in degrees")
     ca.add_argument("-o", "--out", default="studies/contact_angle")
@@ -241,6 +253,9 @@ def main(args) -> int:
     if args.command == "calibrate" and args.what == "surface-tension":
         from .calibrate_cli import surface_tension_command
         return surface_tension_command(args)
+    if args.command == "calibrate" and args.what == "film-tension":
+        from .calibrate_cli import film_tension_command
+        return film_tension_command(args)
     if args.command == "calibrate" and args.what == "contact-angle":
         from .calibrate_cli import contact_angle_command
         return contact_angle_command(args)

@@ -5,6 +5,14 @@ lattice, settle (4 ms damped, with the damping time ramped from 10 us to 1 ms, t
 3 ms free), and the virial pressure P_T inside r_v = R_eq - h (Eq. 19) is averaged
 over the 16 snapshots of the last 2 ms.  A straight-line fit P_T = a + b / R_eq gives sigma = b / 2 (the intercept
 a, ideally 0, is reported as a check).
+
+The same fit is made to the interior pressure within R_eq - 2h
+(:func:`pfsph.measure.virial.interior_pressure`), which none of the surface layer's
+pairs reach: ``sigma_interior``.  P_T over r_v = R_eq - h takes in part of the
+surface's tension through the pairs that reach into that layer; it reads 40-55 Pa
+below the interior on every droplet tried, and its slope gives a sigma about a third
+lower (docs/validation.md, *Surface tension, mechanically*, where a planar film's
+Kirkwood-Buff sigma, :mod:`pfsph.studies.film`, settles which is right).
 """
 from __future__ import annotations
 
@@ -67,11 +75,15 @@ def measure_free_droplet(run_dir, window=2e-3) -> dict:
             continue
         f = snap.fields
         m = measure_state(case, snap.positions, f["velocity"], f["density"], np.asarray(f["kind"]))
+        interior = m["interior_pressure"]
         rows.append((snap.time, m["virial_pressure"], m["equivalent_radius"], m["rms_speed"],
-                     m["n_stray"], m["mean_density"], m["virial_pressure_both_inside"]))
+                     m["n_stray"], m["mean_density"], m["virial_pressure_both_inside"],
+                     np.nan if interior is None else interior))
     rows = np.array(rows)
     return {"times": rows[:, 0].tolist(), "pressure": float(rows[:, 1].mean()),
             "pressure_both_inside": float(rows[:, 6].mean()),
+            # None when the droplet is too small for the R_eq - 2h sphere in any snapshot
+            "pressure_interior": (None if np.isnan(rows[:, 7]).any() else float(rows[:, 7].mean())),
             "pressure_std": float(rows[:, 1].std(ddof=1)) if len(rows) > 1 else 0.0,
             "equivalent_radius": float(rows[:, 2].mean()), "rms_speed": float(rows[-1, 3]),
             "n_stray": int(rows[-1, 4]), "mean_density": float(rows[:, 5].mean()),
@@ -114,6 +126,9 @@ def run_study(out_dir, *, radii=RADII, lattice_spacing=5e-5, fluid_fluid_strengt
     fit = fit_surface_tension(points)
     literal = fit_surface_tension(points, "pressure_both_inside")
     fit.update({f"{k}_both_inside": v for k, v in literal.items()})
+    inner = [p for p in points if p["pressure_interior"] is not None]
+    if len(inner) >= 3:
+        fit.update({f"{k}_interior": v for k, v in fit_surface_tension(inner, "pressure_interior").items()})
     wall = time.perf_counter() - t0
     case0 = cases[next(iter(cases))]
     payload = {"lattice_spacing": lattice_spacing,
@@ -148,6 +163,11 @@ def format_study(result: dict) -> str:
                      f"{result['sigma_both_inside'] * 1e3:.2f} +- "
                      f"{result['sigma_se_both_inside'] * 1e3:.2f} mN/m, intercept "
                      f"{result['intercept_both_inside']:.1f} Pa")
+    if "sigma_interior" in result:
+        lines.append(f"  interior pressure (within R_eq - 2h): sigma = "
+                     f"{result['sigma_interior'] * 1e3:.2f} +- {result['sigma_se_interior'] * 1e3:.2f} "
+                     f"mN/m, intercept {result['intercept_interior']:.1f} +- "
+                     f"{result['intercept_se_interior']:.1f} Pa")
     return "\n".join(lines)
 
 
