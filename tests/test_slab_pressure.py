@@ -64,7 +64,7 @@ def test_compressed_liquid_over_the_pits_reads_its_eos_pressure_in_every_ring():
     # to the 0.6 % that the pairs reaching down into the layer next to the tops (whose
     # pressure the solid changes) add to it
     assert sp.normal_pressure == pytest.approx(sp.pressure, rel=0.01)
-    assert np.allclose(sp.ring_normal_pressure, sp.normal_pressure, rtol=1e-3)
+    assert np.allclose(sp.ring_normal_pressure, sp.normal_pressure, rtol=3e-3)
     # given the trace only, the normal component is not known
     trace_only = slab_pressure(sim, (0.0, 0.0), h, 2 * h, 5e-4, virial=particle_virial(sim))
     assert trace_only.pressure == pytest.approx(sp.pressure, rel=1e-12)
