@@ -2,7 +2,9 @@
 simulation's own pair forces, a uniform liquid reads its EOS pressure on every axis,
 a droplet's whole virial vanishes at rest (the virial theorem) while its interior
 reads more than the r_v = R_eq - h sphere, and a planar film carries no normal
-pressure, with the same Kirkwood-Buff sigma whichever axis it lies across."""
+pressure, with the same Kirkwood-Buff sigma whichever axis it lies across.  The
+energy route (pfsph.measure.energy): the particles' energies sum to the conserved
+energy, and the surface excess energy is one sigma for films and a droplet."""
 from __future__ import annotations
 
 import numpy as np
@@ -12,6 +14,7 @@ from pfsph.case import case_from_dict
 from pfsph.geometry import lattice_points
 from pfsph.measure import (interior_pressure, kirkwood_buff_tension, particle_virial,
                            particle_virial_tensor, virial_pressure)
+from pfsph.measure.energy import film_surface_energy, internal_energy, particle_energy
 from pfsph.measure.snapshot import measure_state
 from pfsph.particles import ParticleSet
 from pfsph.io.vtk import read_snapshot, write_snapshot
@@ -87,23 +90,41 @@ def test_uniform_liquid_reads_its_eos_pressure_on_every_axis():
         kirkwood_buff_tension(Simulation.from_case(_blob_case()))
 
 
-def test_settled_droplet_whole_virial_vanishes_interior_reads_above_r_v(tmp_path):
-    # a free droplet (R0 = 0.5 mm, s_ff = 5.338e-6 N) settled 4 ms damped and 1 ms free:
-    # summed over all its particles the virial is 3 P_out V = 0 (the virial theorem;
-    # what is left is (1/2) d^2 I / dt^2 of its remaining oscillation), while the
-    # interior within R_eq - 2h holds the Laplace pressure; the sphere r_v = R_eq - h
-    # takes in part of the surface's tension and reads less
+@pytest.fixture(scope="module")
+def settled_droplet(tmp_path_factory):
+    """A free droplet (R0 = 0.5 mm, s_ff = 5.338e-6 N) settled 4 ms damped, 1 ms free."""
+    out = tmp_path_factory.mktemp("droplet")
     case = _blob_case(5e-4, relaxation={"duration": 4e-3, "damping_time": 1e-5,
                                          "final_damping_time": 1e-3},
                       guard={"max_compression": 0.5})
     case = case_from_dict({**case.to_dict(), "time": {"time_step": "auto", "end_time": 5e-3},
                            "output": {"snapshot_every": 10_000, "checkpoint_every": 100_000}})
-    run_case(case, tmp_path, overwrite=True, progress=False)
-    snap = _last(tmp_path)
+    run_case(case, out, overwrite=True, progress=False)
+    snap = _last(out)
     f = snap.fields
-    kind = np.asarray(f["kind"])
-    m = measure_state(case, snap.positions, f["velocity"], f["density"], kind)
+    m = measure_state(case, snap.positions, f["velocity"], f["density"], np.asarray(f["kind"]))
     sim = Simulation(case, ParticleSet(snap.positions, f["velocity"], np.zeros((0, 3))))
+    return sim, m
+
+
+@pytest.fixture(scope="module")
+def settled_films(tmp_path_factory):
+    """14 x L x 14 films (L = 16 and 24 layers) settled 4 ms damped + 2 ms free."""
+    out = tmp_path_factory.mktemp("films")
+    films = {}
+    for layers in (16, 24):
+        case = film_case(out / "starts", cells=14, layers=layers, fluid_fluid_strength=S_FF)
+        run_case(case, out / f"L{layers}", overwrite=True, progress=False)
+        films[layers] = (case, out / f"L{layers}", measure_film(out / f"L{layers}"))
+    return films
+
+
+def test_settled_droplet_whole_virial_vanishes_interior_reads_above_r_v(settled_droplet):
+    # summed over all its particles the virial is 3 P_out V = 0 (the virial theorem;
+    # what is left is (1/2) d^2 I / dt^2 of its remaining oscillation), while the
+    # interior within R_eq - 2h holds the Laplace pressure; the sphere r_v = R_eq - h
+    # takes in part of the surface's tension and reads less
+    sim, m = settled_droplet
     w = particle_virial_tensor(sim).sum(axis=0)
     v = sim.fluid_vel
     whole = (np.trace(w) + sim.mass * float(np.einsum("ij,ij->", v, v))) / (
@@ -114,21 +135,17 @@ def test_settled_droplet_whole_virial_vanishes_interior_reads_above_r_v(tmp_path
     assert m["virial_pressure"] < p_in - 15
 
 
-def test_film_has_no_normal_pressure_and_one_sigma_on_either_axis(tmp_path):
-    # a 14 x 16 x 14 film settled 4 ms damped + 2 ms free: the middle third's normal
-    # pressure is 0 (a free surface on either side); the settled film turned to lie
-    # across x (x and y swapped in its particles and its box) gives the same
-    # Kirkwood-Buff sigma
-    case = film_case(tmp_path / "starts", cells=14, layers=16, fluid_fluid_strength=S_FF)
-    run_case(case, tmp_path / "y", overwrite=True, progress=False)
-    film = measure_film(tmp_path / "y")
+def test_film_has_no_normal_pressure_and_one_sigma_on_either_axis(settled_films, tmp_path):
+    # the middle third's normal pressure is 0 (a free surface on either side); the
+    # settled film turned to lie across x (x and y swapped in its particles and its
+    # box) gives the same Kirkwood-Buff sigma
+    case, run, film = settled_films[16]
     assert abs(film["middle_normal_pressure"]) < 15.0          # against a 5 kPa EOS pressure
-    assert 0.03 < film["sigma"] < 0.2
     assert film["middle_density"] > 1200                        # settled compressed (s_ff)
-    snap = _last(tmp_path / "y")
+    snap = _last(run)
     sim_y = Simulation(case, ParticleSet(snap.positions, snap.fields["velocity"], np.zeros((0, 3))))
     raw = case.to_dict()
-    swapped = tmp_path / "starts" / "film_x.vtu"
+    swapped = tmp_path / "film_x.vtu"
     write_snapshot(swapped, snap.positions[:, [1, 0, 2]], snap.fields, 0.0, 0)
     dom = raw["domain"]
     raw["domain"] = {"lower": [dom["lower"][1], dom["lower"][0], dom["lower"][2]],
@@ -143,6 +160,30 @@ def test_film_has_no_normal_pressure_and_one_sigma_on_either_axis(tmp_path):
                                              snap.fields["velocity"][:, [1, 0, 2]], np.zeros((0, 3))))
     sigma_y = kirkwood_buff_tension(sim_y)
     assert kirkwood_buff_tension(sim_x, normal_axis=0) == pytest.approx(sigma_y, rel=1e-9)
+    assert film_surface_energy(sim_x, normal_axis=0) == pytest.approx(
+        film_surface_energy(sim_y), rel=1e-9)
     # the wrong axis: the film's tension counted along its width is not sigma
     with pytest.raises(ValueError, match="periodic along y and z"):
         kirkwood_buff_tension(sim_y, normal_axis=0)
+
+
+def test_particle_energies_sum_to_the_conserved_energy(settled_droplet):
+    # against the energy of tests/test_energy.py, computed independently (k-d tree
+    # pairs, closed-form e(rho)), which the integrator conserves
+    from test_energy import total_energy
+    sim, _ = settled_droplet
+    assert particle_energy(sim).sum() == pytest.approx(total_energy(sim)["total"], rel=1e-9)
+    e = internal_energy(np.array([900.0, 1000.0, 1300.0]), 1000.0, 4.5, 3.0)
+    assert e[1] == 0.0 and e[0] > 0.0 and e[2] > 0.0             # minimum at rho0 (P = 0)
+
+
+def test_energy_route_gives_one_sigma_for_films_and_droplet(settled_films, settled_droplet):
+    # the surface excess energy per area is a property of the liquid's surface: two
+    # films of different thickness and a droplet give the same sigma (2-3 %), where
+    # the mechanical readings do not (the droplet's Young-Laplace reading over
+    # r_v = R_eq - h, 2 sigma = P_T R_eq, is about 20 % lower)
+    thin, thick = settled_films[16][2], settled_films[24][2]
+    assert thick["sigma"] == pytest.approx(thin["sigma"], rel=0.03)
+    sim, m = settled_droplet
+    assert m["surface_energy"] == pytest.approx(thin["sigma"], rel=0.05)
+    assert m["laplace_two_sigma"] / 2 < 0.9 * m["surface_energy"]

@@ -8,8 +8,9 @@ output alike: both hold ``case.toml`` and ``snapshots/``): ``pfsph measure OUT``
 * without a solid (a free droplet): the virial pressure P_T over r_v = R_eq - h
   (Eq. 19), and 2 sigma = P_T R_eq (Young-Laplace, Eq. 18) for a quick look; the
   interior pressure within R_eq - 2h, which holds none of the surface's tension
-  (:func:`pfsph.measure.virial.interior_pressure`; NaN, stored as None, in a droplet
-  too small for it);
+  (:func:`pfsph.measure.virial.interior_pressure`), and sigma by the energy route
+  (``surface_energy``, :func:`pfsph.measure.energy.droplet_surface_energy`; both None
+  in a droplet too small for an interior);
 * on a rough surface, with ``pressure=True`` (``pfsph measure --pressure``): the
   liquid's virial pressure in the slab h .. 2h above the tops of the roughness, over
   the contact area and in the rings of the wet fractions (``slab_pressure``,
@@ -25,6 +26,7 @@ from ..case import load_case
 from ..particles import ParticleSet
 from .droplet import (droplet_members, edge_clearance, equivalent_radius, inside_solid_lattice,
                       plate_reference_plane, contact_angle, sph_volume)
+from .energy import droplet_surface_energy
 from .virial import interior_pressure, slab_pressure, virial_pressure
 from .wetting import RINGS
 
@@ -89,9 +91,12 @@ def measure_state(case, positions, velocities, density, kind, *, pressure=False)
         literal = virial_pressure(sim, np.asarray(out["centre"]), r_v, pairs="both_inside")
         inner = out["equivalent_radius"] - 2 * h
         p_in = interior_pressure(sim, np.asarray(out["centre"]), inner) if inner > 0 else float("nan")
+        energy = (droplet_surface_energy(sim, np.asarray(out["centre"]), out["equivalent_radius"])
+                  if inner > 0 else float("nan"))
         out.update(virial_pressure=vp.pressure, virial_kinetic=vp.kinetic, virial_radius=r_v,
                    virial_pressure_both_inside=literal.pressure,
                    interior_pressure=_number(p_in), interior_radius=inner,
+                   surface_energy=_number(energy),
                    virial_particles=vp.n_particles,
                    laplace_two_sigma=vp.pressure * out["equivalent_radius"])
     return out

@@ -65,12 +65,38 @@ def film_tension_command(args) -> int:
             print(f"error: --sizes {' '.join(args.sizes)}: each must read CELLSxLAYERS, "
                   "two positive whole numbers (e.g. 16x20)", file=sys.stderr)
             return 2
-    result = film.run_study(args.out, sizes=sizes, lattice_spacing=args.lattice_spacing,
-                            fluid_fluid_strength=args.strength, workers=args.workers,
-                            scheduler=args.scheduler, progress=not args.quiet,
-                            results_dir=args.results, name=args.name, **_model_kwargs(args))
-    print(film.format_study(result))
-    return 0
+    def study(out, strength, name):
+        result = film.run_study(out, sizes=sizes, lattice_spacing=args.lattice_spacing,
+                                fluid_fluid_strength=strength, workers=args.workers,
+                                scheduler=args.scheduler, progress=not args.quiet,
+                                results_dir=args.results, name=name, **_model_kwargs(args))
+        print(film.format_study(result))
+        return result
+
+    result = study(args.out, args.strength, args.name)
+    if args.target is None:
+        return 0
+    target = args.target * 1e-3
+    history = [(result["fluid_fluid_strength"], result["sigma"])]
+    strength = history[0][0] * target / history[0][1]     # first guess sigma ~ s_ff
+    ok = abs(history[0][1] - target) <= args.tolerance * target
+    for it in range(1, args.iterations + 1):
+        if ok:
+            break
+        print(f"iteration {it}: s_ff = {strength:.4g} N")
+        check = study(Path(args.out) / f"verify_{it}", strength, f"{args.name}_calibration_{it}")
+        history.append((strength, check["sigma"]))
+        ok = abs(check["sigma"] - target) <= args.tolerance * target
+        (s0, g0), (s1, g1) = history[-2], history[-1]
+        if not ok:
+            strength = s1 + (target - g1) * (s1 - s0) / (g1 - g0)
+    print("calibration (energy route): " + ", ".join(f"s_ff = {s:.4g} N -> {g * 1e3:.2f} mN/m"
+                                                    for s, g in history))
+    final_strength, final_sigma = history[-1]
+    print(f"{'calibrated' if ok else 'not converged'}: s_ff = {final_strength:.4g} N gives sigma = "
+          f"{final_sigma * 1e3:.2f} mN/m (target {args.target:g}"
+          f"{'' if ok else f'; next secant guess {strength:.4g} N'})")
+    return 0 if ok else 1
 
 
 def invert_angle(rows, target):

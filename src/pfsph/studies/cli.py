@@ -42,7 +42,15 @@ def add_cli(sub) -> None:
     ft.add_argument("--sizes", nargs="+", default=None, metavar="CELLSxLAYERS",
                     help="films as periodic cells x layers, e.g. 16x20 24x30 (default: "
                          "16x20 24x20 16x30 24x30)")
-    ft.add_argument("--name", default="surface_tension_film", help="stored result name")
+    ft.add_argument("--target", type=float, default=None,
+                    help="target sigma in mN/m (energy route): find the s_ff that gives it "
+                         "(first guess sigma ~ s_ff, then secant steps, each a full study)")
+    ft.add_argument("--iterations", type=int, default=3, help="studies at most (with --target)")
+    ft.add_argument("--tolerance", type=float, default=0.02,
+                    help="relative tolerance on sigma (with --target; default 2 %%)")
+    ft.add_argument("--name", default="surface_tension_film",
+                    help="stored result name (with --target the verifying studies are "
+                         "stored as NAME_calibration_K)")
     _model_options(ft)
     _common(ft)
     ca = csub.add_parser("contact-angle", help="s_sf for a target static contact angle")

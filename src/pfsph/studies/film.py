@@ -1,14 +1,22 @@
-"""Surface tension from a planar liquid film, mechanically (Kirkwood-Buff): the check
-of the Young-Laplace fit of :mod:`pfsph.studies.surface_tension` (paper Eq. 18-19).
+"""Surface tension of planar liquid films, by the energy route and mechanically
+(Kirkwood-Buff): the check of the Young-Laplace fit of
+:mod:`pfsph.studies.surface_tension` (paper Eq. 18-19).
 
 A liquid film, periodic in x and z with a free surface above and below, no gravity,
-settles (damped 4 ms, the damping time ramped from 10 us to 1 ms, then 2 ms free);
-sigma is the film's P_N - P_T summed over all its particles
-(:func:`pfsph.measure.virial.kirkwood_buff_tension`), averaged over the snapshots of
-the last ms.  The film has no region to choose and no curvature: where the free
-droplets' P_T over r_v = R_eq - h mixes part of the surface's tension into the
-pressure, this sum takes the whole surface.  A check comes with it: a film at rest has
-P_N = 0 in its middle (the middle third's normal pressure is reported).
+settles (damped 4 ms, the damping time ramped from 10 us to 1 ms, then 2 ms free).
+Over the snapshots of the last ms:
+
+* ``sigma``: the energy of its particles above that of as many bulk particles (its
+  middle third's mean), per area of its two surfaces
+  (:func:`pfsph.measure.energy.film_surface_energy`), the surface tension of
+  Young's and Laplace's laws; it agrees between films and with free droplets to 2-3 %;
+* ``sigma_kirkwood_buff``: the film's P_N - P_T summed over all its particles
+  (:func:`pfsph.measure.virial.kirkwood_buff_tension`), which also counts the static
+  stress that the particles' packing holds at rest and so scatters by 30 % with the
+  film's start and size;
+* the middle third's normal pressure P_N, 0 at rest (a check).
+
+``--target`` calibrates s_ff on the energy route (secant steps, each a full study).
 
 The film starts on a cubic lattice at the liquid's bulk density
 (:func:`pfsph.info.cohesion_estimate`), spacing dx (rho0 / rho_b)^(1/3), so that it
@@ -92,11 +100,13 @@ def film_case(start_dir, *, cells=16, layers=20, lattice_spacing=5e-5,
 
 
 def measure_film(run_dir, window=1e-3) -> dict:
-    """Mean sigma (Kirkwood-Buff) over the snapshots of the last ``window`` seconds of a
-    film run, its standard error over them, the middle third's normal pressure P_N
-    (0 at rest), its mean density and the film's thickness."""
+    """Mean sigma (energy route; Kirkwood-Buff: ``sigma_kirkwood_buff``) over the
+    snapshots of the last ``window`` seconds of a film run, its standard error over
+    them, the middle third's normal pressure P_N (0 at rest), its mean density and the
+    film's thickness."""
     from ..case import load_case
     from ..io.vtk import read_snapshot
+    from ..measure.energy import film_surface_energy
     from ..measure.virial import kirkwood_buff_tension, particle_virial_tensor
     from ..particles import ParticleSet
     from ..run import list_snapshots
@@ -119,11 +129,14 @@ def measure_film(run_dir, window=1e-3) -> dict:
         normal = ((w[mid, 1, 1].sum() + sim.mass * float(v[:, 1] @ v[:, 1]))
                   / (sim.mass * float(np.sum(sim.fluid_inv_rho[mid]))))
         rows.append((snap.time, kirkwood_buff_tension(sim), normal,
-                     float(np.mean(1.0 / sim.fluid_inv_rho[mid])), float(y.max() - y.min())))
+                     float(np.mean(1.0 / sim.fluid_inv_rho[mid])), float(y.max() - y.min()),
+                     film_surface_energy(sim)))
     rows = np.array(rows)
     n = len(rows)
-    return {"times": rows[:, 0].tolist(), "sigma": float(rows[:, 1].mean()),
-            "sigma_se": float(rows[:, 1].std(ddof=1) / np.sqrt(n)) if n > 1 else 0.0,
+    def se(col):
+        return float(rows[:, col].std(ddof=1) / np.sqrt(n)) if n > 1 else 0.0
+    return {"times": rows[:, 0].tolist(), "sigma": float(rows[:, 5].mean()), "sigma_se": se(5),
+            "sigma_kirkwood_buff": float(rows[:, 1].mean()), "sigma_kirkwood_buff_se": se(1),
             "middle_normal_pressure": float(rows[:, 2].mean()),
             "middle_density": float(rows[:, 3].mean()), "thickness": float(rows[:, 4].mean()),
             "n_fluid": int(sim.n_fluid)}
@@ -151,6 +164,7 @@ def run_study(out_dir, *, sizes=SIZES, lattice_spacing=5e-5, fluid_fluid_strengt
         m = measure_film(out_dir / "runs" / run)
         films.append({"run": run, "cells": c, "layers": n, **m, "wall_time": r["wall_time"]})
     sig = np.array([f["sigma"] for f in films])
+    kb = np.array([f["sigma_kirkwood_buff"] for f in films])
     case0 = cases[next(iter(cases))]
     payload = {"lattice_spacing": lattice_spacing,
                "fluid_fluid_strength": case0.forces.fluid_fluid_strength,
@@ -159,6 +173,8 @@ def run_study(out_dir, *, sizes=SIZES, lattice_spacing=5e-5, fluid_fluid_strengt
                          "eos_exponent": case0.material.eos_exponent},
                "films": films, "sigma": float(sig.mean()),
                "sigma_spread": float(sig.std(ddof=1)) if len(sig) > 1 else 0.0,
+               "sigma_kirkwood_buff": float(kb.mean()),
+               "sigma_kirkwood_buff_spread": float(kb.std(ddof=1)) if len(kb) > 1 else 0.0,
                "paper_sigma": PAPER["surface_tension"],
                "study_wall_time_s": time.perf_counter() - t0,
                "run_wall_time_s": float(sum(f["wall_time"] or 0.0 for f in films))}
@@ -168,14 +184,18 @@ def run_study(out_dir, *, sizes=SIZES, lattice_spacing=5e-5, fluid_fluid_strengt
 
 
 def format_study(result: dict) -> str:
-    lines = [f"surface tension of a planar film (Kirkwood-Buff) at dx = "
-             f"{result['lattice_spacing']:g} m, s_ff = {result['fluid_fluid_strength']:g} N",
-             "  cells x layers   particles   thickness [mm]   mean rho   P_N middle [Pa]   sigma [mN/m]"]
+    lines = [f"surface tension of planar films at dx = {result['lattice_spacing']:g} m, "
+             f"s_ff = {result['fluid_fluid_strength']:g} N",
+             "  cells x layers   particles   thickness [mm]   mean rho   P_N middle [Pa]"
+             "   sigma, energy [mN/m]   Kirkwood-Buff [mN/m]"]
     for f in result["films"]:
         lines.append(f"  {f['cells']:5d} x {f['layers']:<5d}   {f['n_fluid']:9d}   {f['thickness'] * 1e3:14.3f}"
                      f"   {f['middle_density']:8.1f}   {f['middle_normal_pressure']:15.1f}"
-                     f"   {f['sigma'] * 1e3:7.2f} +- {f['sigma_se'] * 1e3:.2f}")
-    lines.append(f"  sigma = {result['sigma'] * 1e3:.2f} mN/m (spread between films "
+                     f"   {f['sigma'] * 1e3:12.2f} +- {f['sigma_se'] * 1e3:.2f}"
+                     f"   {f['sigma_kirkwood_buff'] * 1e3:13.2f} +- {f['sigma_kirkwood_buff_se'] * 1e3:.2f}")
+    lines.append(f"  sigma (energy route) = {result['sigma'] * 1e3:.2f} mN/m (spread between films "
                  f"{result['sigma_spread'] * 1e3:.2f}; paper {result['paper_sigma'] * 1e3:.2f}); "
-                 f"wall time of the runs {result['run_wall_time_s']:.0f} s")
+                 f"Kirkwood-Buff {result['sigma_kirkwood_buff'] * 1e3:.2f} (spread "
+                 f"{result['sigma_kirkwood_buff_spread'] * 1e3:.2f}); wall time of the runs "
+                 f"{result['run_wall_time_s']:.0f} s")
     return "\n".join(lines)

@@ -11,8 +11,10 @@ The same fit is made to the interior pressure within R_eq - 2h
 pairs reach: ``sigma_interior``.  P_T over r_v = R_eq - h takes in part of the
 surface's tension through the pairs that reach into that layer; it reads 40-55 Pa
 below the interior on every droplet tried, and its slope gives a sigma about a third
-lower (docs/validation.md, *Surface tension, mechanically*, where a planar film's
-Kirkwood-Buff sigma, :mod:`pfsph.studies.film`, settles which is right).
+lower.  ``sigma_energy`` is the droplets' mean surface excess energy per area
+(:func:`pfsph.measure.energy.droplet_surface_energy`), which planar films
+(:mod:`pfsph.studies.film`) give to 2-3 % (docs/validation.md, *Surface tension, by
+the energy route*).
 """
 from __future__ import annotations
 
@@ -75,15 +77,16 @@ def measure_free_droplet(run_dir, window=2e-3) -> dict:
             continue
         f = snap.fields
         m = measure_state(case, snap.positions, f["velocity"], f["density"], np.asarray(f["kind"]))
-        interior = m["interior_pressure"]
+        interior, energy = m["interior_pressure"], m["surface_energy"]
         rows.append((snap.time, m["virial_pressure"], m["equivalent_radius"], m["rms_speed"],
                      m["n_stray"], m["mean_density"], m["virial_pressure_both_inside"],
-                     np.nan if interior is None else interior))
+                     np.nan if interior is None else interior, np.nan if energy is None else energy))
     rows = np.array(rows)
     return {"times": rows[:, 0].tolist(), "pressure": float(rows[:, 1].mean()),
             "pressure_both_inside": float(rows[:, 6].mean()),
             # None when the droplet is too small for the R_eq - 2h sphere in any snapshot
             "pressure_interior": (None if np.isnan(rows[:, 7]).any() else float(rows[:, 7].mean())),
+            "surface_energy": (None if np.isnan(rows[:, 8]).any() else float(rows[:, 8].mean())),
             "pressure_std": float(rows[:, 1].std(ddof=1)) if len(rows) > 1 else 0.0,
             "equivalent_radius": float(rows[:, 2].mean()), "rms_speed": float(rows[-1, 3]),
             "n_stray": int(rows[-1, 4]), "mean_density": float(rows[:, 5].mean()),
@@ -129,6 +132,10 @@ def run_study(out_dir, *, radii=RADII, lattice_spacing=5e-5, fluid_fluid_strengt
     inner = [p for p in points if p["pressure_interior"] is not None]
     if len(inner) >= 3:
         fit.update({f"{k}_interior": v for k, v in fit_surface_tension(inner, "pressure_interior").items()})
+    energies = [p["surface_energy"] for p in points if p["surface_energy"] is not None]
+    if energies:
+        fit["sigma_energy"] = float(np.mean(energies))
+        fit["sigma_energy_spread"] = float(np.std(energies, ddof=1)) if len(energies) > 1 else 0.0
     wall = time.perf_counter() - t0
     case0 = cases[next(iter(cases))]
     payload = {"lattice_spacing": lattice_spacing,
@@ -163,6 +170,10 @@ def format_study(result: dict) -> str:
                      f"{result['sigma_both_inside'] * 1e3:.2f} +- "
                      f"{result['sigma_se_both_inside'] * 1e3:.2f} mN/m, intercept "
                      f"{result['intercept_both_inside']:.1f} Pa")
+    if "sigma_energy" in result:
+        lines.append(f"  energy route (surface excess energy, mean over the droplets): sigma = "
+                     f"{result['sigma_energy'] * 1e3:.2f} mN/m (spread "
+                     f"{result['sigma_energy_spread'] * 1e3:.2f})")
     if "sigma_interior" in result:
         lines.append(f"  interior pressure (within R_eq - 2h): sigma = "
                      f"{result['sigma_interior'] * 1e3:.2f} +- {result['sigma_se_interior'] * 1e3:.2f} "
