@@ -156,6 +156,20 @@ def test_report_shows_stored_studies_beside_the_paper(tmp_path):
     assert "σ = 50.00" in text and "paper 73.14 mN/m" in text and "-31.6 %" in text
     assert (tmp_path / "report" / "figures" / "surface_tension.png").stat().st_size > 1000
 
+    # a film study (pfsph calibrate film-tension) gets its own section, its sigma the
+    # mean of its films' and their spread
+    films = [{"cells": c, "layers": n, "n_fluid": c * c * n, "thickness": 1e-3,
+              "middle_density": 1190.0, "middle_normal_pressure": 0.5, "sigma": sig,
+              "sigma_se": 1e-5, "sigma_kirkwood_buff": kb, "sigma_kirkwood_buff_se": 1e-4}
+             for c, n, sig, kb in ((16, 20, 0.0630, 0.0652), (24, 30, 0.0634, 0.0668))]
+    store_result("surface_tension_film", {"lattice_spacing": 5e-5, "fluid_fluid_strength": 3.5e-6,
+                                          "films": films, "sigma": 0.0632, "sigma_spread": 2.8e-4,
+                                          "sigma_kirkwood_buff": 0.066, "sigma_kirkwood_buff_spread": 1.1e-3,
+                                          "paper_sigma": 0.07314, "run_wall_time_s": 10.0},
+                 tmp_path / "results")
+    text = write_report(tmp_path / "report" / "REPORT.md", tmp_path / "results").read_text()
+    assert "Surface tension of planar films" in text and "sigma (energy route) = 63.20 mN/m" in text
+
 
 def test_calibrate_contact_angle_needs_a_stored_study(tmp_path, capsys):
     from pfsph import cli

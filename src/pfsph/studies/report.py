@@ -31,9 +31,24 @@ def _surface_tension_section(r, fig_dir) -> list[str]:
                      f"{p['pressure']:.1f} | {p['pressure_std']:.1f} | {p['mean_density']:.0f} |")
     lines += ["", f"**σ = {r['sigma'] * 1e3:.2f} ± {r['sigma_se'] * 1e3:.2f} mN/m** "
               f"(paper {r['paper_sigma'] * 1e3:.2f} mN/m, {dev:+.1f} %); intercept "
-              f"{r['intercept']:.1f} ± {r['intercept_se']:.1f} Pa.", "",
-              f"![Fig. 1]({png.relative_to(fig_dir.parent)})", ""]
+              f"{r['intercept']:.1f} ± {r['intercept_se']:.1f} Pa.", ""]
+    if "sigma_energy" in r:
+        lines += [f"Energy route (the droplets' surface excess energy per area, "
+                  f"`pfsph.measure.energy`): σ = {r['sigma_energy'] * 1e3:.2f} mN/m (spread "
+                  f"{r['sigma_energy_spread'] * 1e3:.2f} over the droplets)."
+                  + (f"  Interior pressure (within R_eq − 2h): σ = {r['sigma_interior'] * 1e3:.2f} ± "
+                     f"{r['sigma_se_interior'] * 1e3:.2f} mN/m, intercept "
+                     f"{r['intercept_interior']:.1f} Pa." if "sigma_interior" in r else ""), ""]
+    lines += [f"![Fig. 1]({png.relative_to(fig_dir.parent)})", ""]
     return lines
+
+
+def _film_section(r, fig_dir) -> list[str]:
+    from . import film
+    return _text_section(f"Surface tension of planar films (energy route, Kirkwood-Buff; not in the "
+                         f"paper) — `{r['study']}`",
+                         film.format_study(r) + f"\ncommit `{(r.get('git_commit') or 'unknown')[:10]}`, "
+                         f"{r['date']}", [], fig_dir)
 
 
 def _table1_section(r, fig_dir, results_dir=DEFAULT_RESULTS_DIR) -> list[str]:
@@ -194,7 +209,8 @@ def write_report(path="report/REPORT.md", results_dir=None) -> Path:
             found += 1
     for p in sorted(results_dir.glob("surface_tension_*.json")):       # calibrations, other models
         if p.stem not in named:
-            lines += _surface_tension_section(load_result(p.stem, results_dir), fig_dir)
+            r = load_result(p.stem, results_dir)
+            lines += (_film_section if "films" in r else _surface_tension_section)(r, fig_dir)
             found += 1
     for p in sorted(results_dir.glob("contact_angle_*deg*.json")):
         r = load_result(p.stem, results_dir)
