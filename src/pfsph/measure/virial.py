@@ -197,8 +197,8 @@ def slab_pressure(sim, centre_xz, bottom, top, radius, rings=4, virial=None,
     alone, [sum m (v_y - <v_y>)^2 + sum W_i,yy] / sum m / rho: the push on a
     horizontal plane (the mouth plane of Eq. 30).  In a liquid at rest the particles
     hold a static anisotropy: over a plate and over the fine blocks P_yy reads
-    15-40 Pa above the horizontal components (docs/validation.md, *Surface tension,
-    mechanically*).  ``virial``: W_i already computed, (n,) (:func:`particle_virial`
+    8-40 Pa above the horizontal components (docs/validation.md, *Surface tension,
+    by the energy route*).  ``virial``: W_i already computed, (n,) (:func:`particle_virial`
     of ``sim``, in its order; the normal components are then NaN) or (n, 3, 3)
     (:func:`particle_virial_tensor`); a ring with fewer than ``min_particles`` gives
     NaN."""
@@ -256,9 +256,10 @@ def interior_pressure(sim, centre, radius, min_particles=10) -> float:
     outer layer (the particles within h of the free surface, whose kernels are cut),
     so the reading holds none of the interface's tension, which :func:`virial_pressure`
     over r_v = R_eq - h partly does (its pairs that reach into that layer carry the
-    tangential tension of the surface in).  Young-Laplace (Eq. 18) then reads
-    P = 2 sigma / R with no intercept (docs/validation.md, *Surface tension,
-    mechanically*).  NaN with fewer than ``min_particles`` inside."""
+    tangential tension of the surface in).  On the six free droplets of the
+    surface-tension study a fit P = 2 sigma / R (Eq. 18) to it comes within 4-7 % of
+    the energy route's sigma, with 16-19 Pa of scatter (docs/validation.md, *Surface
+    tension, by the energy route*).  NaN with fewer than ``min_particles`` inside."""
     if not radius > 0:
         raise ValueError(f"interior radius {radius:g} m must be positive (R_eq - 2h > 0)")
     d = sim.fluid_pos - np.asarray(centre)

@@ -18,12 +18,14 @@ Over the snapshots of the last ms:
 
 ``--target`` calibrates s_ff on the energy route (secant steps, each a full study).
 
-The film starts on a cubic lattice at the liquid's bulk density
+The film starts on a cubic lattice at the liquid's mean-field bulk density
 (:func:`pfsph.info.cohesion_estimate`), spacing dx (rho0 / rho_b)^(1/3), so that it
-does not settle by squeezing: a film started at rho0 can only shrink in thickness, not
-in its periodic width, and keeps an elastic P_N - P_T in its bulk that the sum counts
-(+5 to +25 mN/m on the films tried; docs/validation.md, *Surface tension,
-mechanically*).  The particles keep the mass rho0 dx^3 of the case's lattice.
+need not settle by squeezing: started at rho0 it can only shrink in thickness, not in
+its periodic width.  The particles keep the mass rho0 dx^3 of the case's lattice.
+The Kirkwood-Buff sum still depends on the start, by about 30 % between starts (the
+static stress that the packing holds at rest is of first order in its strain); the
+energy route, of second order, agrees to 2-3 % (docs/validation.md, *Surface
+tension, by the energy route*).
 """
 from __future__ import annotations
 
