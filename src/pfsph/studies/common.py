@@ -49,6 +49,26 @@ def load_result(name: str, results_dir=None) -> dict | None:
     return json.loads(path.read_text()) if path.exists() else None
 
 
+def last_window(run_dir, window):
+    """(case, snapshots) of a run directory: its case and the snapshots of its last
+    ``window`` seconds (the window the studies average their measurements over)."""
+    from ..case import load_case
+    from ..io.vtk import read_snapshot
+    from ..run import list_snapshots
+    case = load_case(Path(run_dir) / "case.toml")
+    snaps = [read_snapshot(p) for p in list_snapshots(run_dir)]
+    t_end = snaps[-1].time
+    return case, [s for s in snaps if s.time >= t_end - window * (1 + 1e-9)]
+
+
+def model_record(case) -> dict:
+    """The SPH model of a case as the stored studies record it (kernel, density kernel,
+    EOS exponent; see :func:`model_label`)."""
+    return {"kernel": case.model.kernel,
+            "density_kernel": case.model.density_kernel or case.model.kernel,
+            "eos_exponent": case.material.eos_exponent}
+
+
 def new_figure(width=5.0, height=4.0):
     """A matplotlib figure on the Agg canvas (no display, no pyplot state)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg

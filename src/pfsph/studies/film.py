@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ..case import case_from_dict
-from .common import PAPER, store_result
+from .common import PAPER, last_window, model_record, store_result
 
 SIZES = ((16, 20), (24, 20), (16, 30), (24, 30))   # (periodic cells, layers)
 
@@ -106,20 +106,13 @@ def measure_film(run_dir, window=1e-3) -> dict:
     snapshots of the last ``window`` seconds of a film run, its standard error over
     them, the middle third's normal pressure P_N (0 at rest), its mean density and the
     film's thickness."""
-    from ..case import load_case
-    from ..io.vtk import read_snapshot
     from ..measure.energy import film_surface_energy
     from ..measure.virial import kirkwood_buff_tension, particle_virial_tensor
     from ..particles import ParticleSet
-    from ..run import list_snapshots
     from ..simulation import Simulation
-    case = load_case(Path(run_dir) / "case.toml")
-    snaps = [read_snapshot(p) for p in list_snapshots(run_dir)]
-    t_end = snaps[-1].time
+    case, snaps = last_window(run_dir, window)
     rows = []
     for snap in snaps:
-        if snap.time < t_end - window * (1 + 1e-9):
-            continue
         fluid = np.asarray(snap.fields["kind"]) == 0
         sim = Simulation(case, ParticleSet(snap.positions[fluid], snap.fields["velocity"][fluid],
                                            np.zeros((0, 3))))
@@ -170,10 +163,7 @@ def run_study(out_dir, *, sizes=SIZES, lattice_spacing=5e-5, fluid_fluid_strengt
     case0 = cases[next(iter(cases))]
     payload = {"lattice_spacing": lattice_spacing,
                "fluid_fluid_strength": case0.forces.fluid_fluid_strength,
-               "model": {"kernel": case0.model.kernel,
-                         "density_kernel": case0.model.density_kernel or case0.model.kernel,
-                         "eos_exponent": case0.material.eos_exponent},
-               "films": films, "sigma": float(sig.mean()),
+               "model": model_record(case0), "films": films, "sigma": float(sig.mean()),
                "sigma_spread": float(sig.std(ddof=1)) if len(sig) > 1 else 0.0,
                "sigma_kirkwood_buff": float(kb.mean()),
                "sigma_kirkwood_buff_spread": float(kb.std(ddof=1)) if len(kb) > 1 else 0.0,

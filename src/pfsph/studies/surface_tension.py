@@ -26,7 +26,8 @@ import numpy as np
 from ..case import case_from_dict
 from ..integrator import sound_speed_limit
 from ..measure.snapshot import measure_state
-from .common import PAPER, linear_fit, model_label, new_figure, save_figure, store_result
+from .common import (PAPER, last_window, linear_fit, model_label, model_record, new_figure,
+                     save_figure, store_result)
 
 RADII = (0.5e-3, 0.6e-3, 0.7e-3, 0.8e-3, 0.9e-3, 1.0e-3)
 
@@ -65,16 +66,9 @@ def free_droplet_case(radius, *, lattice_spacing=5e-5, fluid_fluid_strength=None
 def measure_free_droplet(run_dir, window=2e-3) -> dict:
     """Mean and spread of P_T and R_eq over the snapshots of the last ``window``
     seconds of a free-droplet run."""
-    from ..case import load_case
-    from ..io.vtk import read_snapshot
-    from ..run import list_snapshots
-    case = load_case(Path(run_dir) / "case.toml")
-    snaps = [read_snapshot(p) for p in list_snapshots(run_dir)]
-    t_end = snaps[-1].time
+    case, snaps = last_window(run_dir, window)
     rows = []
     for snap in snaps:
-        if snap.time < t_end - window * (1 + 1e-9):
-            continue
         f = snap.fields
         m = measure_state(case, snap.positions, f["velocity"], f["density"], np.asarray(f["kind"]))
         interior, energy = m["interior_pressure"], m["surface_energy"]
@@ -140,9 +134,7 @@ def run_study(out_dir, *, radii=RADII, lattice_spacing=5e-5, fluid_fluid_strengt
     case0 = cases[next(iter(cases))]
     payload = {"lattice_spacing": lattice_spacing,
                "fluid_fluid_strength": case0.forces.fluid_fluid_strength,
-               "model": {"kernel": case0.model.kernel,
-                         "density_kernel": case0.model.density_kernel or case0.model.kernel,
-                         "eos_exponent": case0.material.eos_exponent},
+               "model": model_record(case0),
                "points": points, **fit, "paper_sigma": PAPER["surface_tension"],
                "study_wall_time_s": wall,
                "run_wall_time_s": float(sum(p["wall_time"] or 0.0 for p in points))}

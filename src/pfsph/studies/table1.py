@@ -29,8 +29,8 @@ import numpy as np
 from ..case import CaseError, case_from_dict
 from ..integrator import sound_speed_limit
 from ..measure.snapshot import measure_state
-from .common import (PAPER, model_label, new_figure, save_figure, solid_density_label, solid_density_of,
-                     standard_error, store_result)
+from .common import (PAPER, last_window, model_label, new_figure, save_figure, solid_density_label,
+                     solid_density_of, standard_error, store_result)
 
 STRENGTHS = (0.0, 1e-6, 1.3e-6, 1.8e-6, 2.2e-6, 2.8e-6)
 GAPS_IN_SPACINGS = (1, 2, 3, 4, 5)
@@ -86,17 +86,10 @@ def sessile_case(solid_fluid_strength, gap_spacings=2, *, radius=0.8e-3, lattice
 
 def measure_sessile_run(run_dir, window=1e-3) -> dict:
     """Contact angles averaged over the snapshots of the last ``window`` seconds."""
-    from ..case import load_case
-    from ..io.vtk import read_snapshot
-    from ..run import list_snapshots
     import json
-    case = load_case(Path(run_dir) / "case.toml")
-    snaps = [read_snapshot(p) for p in list_snapshots(run_dir)]
-    t_end = snaps[-1].time
+    case, snaps = last_window(run_dir, window)
     rows = []
     for snap in snaps:
-        if snap.time < t_end - window * (1 + 1e-9):
-            continue
         f = snap.fields
         rows.append(measure_state(case, snap.positions, f["velocity"], f["density"],
                                   np.asarray(f["kind"])))
@@ -116,7 +109,7 @@ def measure_sessile_run(run_dir, window=1e-3) -> dict:
     out.update({k: v for k, v in rows[-1].items()
                 if k.startswith(("contact_line_", "edge_offset_", "pinned_"))})
     out.update(theta_std=float(np.std([r["theta"] for r in rows])), n_snapshots=len(rows),
-               time=float(t_end), n_stray=int(rows[-1]["n_stray"]),
+               time=float(snaps[-1].time), n_stray=int(rows[-1]["n_stray"]),
                rms_speed=float(rows[-1]["rms_speed"]))
     meta = json.loads((Path(run_dir) / "meta.json").read_text())
     eq = meta.get("equilibrium", {})
