@@ -187,3 +187,13 @@ def test_energy_route_gives_one_sigma_for_films_and_droplet(settled_films, settl
     sim, m = settled_droplet
     assert m["surface_energy"] == pytest.approx(thin["sigma"], rel=0.05)
     assert m["laplace_two_sigma"] / 2 < 0.9 * m["surface_energy"]
+
+
+def test_film_tension_command_refuses_bad_sizes(tmp_path, capsys):
+    from pfsph import cli
+    for bad in ("16by20", "16x0", "16x20x3"):
+        status = cli.main(["calibrate", "film-tension", "--sizes", bad, "-o", str(tmp_path),
+                           "--results", str(tmp_path / "results")])
+        assert status == 2
+        assert "CELLSxLAYERS" in capsys.readouterr().err
+    assert not (tmp_path / "results").exists()

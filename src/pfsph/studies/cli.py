@@ -18,36 +18,20 @@ def add_cli(sub) -> None:
     csub = c.add_subparsers(dest="what", required=True)
     st = csub.add_parser("surface-tension", help="Fig. 1: Young-Laplace fit on free droplets")
     st.add_argument("-o", "--out", default="studies/surface_tension", help="run directory")
-    st.add_argument("--lattice-spacing", type=float, default=5e-5)
-    st.add_argument("--strength", type=float, default=None,
-                    help="s_ff in N (default: 3.5e-6 x dx / 5e-5)")
-    st.add_argument("--target", type=float, default=None,
-                    help="target sigma in mN/m: find the s_ff that gives it (first guess "
-                         "sigma ~ s_ff, then secant steps, each a full study)")
-    st.add_argument("--iterations", type=int, default=3, help="studies at most (with --target)")
-    st.add_argument("--tolerance", type=float, default=0.05,
-                    help="relative tolerance on sigma (with --target; default 5 %%)")
+    _sigma_options(st, 0.05, "")
     st.add_argument("--radii", type=float, nargs="+", default=None, help="R0 values in mm")
     st.add_argument("--name", default=None,
                     help="stored result name (default surface_tension, or "
                          "surface_tension_before_calibration with --target)")
     _model_options(st)
     _common(st)
-    ft = csub.add_parser("film-tension", help="sigma of planar films, mechanically "
-                         "(Kirkwood-Buff): the check of the Young-Laplace fit")
+    ft = csub.add_parser("film-tension", help="sigma of planar films by the energy route "
+                         "(and Kirkwood-Buff): the check of the Young-Laplace fit")
     ft.add_argument("-o", "--out", default="studies/film_tension", help="run directory")
-    ft.add_argument("--lattice-spacing", type=float, default=5e-5)
-    ft.add_argument("--strength", type=float, default=None,
-                    help="s_ff in N (default: 3.5e-6 x dx / 5e-5)")
     ft.add_argument("--sizes", nargs="+", default=None, metavar="CELLSxLAYERS",
                     help="films as periodic cells x layers, e.g. 16x20 24x30 (default: "
                          "16x20 24x20 16x30 24x30)")
-    ft.add_argument("--target", type=float, default=None,
-                    help="target sigma in mN/m (energy route): find the s_ff that gives it "
-                         "(first guess sigma ~ s_ff, then secant steps, each a full study)")
-    ft.add_argument("--iterations", type=int, default=3, help="studies at most (with --target)")
-    ft.add_argument("--tolerance", type=float, default=0.02,
-                    help="relative tolerance on sigma (with --target; default 2 %%)")
+    _sigma_options(ft, 0.02, " (energy route)")
     ft.add_argument("--name", default="surface_tension_film",
                     help="stored result name (with --target the verifying studies are "
                          "stored as NAME_calibration_K)")
@@ -222,6 +206,20 @@ def add_cli(sub) -> None:
     r = sub.add_parser("report", help="Markdown page of every stored study beside the paper")
     r.add_argument("-o", "--out", default="report/REPORT.md")
     r.add_argument("--results", default=None, help="results directory (default: results/)")
+
+
+def _sigma_options(p, tolerance, route) -> None:
+    """--lattice-spacing, --strength and the --target calibration's options of the
+    surface-tension commands."""
+    p.add_argument("--lattice-spacing", type=float, default=5e-5)
+    p.add_argument("--strength", type=float, default=None,
+                   help="s_ff in N (default: 3.5e-6 x dx / 5e-5)")
+    p.add_argument("--target", type=float, default=None,
+                   help=f"target sigma in mN/m{route}: find the s_ff that gives it (first "
+                        "guess sigma ~ s_ff, then secant steps, each a full study)")
+    p.add_argument("--iterations", type=int, default=3, help="studies at most (with --target)")
+    p.add_argument("--tolerance", type=float, default=tolerance,
+                   help=f"relative tolerance on sigma (with --target; default {tolerance * 100:g} %%)")
 
 
 def _model_options(p) -> None:
