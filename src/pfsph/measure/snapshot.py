@@ -27,7 +27,7 @@ from ..particles import ParticleSet
 from .droplet import (droplet_members, edge_clearance, equivalent_radius, inside_solid_lattice,
                       plate_reference_plane, contact_angle, sph_volume)
 from .energy import droplet_surface_energy
-from .virial import interior_pressure, slab_pressure, virial_pressure
+from .virial import interior_pressure, particle_virial, slab_pressure, virial_pressure
 from .wetting import RINGS
 
 
@@ -87,10 +87,12 @@ def measure_state(case, positions, velocities, density, kind, *, pressure=False)
         from ..simulation import Simulation
         sim = Simulation(case, ParticleSet(dpos, fvel[members], np.zeros((0, 3))))
         r_v = out["equivalent_radius"] - h
-        vp = virial_pressure(sim, np.asarray(out["centre"]), r_v)
+        w = particle_virial(sim)                 # shared by the two readings below
+        vp = virial_pressure(sim, np.asarray(out["centre"]), r_v, virial=w)
         literal = virial_pressure(sim, np.asarray(out["centre"]), r_v, pairs="both_inside")
         inner = out["equivalent_radius"] - 2 * h
-        p_in = interior_pressure(sim, np.asarray(out["centre"]), inner) if inner > 0 else float("nan")
+        p_in = (interior_pressure(sim, np.asarray(out["centre"]), inner, virial=w) if inner > 0
+                else float("nan"))
         energy = (droplet_surface_energy(sim, np.asarray(out["centre"]), out["equivalent_radius"])
                   if inner > 0 else float("nan"))
         out.update(virial_pressure=vp.pressure, virial_kinetic=vp.kinetic, virial_radius=r_v,

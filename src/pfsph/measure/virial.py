@@ -132,20 +132,23 @@ class VirialPressure:
     n_particles: int         # fluid particles inside r_v
 
 
-def virial_pressure(sim, centre, radius, pairs="shared") -> VirialPressure:
+def virial_pressure(sim, centre, radius, pairs="shared", virial=None) -> VirialPressure:
     """P_T of Eq. 19 over the fluid particles of ``sim`` within ``radius`` of ``centre``.
 
     ``pairs = "shared"`` (default): every pair of a particle inside counts, half to
     each particle (the local virial; a uniform liquid gives its EOS pressure).
     ``"both_inside"``: the paper's literal reading, "the double summation is performed
-    over all particles within r_v": pairs reaching out of the sphere are left out."""
+    over all particles within r_v": pairs reaching out of the sphere are left out.
+    ``virial``: :func:`particle_virial` of ``sim`` already computed (used with
+    ``"shared"`` only)."""
     if not radius > 0:
         raise ValueError(f"virial radius {radius:g} m must be positive (R_eq - h > 0)")
     if pairs not in ("shared", "both_inside"):
         raise ValueError(f"pairs = {pairs!r}: 'shared' or 'both_inside'")
     d = sim.fluid_pos - np.asarray(centre)
     inside = np.einsum("ij,ij->i", d, d) < radius * radius
-    w = particle_virial(sim, inside, pairs == "both_inside")
+    w = (np.asarray(virial) if virial is not None and pairs == "shared"
+         else particle_virial(sim, inside, pairs == "both_inside"))
     v = sim.fluid_vel[inside]
     kinetic = sim.mass * float(np.einsum("ij,ij->", v, v))
     volume = 4.0 / 3.0 * math.pi * radius**3
@@ -247,7 +250,7 @@ def _region_pressure(sim, sel, w_trace) -> float:
     return (sim.mass * float(np.einsum("ij,ij->", v, v)) + float(w_trace[sel].sum())) / volume3
 
 
-def interior_pressure(sim, centre, radius, min_particles=10) -> float:
+def interior_pressure(sim, centre, radius, min_particles=10, virial=None) -> float:
     """The liquid's pressure inside a free droplet: the local virial (shared pairs, as
     :func:`slab_pressure`) of the fluid particles within ``radius`` of ``centre`` over
     their SPH volume sum m / rho, the sphere's mean velocity subtracted.
@@ -259,14 +262,15 @@ def interior_pressure(sim, centre, radius, min_particles=10) -> float:
     tangential tension of the surface in).  On the six free droplets of the
     surface-tension study a fit P = 2 sigma / R (Eq. 18) to it comes within 4-7 % of
     the energy route's sigma, with 16-19 Pa of scatter (docs/validation.md, *Surface
-    tension, by the energy route*).  NaN with fewer than ``min_particles`` inside."""
+    tension, by the energy route*).  NaN with fewer than ``min_particles`` inside;
+    ``virial``: :func:`particle_virial` of ``sim`` already computed."""
     if not radius > 0:
         raise ValueError(f"interior radius {radius:g} m must be positive (R_eq - 2h > 0)")
     d = sim.fluid_pos - np.asarray(centre)
     sel = np.einsum("ij,ij->i", d, d) < radius * radius
     if np.count_nonzero(sel) < min_particles:
         return math.nan
-    return _region_pressure(sim, sel, particle_virial(sim))
+    return _region_pressure(sim, sel, particle_virial(sim) if virial is None else np.asarray(virial))
 
 
 def kirkwood_buff_tension(sim, normal_axis=1) -> float:
