@@ -769,6 +769,30 @@ def test_rough_case_solid_density_option_reaches_the_model():
         assert case.model.solid_density == mode
 
 
+def test_table2_max_speed_option_sets_every_case_guard(tmp_path, monkeypatch, capsys):
+    from pfsph.cli import main
+
+    # the default guard is the sound speed; the option raises it on every case
+    assert rough.rough_case("rectangular_fine", 1e-7).guard.max_speed == pytest.approx(4.5)
+    assert rough.rough_case("rectangular_fine", 1e-7, max_speed=9.0).guard.max_speed == 9.0
+
+    class Built(Exception):
+        pass
+
+    def capture(name, cases, *args, **kwargs):
+        raise Built({c.guard.max_speed for c in cases.values()}, len(cases))
+
+    monkeypatch.setattr(rough, "_run", capture)
+    _calibration(tmp_path)
+    with pytest.raises(Built) as built:
+        main(["study", "table2", "--results", str(tmp_path), "-o", str(tmp_path / "o"),
+              "--calibration", "t1", "--surfaces", "sinusoidal_fine", "--max-speed", "9"])
+    assert built.value.args == ({9.0}, 2)
+    assert main(["study", "table2", "--results", str(tmp_path), "-o", str(tmp_path / "o"),
+                 "--calibration", "t1", "--max-speed", "-1"]) == 2
+    assert "--max-speed -1: must be a positive speed" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("study", ["table2", "table3", "table4"])
 def test_study_solid_density_option_reaches_every_case(study, tmp_path, monkeypatch, capsys):
     from pfsph.cli import main

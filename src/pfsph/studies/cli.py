@@ -113,6 +113,10 @@ def add_cli(sub) -> None:
                                 "pit / trough; the paper does not say which (Table IV shows "
                                 "it matters); a stored study keeps one position, so give the "
                                 "other its own --name")
+            q.add_argument("--max-speed", type=float, default=None, metavar="V",
+                           help="[guard] max_speed of the cases in m/s (default the sound "
+                                "speed); one particle shed at contact can pass c and stop a "
+                                "run that otherwise comes to rest")
         if which == "table3":
             q.add_argument("--grades", nargs="+", default=None, choices=("fine", "medium", "coarse"))
             q.add_argument("--radii", type=float, nargs="+", default=None, help="R0 in mm")
@@ -446,6 +450,12 @@ def _rough(args) -> int:
             kw["placement"] = args.placement
         if args.over != "block":
             kw["over"] = args.over
+        if args.max_speed is not None:
+            if not (math.isfinite(args.max_speed) and args.max_speed > 0):
+                print(f"pfsph: error: --max-speed {args.max_speed:g}: must be a positive "
+                      "speed in m/s", file=sys.stderr)
+                return 2
+            kw["max_speed"] = args.max_speed
         result = rough.run_table2(args.out, **common, **kw)
         print(rough_tables.format_table2(result))
         for png in (rough_figures.plot_fig12(result, fig_dir / f"fig12_{args.name}.png"),

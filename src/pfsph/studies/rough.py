@@ -111,7 +111,8 @@ def calibrated_parameters(results_dir=None, source="table1_calibrated_sff") -> d
 def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e-3,
                lattice_spacing=5e-5, fluid_fluid_strength=None, placement="contact",
                over="block", drop_height=DROP_HEIGHT, gap_spacings=2, plate_half_width=None,
-               name=None, end_time=None, solid_density="summation", sound_speed=None):
+               name=None, end_time=None, solid_density="summation", sound_speed=None,
+               max_speed=None):
     """A droplet of radius ``radius`` above a rough surface (top of the roughness at
     y = 0), centred ``over`` a block (crest) or a pit (trough), brought into contact
     (``placement="contact"``: released 2 dx above the tops), ``"slow"`` (released there
@@ -120,7 +121,9 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
     option of the same name (``"reference"`` gives every solid particle rho0 and
     P = 0, ``"extrapolated"`` the pressure of the fluid around it; both test how much
     the summation density of the roughness edges matters).  ``sound_speed``:
-    [material] sound_speed (default 4.5 m/s)."""
+    [material] sound_speed (default 4.5 m/s).  ``max_speed``: [guard] max_speed in m/s
+    (default the sound speed; a guard, not part of the model: a run that finishes
+    under both limits is the same run)."""
     dx = lattice_spacing
     if isinstance(surface, str) and surface not in PAPER_SURFACES:
         raise CaseError(f"surface = {surface!r}: allowed {', '.join(SURFACES)}")
@@ -174,6 +177,8 @@ def rough_case(surface: str | RoughSurface, solid_fluid_strength, *, radius=0.8e
         d["forces"]["fluid_fluid_strength"] = fluid_fluid_strength
     if sound_speed is not None:
         d["material"] = {"sound_speed": sound_speed}
+    if max_speed is not None:
+        d["guard"]["max_speed"] = max_speed
     if solid_density != "summation":
         d["model"] = {"solid_density": solid_density}
     return case_from_dict(d)
