@@ -321,7 +321,13 @@ def test_calibrated_parameters_interpolate_or_take_the_verified_runs(tmp_path):
     _store(tmp_path, "t1", {"lattice_spacing": DX, "fluid_fluid_strength": 5.3e-6, "rows": rows})
     _store(tmp_path, "surface_tension_calibration_1", {"fluid_fluid_strength": 5.3e-6, "sigma": 0.075})
     p = rough.calibrated_parameters(tmp_path, "t1")
-    assert p["surface_tension"] == 0.075
+    assert p["surface_tension"] == 0.075 and p["surface_tension_route"] == "young_laplace"
+    # an energy-route (film) calibration at another s_ff is not taken; at this one it wins
+    _store(tmp_path, "surface_tension_film_calibration_1", {"fluid_fluid_strength": 4e-6, "sigma": 0.07})
+    assert rough.calibrated_parameters(tmp_path, "t1")["surface_tension"] == 0.075
+    _store(tmp_path, "surface_tension_film_calibration_2", {"fluid_fluid_strength": 5.3e-6, "sigma": 0.072})
+    p = rough.calibrated_parameters(tmp_path, "t1")
+    assert p["surface_tension"] == 0.072 and p["surface_tension_route"] == "energy"
     # 122.7 deg lies between 131 (0) and 110 (1e-6): linear interpolation
     assert p["hydrophobic"]["solid_fluid_strength"] == pytest.approx((131 - 122.7) / 21 * 1e-6)
     assert p["hydrophilic"]["solid_fluid_strength"] == pytest.approx(1e-6 + (110 - 84.7) / 30 * 1e-6)
@@ -839,7 +845,8 @@ def test_bad_study_input_is_one_line_before_any_run(argv, needle, surface_tensio
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and err.startswith("pfsph: error:") and needle in err
     if not surface_tension:      # where it looked, and the command that stores what it needs
-        assert f"({tmp_path}/surface_tension_calibration_N.json)" in err and "--target" in err
+        assert f"({tmp_path}/surface_tension_calibration_N.json " in err and "--target" in err
+        assert "surface_tension_film_calibration_N.json" in err and "film-tension" in err
     assert not (tmp_path / "o").exists()
 
 

@@ -418,7 +418,9 @@ def _rough(args) -> int:
           "hydrophilic s_sf = {:.4g} N ({:.1f} deg{})".format(
               params["solid_density"], params["fluid_fluid_strength"],
               ("not calibrated at this s_ff" if params["surface_tension"] is None
-               else f"{params['surface_tension'] * 1e3:.1f} mN/m"),
+               else f"{params['surface_tension'] * 1e3:.1f} mN/m"
+               + {"energy": " (energy route)", "young_laplace": " (Young-Laplace)"}.get(
+                   params.get("surface_tension_route"), "")),
               params["hydrophobic"]["solid_fluid_strength"], params["hydrophobic"]["theta"],
               _how_calibrated(params["hydrophobic"], rough.TARGET_PHOBIC),
               params["hydrophilic"]["solid_fluid_strength"], params["hydrophilic"]["theta"],

@@ -77,12 +77,17 @@ def calibrated_parameters(results_dir=None, source="table1_calibrated_sff") -> d
         raise FileNotFoundError(f"no stored Table I study results/{source}.json: run "
                                 f"'pfsph study table1 --fluid-fluid-strength S --name {source}'")
     sff = t1.get("fluid_fluid_strength")
-    sigma = None
-    for n in range(1, 10):
-        st = load_result(f"surface_tension_calibration_{n}", results_dir)
-        if st and sff and math.isclose(st["fluid_fluid_strength"], sff, rel_tol=1e-3):
-            sigma = st["sigma"]
-    out = {"fluid_fluid_strength": sff, "surface_tension": sigma, "source": source,
+    sigma, route = None, None
+    # the Young-Laplace steps of `pfsph calibrate surface-tension --target`, then the
+    # energy-route steps of `pfsph calibrate film-tension --target`, which win where
+    # both are at this s_ff (docs/validation.md, *Surface tension, by the energy route*)
+    for prefix, how in (("surface_tension", "young_laplace"), ("surface_tension_film", "energy")):
+        for n in range(1, 10):
+            st = load_result(f"{prefix}_calibration_{n}", results_dir)
+            if st and sff and math.isclose(st["fluid_fluid_strength"], sff, rel_tol=1e-3):
+                sigma, route = st["sigma"], how
+    out = {"fluid_fluid_strength": sff, "surface_tension": sigma, "surface_tension_route": route,
+           "source": source,
            "lattice_spacing": t1["lattice_spacing"],
            "solid_density": solid_density_of(t1),
            "calibration_placement": t1.get("placement", "contact")}
@@ -307,15 +312,17 @@ def paper_table3_index(radius_mm):
 def _check_surface_tension(params, results_dir=None):
     """Tables III and IV need sigma for p_c (Eq. 30) and Delta P (Eq. 31): refuse to
     start their runs without a stored surface-tension calibration at the study's s_ff
-    (:func:`calibrated_parameters` reads surface_tension_calibration_N, the studies of
-    ``pfsph calibrate surface-tension --target``)."""
+    (:func:`calibrated_parameters` reads surface_tension_calibration_N and
+    surface_tension_film_calibration_N, the studies of ``pfsph calibrate surface-tension
+    --target`` and ``pfsph calibrate film-tension --target``)."""
     if params.get("surface_tension") is None:
         sff = params.get("fluid_fluid_strength")
         where = results_dir or DEFAULT_RESULTS_DIR
         raise CaseError(
             f"no stored surface-tension calibration at s_ff = "
-            f"{'?' if sff is None else format(sff, '.4g')} N ({where}/surface_tension_calibration_N.json), "
-            "needed for p_c and Delta P: run 'pfsph calibrate surface-tension --target SIGMA_mN_per_m' "
+            f"{'?' if sff is None else format(sff, '.4g')} N ({where}/surface_tension_calibration_N.json "
+            "or surface_tension_film_calibration_N.json), needed for p_c and Delta P: run "
+            "'pfsph calibrate film-tension --target SIGMA_mN_per_m' (or calibrate surface-tension) "
             "without --name, which stores its steps under that name; one must be at this s_ff")
 
 
