@@ -1217,3 +1217,55 @@ def test_a_study_of_another_experiment_under_the_same_name_is_refused_before_it_
     assert len(err.strip().splitlines()) == 1
     assert not ran and not (tmp_path / "o").exists()
     assert json.loads((tmp_path / "t.json").read_text()) == payload
+
+
+def _sweep_result(case, name="run", status="finished", **measure):
+    """A stored sweep result (OUT/results/NAME.json) of ``case`` as a sweep writes it."""
+    d = json.loads(json.dumps(case.to_dict(), default=float))
+    m = {"theta_x": 140.0, "theta_z": 139.0, "epsilon": 1.0, "wetting_state": "Cassie",
+         "height": 1e-3, "time": 0.05, "equilibrium_reached": True, "n_stray": 0, **measure}
+    return {"name": name, "status": status, "case": d, "measure": m, "wall_time": 900.0}
+
+
+def test_imported_runs_match_only_the_same_droplet():
+    from pfsph.studies.rough_store import match_imported
+    cases = {f"hydrophobic_{s}": rough.rough_case(s, 0.0, placement="slow")
+             for s in ("dual_rectangular_fine", "sinusoidal_fine")}
+    # another name and speed guard: the same droplet
+    other = rough.rough_case("sinusoidal_fine", 0.0, placement="slow", name="x", max_speed=9.0)
+    got = match_imported([_sweep_result(other, "s")], cases)
+    assert list(got) == ["hydrophobic_sinusoidal_fine"] and got["hydrophobic_sinusoidal_fine"]["name"] == "s"
+    # anything else that differs is another experiment
+    for changed in (rough.rough_case("sinusoidal_fine", 1e-7, placement="slow"),
+                    rough.rough_case("sinusoidal_fine", 0.0, placement="contact"),
+                    rough.rough_case("sinusoidal_medium", 0.0, placement="slow"),
+                    rough.rough_case("sinusoidal_fine", 0.0, placement="slow", radius=0.7e-3)):
+        with pytest.raises(CaseError, match="its case is none of this call's droplets"):
+            match_imported([_sweep_result(changed, "bad")], cases)
+    with pytest.raises(CaseError, match="status 'failed', not finished"):
+        match_imported([_sweep_result(other, "f", status="failed")], cases)
+    bare = _sweep_result(other, "m")
+    del bare["measure"]["wetting_state"]
+    with pytest.raises(CaseError, match="measure_sessile_run"):
+        match_imported([bare], cases)
+    with pytest.raises(CaseError, match="are the same droplet"):
+        match_imported([_sweep_result(other, "a"), _sweep_result(other, "b")], cases)
+
+
+def test_table2_with_every_droplet_imported_runs_nothing_and_stores_them(tmp_path, monkeypatch):
+    def no_runs(*args, **kwargs):
+        raise AssertionError("nothing should run")
+
+    monkeypatch.setattr(rough, "_run", no_runs)
+    _calibration(tmp_path)
+    params = rough.calibrated_parameters(tmp_path, "t1")
+    s = params["hydrophobic"]["solid_fluid_strength"]
+    case = rough.rough_case("dual_rectangular_fine", s, fluid_fluid_strength=5.3e-6, placement="slow")
+    out = rough.run_table2(tmp_path / "o", surfaces=("dual_rectangular_fine",),
+                           wettabilities=("hydrophobic",), params=params, results_dir=tmp_path,
+                           name="t2", placement="slow", progress=False,
+                           imported=[_sweep_result(case, theta_x=141.0, wet_fraction=0.2)])
+    (row,) = out["rows"]
+    assert row["theta_x"] == 141.0 and row["state"] == "Cassie" and row["wet_fraction"] == 0.2
+    assert row["wall_time"] == 900.0 and out["study_wall_time_s"] == 0.0
+    assert json.loads((tmp_path / "t2.json").read_text())["rows"][0]["theta_x"] == 141.0

@@ -113,6 +113,11 @@ def add_cli(sub) -> None:
                                 "pit / trough; the paper does not say which (Table IV shows "
                                 "it matters); a stored study keeps one position, so give the "
                                 "other its own --name")
+            q.add_argument("--import-runs", nargs="+", default=None, metavar="JSON",
+                           help="stored results (OUT/results/NAME.json) of sweep runs, made "
+                                "with --measure pfsph.studies.table1:measure_sessile_run, whose "
+                                "cases are droplets of this call (checked; the name and the "
+                                "speed guard may differ): taken, not rerun")
             q.add_argument("--max-speed", type=float, default=None, metavar="V",
                            help="[guard] max_speed of the cases in m/s (default the sound "
                                 "speed); one particle shed at contact can pass c and stop a "
@@ -458,6 +463,13 @@ def _rough(args) -> int:
                       "speed in m/s", file=sys.stderr)
                 return 2
             kw["max_speed"] = args.max_speed
+        if args.import_runs:
+            import json
+            try:
+                kw["imported"] = [json.loads(Path(p).read_text()) for p in args.import_runs]
+            except (OSError, ValueError) as exc:
+                print(f"pfsph: error: --import-runs: {exc}", file=sys.stderr)
+                return 2
         result = rough.run_table2(args.out, **common, **kw)
         print(rough_tables.format_table2(result))
         for png in (rough_figures.plot_fig12(result, fig_dir / f"fig12_{args.name}.png"),

@@ -42,7 +42,7 @@ from .common import (DEFAULT_RESULTS_DIR, STUDY_MAX_COMPRESSION, load_result,
                      solid_density_of, store_result)
 from .rough_paper import (C, CW, PAPER_PIT_DEPTH, PAPER_TABLE2, PAPER_TABLE3,  # noqa: F401
                           PAPER_TABLE4, W)
-from .rough_store import merge_stored, refuse_another_study
+from .rough_store import match_imported, merge_stored, refuse_another_study
 
 GRADES = ("fine", "medium", "coarse")
 KINDS = ("rectangular", "dual_rectangular", "sinusoidal", "dual_sinusoidal")
@@ -219,11 +219,14 @@ def _row(result):
 # ------------------------------------------------------------------ Table II
 def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hydrophilic"),
                params=None, lattice_spacing=5e-5, workers=1, scheduler=None, progress=True,
-               results_dir=None, name="table2", over="block", **case_options) -> dict:
+               results_dir=None, name="table2", over="block", imported=(), **case_options) -> dict:
     """Table II: R0 = 0.8 mm on the 12 surfaces, hydrophobic and hydrophilic, centred
     ``over`` a block / crest (default) or a pit / trough: the paper does not say
     where its Table II droplets were centred, and its Table IV shows that this moves
-    the effective angle by up to 17 deg (pinning)."""
+    the effective angle by up to 17 deg (pinning).  ``imported``: stored results of
+    runs made elsewhere (a sweep) that are droplets of this call; they are taken, not
+    rerun (:func:`pfsph.studies.rough_store.match_imported` checks that their cases are
+    this call's)."""
     params = params or calibrated_parameters(results_dir)
     if over not in ("block", "pit"):
         raise CaseError(f"over = {over!r}: 'block' or 'pit'")
@@ -239,9 +242,11 @@ def run_table2(out_dir, *, surfaces=SURFACES, wettabilities=("hydrophobic", "hyd
             cases[f"{w}_{surf}"] = rough_case(surf, s, lattice_spacing=lattice_spacing,
                                               fluid_fluid_strength=params["fluid_fluid_strength"],
                                               over=over, **case_options)
-    cases = {k + suffix: c for k, c in cases.items()}
-    results, wall = _run(name, cases, out_dir, workers, scheduler, progress)
+    taken = match_imported(imported, cases)
+    cases = {k + suffix: c for k, c in cases.items() if k not in taken}
+    results, wall = _run(name, cases, out_dir, workers, scheduler, progress) if cases else ({}, 0.0)
     results = {k[:len(k) - len(suffix)] if suffix else k: v for k, v in results.items()}
+    results.update(taken)
     rows = []
     for w in wettabilities:
         for surf in surfaces:

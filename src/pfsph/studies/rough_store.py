@@ -98,3 +98,60 @@ def merge_stored(name, results_dir, rows, label, **this_call):
     keys = this_call["keys"]
     done = {tuple(r[k] for k in keys) for r in rows}
     return [r for r in old["rows"] if tuple(r[k] for k in keys) not in done] + rows
+
+
+#: what an imported run's case may differ in from the study's: its name (the sweep's
+#: run naming) and the speed guard (a run that finishes under both limits is the
+#: same run)
+IMPORT_IGNORED = (("case", "name"), ("guard", "max_speed"))
+
+
+def _comparable(case_dict) -> dict:
+    d = {k: (dict(v) if isinstance(v, dict) else v) for k, v in case_dict.items()}
+    for section, key in IMPORT_IGNORED:
+        if isinstance(d.get(section), dict):
+            d[section].pop(key, None)
+    return d
+
+
+def _same(a, b, rel=1e-12) -> bool:
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k], rel) for k in a)
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(_same(x, y, rel) for x, y in zip(a, b))
+    if isinstance(a, bool) or isinstance(b, bool) or not (
+            isinstance(a, (int, float)) and isinstance(b, (int, float))):
+        return a == b
+    return math.isclose(a, b, rel_tol=rel, abs_tol=0.0)
+
+
+def match_imported(imported, cases) -> dict:
+    """The stored run results ``imported`` (the results/NAME.json of a sweep run with
+    the rough studies' measure, ``pfsph.studies.table1:measure_sessile_run``) that are
+    runs of this call's ``cases`` ({key: Case}), as {key: result}: a run matches a case
+    when its stored, fully resolved case is the study's case but for
+    :data:`IMPORT_IGNORED`.  A run that matches none, did not finish, or has no
+    measured angles is refused with its name, before anything runs."""
+    import json
+    wanted = {key: _comparable(json.loads(json.dumps(c.to_dict(), default=float)))
+              for key, c in cases.items()}
+    out = {}
+    for result in imported:
+        label = result.get("name", "?")
+        if result.get("status") != "finished":
+            raise CaseError(f"imported run {label!r}: status {result.get('status')!r}, not finished")
+        m = result.get("measure") or {}
+        if any(k not in m for k in ("theta_x", "theta_z", "wetting_state")):
+            raise CaseError(f"imported run {label!r}: no measured theta_x / theta_z / state "
+                            "(run its sweep with --measure pfsph.studies.table1:measure_sessile_run)")
+        stored = result.get("case")
+        hits = [key for key, want in wanted.items()
+                if isinstance(stored, dict) and _same(_comparable(stored), want)]
+        if not hits:
+            raise CaseError(f"imported run {label!r}: its case is none of this call's droplets "
+                            "(another surface, strength, placement or droplet)")
+        if hits[0] in out:
+            raise CaseError(f"imported runs {out[hits[0]].get('name')!r} and {label!r} are the "
+                            f"same droplet ({hits[0]})")
+        out[hits[0]] = result
+    return out
