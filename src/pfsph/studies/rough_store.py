@@ -106,6 +106,11 @@ def merge_stored(name, results_dir, rows, label, **this_call):
 IMPORT_IGNORED = (("case", "name"), ("guard", "max_speed"))
 
 
+#: what a Table II row takes from a run's measure (pfsph.studies.rough._row)
+IMPORT_MEASURED = ("theta_x", "theta_z", "epsilon", "wetting_state", "height", "time",
+                   "equilibrium_reached", "n_stray")
+
+
 def _comparable(case_dict) -> dict:
     d = {k: (dict(v) if isinstance(v, dict) else v) for k, v in case_dict.items()}
     for section, key in IMPORT_IGNORED:
@@ -141,9 +146,10 @@ def match_imported(imported, cases) -> dict:
         if result.get("status") != "finished":
             raise CaseError(f"imported run {label!r}: status {result.get('status')!r}, not finished")
         m = result.get("measure") or {}
-        if any(k not in m for k in ("theta_x", "theta_z", "wetting_state")):
-            raise CaseError(f"imported run {label!r}: no measured theta_x / theta_z / state "
-                            "(run its sweep with --measure pfsph.studies.table1:measure_sessile_run)")
+        lacking = [k for k in IMPORT_MEASURED if k not in m]
+        if lacking:
+            raise CaseError(f"imported run {label!r}: no measured {', '.join(lacking)} (run its "
+                            "sweep with --measure pfsph.studies.table1:measure_sessile_run)")
         stored = result.get("case")
         hits = [key for key, want in wanted.items()
                 if isinstance(stored, dict) and _same(_comparable(stored), want)]
