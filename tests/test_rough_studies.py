@@ -775,6 +775,19 @@ def test_rough_case_solid_density_option_reaches_the_model():
         assert case.model.solid_density == mode
 
 
+def _stop_at_run(monkeypatch, value_of):
+    """Make the rough studies' runner raise, instead of running, the exception class it
+    returns, carrying ({value_of(case) for each case}, the number of cases)."""
+    class Built(Exception):
+        pass
+
+    def capture(name, cases, *args, **kwargs):
+        raise Built({value_of(c) for c in cases.values()}, len(cases))
+
+    monkeypatch.setattr(rough, "_run", capture)
+    return Built
+
+
 def test_table2_max_speed_option_sets_every_case_guard(tmp_path, monkeypatch, capsys):
     from pfsph.cli import main
 
@@ -782,13 +795,7 @@ def test_table2_max_speed_option_sets_every_case_guard(tmp_path, monkeypatch, ca
     assert rough.rough_case("rectangular_fine", 1e-7).guard.max_speed == pytest.approx(4.5)
     assert rough.rough_case("rectangular_fine", 1e-7, max_speed=9.0).guard.max_speed == 9.0
 
-    class Built(Exception):
-        pass
-
-    def capture(name, cases, *args, **kwargs):
-        raise Built({c.guard.max_speed for c in cases.values()}, len(cases))
-
-    monkeypatch.setattr(rough, "_run", capture)
+    Built = _stop_at_run(monkeypatch, lambda c: c.guard.max_speed)
     _calibration(tmp_path)
     with pytest.raises(Built) as built:
         main(["study", "table2", "--results", str(tmp_path), "-o", str(tmp_path / "o"),
@@ -803,13 +810,7 @@ def test_table2_max_speed_option_sets_every_case_guard(tmp_path, monkeypatch, ca
 def test_study_solid_density_option_reaches_every_case(study, tmp_path, monkeypatch, capsys):
     from pfsph.cli import main
 
-    class Built(Exception):
-        pass
-
-    def capture(name, cases, *args, **kwargs):
-        raise Built({c.model.solid_density for c in cases.values()}, len(cases))
-
-    monkeypatch.setattr(rough, "_run", capture)
+    Built = _stop_at_run(monkeypatch, lambda c: c.model.solid_density)
     _calibration(tmp_path)
     with pytest.raises(Built) as built:
         main(["study", study, "--results", str(tmp_path), "-o", str(tmp_path / "o"),
